@@ -1,0 +1,99 @@
+//! Compiles every `.vert`, `.frag` and `.comp` under `shaders/` to optimised SPIR-V in
+//! `OUT_DIR`, resolving `#include "..."` against `shaders/`. A shader error fails the
+//! build with glslang's message, which names the file and line.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+fn main() {
+    let shader_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    println!("cargo:rerun-if-changed={}", shader_dir.display());
+
+    let compiler = shaderc::Compiler::new().expect("shaderc: cannot create a compiler");
+    let mut failures = Vec::new();
+    let mut sources: Vec<PathBuf> = fs::read_dir(&shader_dir)
+        .expect("shaders/ is missing")
+        .map(|e| e.expect("read shaders/").path())
+        .collect();
+    sources.sort();
+
+    for path in &sources {
+        println!("cargo:rerun-if-changed={}", path.display());
+        let kind = match path.extension().and_then(|e| e.to_str()) {
+            Some("vert") => shaderc::ShaderKind::Vertex,
+            Some("frag") => shaderc::ShaderKind::Fragment,
+            Some("comp") => shaderc::ShaderKind::Compute,
+            _ => continue, // headers are compiled through the files that include them
+        };
+        match compile(&compiler, &shader_dir, path, kind) {
+            Ok((spirv, included)) => {
+                for file in included {
+                    println!("cargo:rerun-if-changed={}", file.display());
+                }
+                let name = path.file_name().unwrap().to_string_lossy();
+                fs::write(out_dir.join(format!("{name}.spv")), spirv).expect("write SPIR-V");
+            }
+            Err(message) => failures.push(message),
+        }
+    }
+
+    if !failures.is_empty() {
+        for f in &failures {
+            // cargo shows a build script's stderr when it fails.
+            eprintln!("{f}");
+        }
+        panic!(
+            "{} shader(s) failed to compile:\n{}",
+            failures.len(),
+            failures.join("\n")
+        );
+    }
+}
+
+fn compile(
+    compiler: &shaderc::Compiler,
+    shader_dir: &Path,
+    path: &Path,
+    kind: shaderc::ShaderKind,
+) -> Result<(Vec<u8>, BTreeSet<PathBuf>), String> {
+    let source = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let included = Arc::new(Mutex::new(BTreeSet::new()));
+
+    let mut options = shaderc::CompileOptions::new().expect("shaderc options");
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_2 as u32,
+    );
+    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    options.set_generate_debug_info();
+    options.set_warnings_as_errors();
+    let dir = shader_dir.to_path_buf();
+    let seen = Arc::clone(&included);
+    options.set_include_callback(move |name, _ty, requester, _depth| {
+        let requester_dir = Path::new(requester)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| dir.clone());
+        let candidate = [requester_dir.join(name), dir.join(name)]
+            .into_iter()
+            .find(|p| p.is_file())
+            .ok_or_else(|| format!("#include \"{name}\": no such file in {}", dir.display()))?;
+        let content =
+            fs::read_to_string(&candidate).map_err(|e| format!("#include \"{name}\": {e}"))?;
+        seen.lock().unwrap().insert(candidate.clone());
+        Ok(shaderc::ResolvedInclude {
+            resolved_name: candidate.display().to_string(),
+            content,
+        })
+    });
+
+    let file_name = path.display().to_string();
+    let artifact = compiler
+        .compile_into_spirv(&source, kind, &file_name, "main", Some(&options))
+        .map_err(|e| format!("shader compile error:\n{e}"))?;
+    let included = included.lock().unwrap().clone();
+    Ok((artifact.as_binary_u8().to_vec(), included))
+}

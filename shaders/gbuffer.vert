@@ -1,0 +1,21 @@
+#version 460
+#include "types.glsl"
+
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+
+layout(std430, set = 0, binding = 0) readonly buffer Objects { Object objects[]; };
+layout(push_constant) uniform Push { GbufferPush pc; };
+
+layout(location = 0) out vec3 world_position;
+layout(location = 1) out vec3 world_normal;
+layout(location = 2) flat out uint material;
+
+void main() {
+    Object o = objects[pc.object];
+    vec4 wp = o.model * vec4(in_position, 1.0);
+    world_position = wp.xyz;
+    world_normal = mat3(o.normal_matrix) * in_normal;
+    material = o.material;
+    gl_Position = pc.view_proj * wp;
+}

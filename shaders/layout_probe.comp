@@ -1,0 +1,44 @@
+#version 460
+// Test-only: writes back, field by field in declaration order, what it reads of each
+// GPU struct, so tests/struct_layout.rs can prove host and shader offsets agree.
+#include "types.glsl"
+
+layout(local_size_x = 1) in;
+
+layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Materials { Material materials[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Objects { Object objects[]; };
+layout(std430, set = 0, binding = 3) readonly buffer Pushes { GbufferPush gbuffer_push; TonemapPush tonemap_push; };
+layout(std430, set = 0, binding = 4) writeonly buffer Out { uint words[]; };
+layout(push_constant) uniform Push { ShadePush pc; };
+
+uint cursor = 0u;
+void put(uint x) { words[cursor++] = x; }
+void put(float x) { put(floatBitsToUint(x)); }
+void put(vec3 x) { put(x.x); put(x.y); put(x.z); }
+void put(mat4 m) { for (int c = 0; c < 4; ++c) for (int r = 0; r < 4; ++r) put(m[c][r]); }
+
+void main() {
+    for (int i = 0; i < 2; ++i) {
+        Light l = lights[i];
+        put(l.position); put(l.kind); put(l.direction); put(l.attenuation);
+        put(l.intensity); put(l.spot_exponent); put(l.cos_cutoff); put(l.a1); put(l.a2); put(l.a3);
+    }
+    for (int i = 0; i < 2; ++i) {
+        Material m = materials[i];
+        put(m.emission); put(m.model); put(m.ambient); put(m.shininess);
+        put(m.diffuse); put(m.specular);
+    }
+    for (int i = 0; i < 2; ++i) {
+        put(objects[i].model); put(objects[i].normal_matrix); put(objects[i].material);
+    }
+    put(gbuffer_push.view_proj); put(gbuffer_push.object);
+    put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
+    put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
+    put(pc.background); put(pc.width); put(pc.height);
+    // The shader's view of the enums, so a renumbering on one side is caught.
+    put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT);
+    put(ATTENUATION_NONE); put(ATTENUATION_INVERSE_SQUARE); put(ATTENUATION_POLYNOMIAL);
+    put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
+    put(NO_MATERIAL);
+}

@@ -1,0 +1,60 @@
+// The seed's lighting model, exactly as DESIGN.md states it:
+//   I = I_e + rho_a I_a + sum_j (rho_d max(0,<n,l>) + rho_s spec_j) I_j spot_j att_j(d_j)
+#ifndef LIGHTSUM_LIGHTING_GLSL
+#define LIGHTSUM_LIGHTING_GLSL
+#include "types.glsl"
+
+float attenuation(Light light, float d) {
+    if (light.attenuation == ATTENUATION_INVERSE_SQUARE) {
+        float r = max(d, light.a1);
+        return 1.0 / (r * r);
+    }
+    if (light.attenuation == ATTENUATION_POLYNOMIAL) {
+        return 1.0 / (light.a1 + light.a2 * d + light.a3 * d * d);
+    }
+    return 1.0;
+}
+
+// pow() is undefined for x <= 0 in GLSL; every caller has y >= 0.
+float safe_pow(float x, float y) {
+    return x > 0.0 ? pow(x, y) : (y == 0.0 ? 1.0 : 0.0);
+}
+
+// One light's term of the sum at point p with unit normal n and unit view vector v.
+vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 v) {
+    vec3 l;
+    float factor = 1.0; // spot * att
+    if (light.kind == LIGHT_DIRECTIONAL) {
+        l = -light.direction;
+    } else {
+        vec3 to_light = light.position - p;
+        float d = length(to_light);
+        if (d == 0.0) {
+            return vec3(0.0); // a light at the surface point has no direction
+        }
+        l = to_light / d;
+        factor = attenuation(light, d);
+        if (light.kind == LIGHT_SPOT) {
+            float cos_theta = dot(light.direction, -l);
+            factor *= cos_theta >= light.cos_cutoff ? safe_pow(cos_theta, light.spot_exponent) : 0.0;
+        }
+    }
+
+    float n_dot_l = dot(n, l);
+    if (n_dot_l <= 0.0) {
+        return vec3(0.0); // facing away: neither diffuse nor specular
+    }
+
+    float spec;
+    if (m.model == MODEL_BLINN_PHONG) {
+        vec3 h = l + v;
+        float h_len = length(h);
+        spec = h_len > 0.0 ? safe_pow(max(dot(n, h / h_len), 0.0), 4.0 * m.shininess) : 0.0;
+    } else {
+        vec3 r = 2.0 * n * n_dot_l - l;
+        spec = safe_pow(max(dot(r, v), 0.0), m.shininess);
+    }
+    return (m.diffuse * n_dot_l + m.specular * spec) * light.intensity * factor;
+}
+
+#endif

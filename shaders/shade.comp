@@ -1,0 +1,38 @@
+#version 460
+// Brute force: every pixel sums every light of the storage buffer.
+#include "types.glsl"
+#include "lighting.glsl"
+
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
+layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
+layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
+layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D hdr;
+layout(std430, set = 0, binding = 4) readonly buffer Materials { Material materials[]; };
+layout(std430, set = 0, binding = 5) readonly buffer Lights { Light lights[]; };
+
+layout(push_constant) uniform Push { ShadePush pc; };
+
+void main() {
+    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
+        return;
+    }
+    vec4 position = imageLoad(g_position, px);
+    uint material_index = imageLoad(g_material, px).r;
+    if (position.w == 0.0 || material_index >= pc.material_count) {
+        imageStore(hdr, px, vec4(pc.background, 1.0));
+        return;
+    }
+    Material m = materials[material_index];
+    vec3 p = position.xyz;
+    vec3 n = normalize(imageLoad(g_normal, px).xyz);
+    vec3 v = normalize(pc.camera_position - p);
+
+    vec3 sum = vec3(0.0);
+    for (uint i = 0u; i < pc.light_count; ++i) {
+        sum += light_term(lights[i], m, p, n, v);
+    }
+    imageStore(hdr, px, vec4(m.emission + m.ambient * pc.ambient + sum, 1.0));
+}

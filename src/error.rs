@@ -1,0 +1,105 @@
+//! The library's error type.
+
+use ash::vk;
+
+/// Everything that can go wrong in lightsum.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// No Vulkan loader (libvulkan.so.1) could be opened.
+    #[error(
+        "no Vulkan loader found ({0}); on Debian install `libvulkan1` and a driver such as \
+         `mesa-vulkan-drivers` (lavapipe, a CPU implementation), e.g. ./scripts/install-deps.sh"
+    )]
+    NoVulkanLoader(String),
+    /// The loader works but reports no usable device.
+    #[error(
+        "no Vulkan {required} device found{detail}; on Debian `mesa-vulkan-drivers` provides \
+         lavapipe (a CPU device), e.g. ./scripts/install-deps.sh"
+    )]
+    NoDevice {
+        /// What was required (API version, queue, name filter).
+        required: String,
+        /// The devices that were seen and why each was rejected.
+        detail: String,
+    },
+    /// The device lacks something lightsum needs (a format, a limit, a layer).
+    #[error("unsupported: {0}")]
+    Unsupported(String),
+    /// A Vulkan call failed.
+    #[error("Vulkan {call} failed: {result}")]
+    Vulkan {
+        /// The Vulkan function that failed.
+        call: &'static str,
+        /// Its result code.
+        result: vk::Result,
+    },
+    /// The device was lost (driver crash, reset, hang).
+    #[error("the Vulkan device was lost during {0}")]
+    DeviceLost(&'static str),
+    /// A device memory allocation failed.
+    #[error("GPU memory allocation for {name} ({bytes} bytes) failed: {source}")]
+    Allocation {
+        /// The resource's name.
+        name: String,
+        /// Requested size.
+        bytes: u64,
+        /// The allocator's reason.
+        source: gpu_allocator::AllocationError,
+    },
+    /// The GPU did not finish in time.
+    #[error("the GPU did not finish {what} within {seconds} s (hung or too slow device?)")]
+    Timeout {
+        /// What was being waited for.
+        what: &'static str,
+        /// The timeout.
+        seconds: f64,
+    },
+    /// A scene, setting or argument is invalid.
+    #[error("invalid {field}: {reason}")]
+    InvalidInput {
+        /// The field, e.g. `lights[3].intensity`.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Writing an output file failed.
+    #[error("cannot write {path}: {reason}")]
+    Output {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// `Result` with [`Error`] as its default error.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An [`Error::InvalidInput`] for `field`.
+    pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidInput {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// True when the error comes from the caller's input rather than the runtime.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, Error::InvalidInput { .. })
+    }
+}
+
+/// Attaches the name of the Vulkan call to a `vk::Result`.
+pub(crate) trait VkResultExt<T> {
+    fn vk(self, call: &'static str) -> Result<T>;
+}
+
+impl<T> VkResultExt<T> for std::result::Result<T, vk::Result> {
+    fn vk(self, call: &'static str) -> Result<T> {
+        self.map_err(|result| match result {
+            vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(call),
+            result => Error::Vulkan { call, result },
+        })
+    }
+}

@@ -1,0 +1,174 @@
+//! Buffers and their device memory.
+
+use super::Context;
+use crate::error::{Error, Result, VkResultExt};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+/// What a buffer is for and where its memory lives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BufferDesc {
+    /// Size in bytes (> 0).
+    pub size: u64,
+    /// Vulkan usage flags.
+    pub usage: vk::BufferUsageFlags,
+    /// Memory location.
+    pub location: MemoryLocation,
+}
+
+impl BufferDesc {
+    /// Device-local memory, written by uploads or the GPU.
+    pub fn gpu_only(size: u64, usage: vk::BufferUsageFlags) -> Self {
+        Self {
+            size,
+            usage,
+            location: MemoryLocation::GpuOnly,
+        }
+    }
+
+    /// Host-visible memory the GPU reads (staging, small per-frame data).
+    pub fn upload(size: u64, usage: vk::BufferUsageFlags) -> Self {
+        Self {
+            size,
+            usage,
+            location: MemoryLocation::CpuToGpu,
+        }
+    }
+
+    /// Host-visible, cached memory the GPU writes for the host to read.
+    pub fn readback(size: u64) -> Self {
+        Self {
+            size,
+            usage: vk::BufferUsageFlags::TRANSFER_DST,
+            location: MemoryLocation::GpuToCpu,
+        }
+    }
+}
+
+/// A buffer with its allocation. Destroy with [`Context::destroy_buffer`].
+pub struct Buffer {
+    /// The Vulkan handle.
+    pub raw: vk::Buffer,
+    /// The description it was created from.
+    pub desc: BufferDesc,
+    allocation: Option<Allocation>,
+}
+
+impl Buffer {
+    /// The mapped bytes, for host-visible buffers.
+    pub fn mapped(&self) -> Option<&[u8]> {
+        self.allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .map(|s| &s[..self.desc.size as usize])
+    }
+
+    /// The mapped bytes, writable, for host-visible buffers.
+    pub fn mapped_mut(&mut self) -> Option<&mut [u8]> {
+        let size = self.desc.size as usize;
+        self.allocation
+            .as_mut()
+            .and_then(|a| a.mapped_slice_mut())
+            .map(|s| &mut s[..size])
+    }
+}
+
+impl Context {
+    /// Creates a buffer and binds fresh memory to it.
+    pub fn create_buffer(&self, desc: BufferDesc, name: &str) -> Result<Buffer> {
+        if desc.size == 0 {
+            return Err(Error::invalid(name, "a buffer cannot be empty"));
+        }
+        let info = vk::BufferCreateInfo::default()
+            .size(desc.size)
+            .usage(desc.usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let raw = unsafe { self.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
+        let allocation = self.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location: desc.location,
+            linear: true,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(source) => {
+                unsafe { self.device.destroy_buffer(raw, None) };
+                return Err(Error::Allocation {
+                    name: name.into(),
+                    bytes: desc.size,
+                    source,
+                });
+            }
+        };
+        let bound = unsafe {
+            self.device
+                .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
+        };
+        let buffer = Buffer {
+            raw,
+            desc,
+            allocation: Some(allocation),
+        };
+        if let Err(e) = bound.vk("vkBindBufferMemory") {
+            self.destroy_buffer(buffer);
+            return Err(e);
+        }
+        self.set_name(raw, name);
+        Ok(buffer)
+    }
+
+    /// Creates a device-local buffer holding `data`, through a staging copy unless the
+    /// memory is host-visible (lavapipe, integrated GPUs).
+    pub fn create_buffer_with_data(
+        &self,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+        name: &str,
+    ) -> Result<Buffer> {
+        let size = data.len().max(4) as u64;
+        let mut buffer = self.create_buffer(
+            BufferDesc::gpu_only(size, usage | vk::BufferUsageFlags::TRANSFER_DST),
+            name,
+        )?;
+        if let Some(dst) = buffer.mapped_mut() {
+            dst[..data.len()].copy_from_slice(data);
+            return Ok(buffer);
+        }
+        let staging = self.create_buffer(
+            BufferDesc::upload(size, vk::BufferUsageFlags::TRANSFER_SRC),
+            &format!("{name}.staging"),
+        );
+        let mut staging = match staging {
+            Ok(s) => s,
+            Err(e) => {
+                self.destroy_buffer(buffer);
+                return Err(e);
+            }
+        };
+        staging.mapped_mut().expect("upload memory is mapped")[..data.len()].copy_from_slice(data);
+        let copied = self.submit_and_wait("upload", |cmd| unsafe {
+            let region = vk::BufferCopy::default().size(size);
+            self.device
+                .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &[region]);
+        });
+        self.destroy_buffer(staging);
+        if let Err(e) = copied {
+            self.destroy_buffer(buffer);
+            return Err(e);
+        }
+        Ok(buffer)
+    }
+
+    /// Destroys a buffer and frees its memory.
+    pub fn destroy_buffer(&self, mut buffer: Buffer) {
+        unsafe { self.device.destroy_buffer(buffer.raw, None) };
+        if let Some(a) = buffer.allocation.take() {
+            // Freeing only fails for allocations of another allocator.
+            let _ = self.allocator().free(a);
+        }
+    }
+}

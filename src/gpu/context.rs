@@ -1,0 +1,570 @@
+//! Instance, physical-device choice, logical device, queue, allocator and one-shot
+//! command submission. Headless: no surface or swapchain extension is ever enabled.
+
+use super::debug::{messenger_create_info, DebugMessenger, ValidationLog};
+use crate::error::{Error, Result, VkResultExt};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::{c_char, CStr};
+use std::mem::ManuallyDrop;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// How much validation to turn on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Validation {
+    /// No layer.
+    #[default]
+    Off,
+    /// `VK_LAYER_KHRONOS_validation` with a debug messenger.
+    On,
+    /// As `On`, plus synchronization validation.
+    Synchronization,
+}
+
+/// How to create a [`Context`].
+#[derive(Clone, Debug)]
+pub struct ContextOptions {
+    /// Pick the first device whose name contains this (case-insensitive).
+    pub device: Option<String>,
+    /// Validation layer setting.
+    pub validation: Validation,
+    /// How long to wait for the GPU before reporting it hung.
+    pub fence_timeout: Duration,
+}
+
+impl Default for ContextOptions {
+    fn default() -> Self {
+        Self {
+            device: None,
+            validation: Validation::Off,
+            fence_timeout: Duration::from_secs(300),
+        }
+    }
+}
+
+impl ContextOptions {
+    /// Defaults overridden by `LIGHTSUM_DEVICE` (a name substring) and
+    /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`).
+    pub fn from_env() -> Result<Self> {
+        let mut options = Self::default();
+        if let Ok(name) = std::env::var("LIGHTSUM_DEVICE") {
+            if !name.is_empty() {
+                options.device = Some(name);
+            }
+        }
+        if let Ok(v) = std::env::var("LIGHTSUM_VALIDATION") {
+            options.validation = match v.to_ascii_lowercase().as_str() {
+                "" | "0" | "off" | "false" => Validation::Off,
+                "1" | "on" | "true" => Validation::On,
+                "sync" | "2" => Validation::Synchronization,
+                other => {
+                    return Err(Error::invalid(
+                        "LIGHTSUM_VALIDATION",
+                        format!("`{other}` is not one of 0, 1, sync"),
+                    ))
+                }
+            };
+        }
+        Ok(options)
+    }
+}
+
+/// What was chosen, for `lightsum info` and for benchmark reports.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    /// Device name, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
+    pub name: String,
+    /// Discrete, integrated, CPU…
+    pub device_type: String,
+    /// Vulkan API version the device supports, as `major.minor.patch`.
+    pub api_version: String,
+    /// Driver name and info string (from Vulkan 1.2 driver properties).
+    pub driver: String,
+    /// Vendor and device id.
+    pub vendor_id: u32,
+    /// PCI device id.
+    pub device_id: u32,
+    /// Nanoseconds per timestamp tick.
+    pub timestamp_period_ns: f32,
+    /// Whether the queue can write timestamps.
+    pub timestamps: bool,
+    /// Limits that matter to lightsum.
+    pub max_image_dimension_2d: u32,
+    /// Largest storage buffer range in bytes.
+    pub max_storage_buffer_range: u32,
+    /// Largest compute dispatch per dimension.
+    pub max_compute_work_group_count: [u32; 3],
+    /// Largest invocations per workgroup.
+    pub max_compute_work_group_invocations: u32,
+    /// Shared memory per workgroup in bytes.
+    pub max_compute_shared_memory_size: u32,
+    /// Push constant bytes.
+    pub max_push_constants_size: u32,
+    /// Total device-local heap size in bytes.
+    pub device_local_bytes: u64,
+    /// The devices that were not chosen.
+    pub other_devices: Vec<String>,
+}
+
+fn version_string(v: u32) -> String {
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
+}
+
+struct Submitter {
+    pool: vk::CommandPool,
+}
+
+/// A headless Vulkan device with one graphics+compute queue and a memory allocator.
+pub struct Context {
+    _entry: ash::Entry,
+    pub(crate) instance: ash::Instance,
+    debug: Option<DebugMessenger>,
+    debug_utils: Option<ash::ext::debug_utils::Device>,
+    pub(crate) device: ash::Device,
+    pub(crate) queue: vk::Queue,
+    allocator: ManuallyDrop<Mutex<Allocator>>,
+    submitter: Mutex<Submitter>,
+    validation_log: Arc<ValidationLog>,
+    fence_timeout: Duration,
+    info: DeviceInfo,
+}
+
+impl Context {
+    /// Opens the Vulkan loader, picks a device and creates the logical device.
+    pub fn new(options: &ContextOptions) -> Result<Self> {
+        let entry =
+            unsafe { ash::Entry::load() }.map_err(|e| Error::NoVulkanLoader(e.to_string()))?;
+        let validation_log = Arc::new(ValidationLog::default());
+
+        let layers = unsafe { entry.enumerate_instance_layer_properties() }
+            .vk("vkEnumerateInstanceLayerProperties")?;
+        let has_layer = |name: &CStr| {
+            layers
+                .iter()
+                .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == name))
+        };
+        let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
+            .vk("vkEnumerateInstanceExtensionProperties")?;
+        let has_debug_utils = extensions.iter().any(|e| {
+            e.extension_name_as_c_str()
+                .is_ok_and(|n| n == ash::ext::debug_utils::NAME)
+        });
+
+        let validate = options.validation != Validation::Off;
+        if validate && !has_layer(VALIDATION_LAYER) {
+            return Err(Error::Unsupported(
+                "validation was requested but VK_LAYER_KHRONOS_validation is not installed \
+                 (Debian package `vulkan-validationlayers`)"
+                    .into(),
+            ));
+        }
+        if validate && !has_debug_utils {
+            return Err(Error::Unsupported(
+                "validation needs VK_EXT_debug_utils, which the loader does not offer".into(),
+            ));
+        }
+
+        let app_name = c"lightsum";
+        let app_info = vk::ApplicationInfo::default()
+            .application_name(app_name)
+            .application_version(1)
+            .engine_name(app_name)
+            .engine_version(1)
+            .api_version(vk::API_VERSION_1_2);
+        let layer_ptrs: Vec<*const c_char> = if validate {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            Vec::new()
+        };
+        let mut ext_ptrs: Vec<*const c_char> = Vec::new();
+        if has_debug_utils {
+            ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut validation_features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
+        // Also catches messages from vkCreateInstance/vkDestroyInstance themselves.
+        let mut instance_messenger = messenger_create_info(&validation_log);
+        let mut instance_info = vk::InstanceCreateInfo::default()
+            .application_info(&app_info)
+            .enabled_layer_names(&layer_ptrs)
+            .enabled_extension_names(&ext_ptrs);
+        if validate {
+            instance_info = instance_info.push_next(&mut instance_messenger);
+        }
+        if options.validation == Validation::Synchronization {
+            instance_info = instance_info.push_next(&mut validation_features);
+        }
+        let instance =
+            unsafe { entry.create_instance(&instance_info, None) }.map_err(|r| match r {
+                vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice {
+                    required: "1.2".into(),
+                    detail: " (the loader found no compatible driver)".into(),
+                },
+                result => Error::Vulkan {
+                    call: "vkCreateInstance",
+                    result,
+                },
+            })?;
+
+        // From here on, destroy the instance if anything fails.
+        let debug = if validate {
+            match DebugMessenger::new(&entry, &instance, validation_log.clone()) {
+                Ok(d) => Some(d),
+                Err(result) => {
+                    unsafe { instance.destroy_instance(None) };
+                    return Err(Error::Vulkan {
+                        call: "vkCreateDebugUtilsMessengerEXT",
+                        result,
+                    });
+                }
+            }
+        } else {
+            None
+        };
+        let destroy_instance = |mut debug: Option<DebugMessenger>| unsafe {
+            if let Some(d) = debug.as_mut() {
+                d.destroy();
+            }
+            instance.destroy_instance(None);
+        };
+
+        let picked = match pick_device(&instance, options.device.as_deref()) {
+            Ok(p) => p,
+            Err(e) => {
+                destroy_instance(debug);
+                return Err(e);
+            }
+        };
+
+        let priorities = [1.0f32];
+        let queue_infos = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(picked.queue_family)
+            .queue_priorities(&priorities)];
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_infos);
+        let device = match unsafe { instance.create_device(picked.physical, &device_info, None) } {
+            Ok(d) => d,
+            Err(result) => {
+                destroy_instance(debug);
+                return Err(Error::Vulkan {
+                    call: "vkCreateDevice",
+                    result,
+                });
+            }
+        };
+        let queue = unsafe { device.get_device_queue(picked.queue_family, 0) };
+
+        let mut debug_settings = gpu_allocator::AllocatorDebugSettings::default();
+        debug_settings.log_leaks_on_shutdown = true;
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: picked.physical,
+            debug_settings,
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.destroy_device(None) };
+                destroy_instance(debug);
+                return Err(Error::Allocation {
+                    name: "allocator".into(),
+                    bytes: 0,
+                    source: e,
+                });
+            }
+        };
+
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(picked.queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let pool = match unsafe { device.create_command_pool(&pool_info, None) } {
+            Ok(p) => p,
+            Err(result) => {
+                drop(allocator);
+                unsafe { device.destroy_device(None) };
+                destroy_instance(debug);
+                return Err(Error::Vulkan {
+                    call: "vkCreateCommandPool",
+                    result,
+                });
+            }
+        };
+
+        let debug_utils =
+            has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let ctx = Self {
+            _entry: entry,
+            instance,
+            debug,
+            debug_utils,
+            device,
+            queue,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            submitter: Mutex::new(Submitter { pool }),
+            validation_log,
+            fence_timeout: options.fence_timeout,
+            info: picked.info,
+        };
+        ctx.set_name(pool, "lightsum.command_pool");
+        ctx.set_name(queue, "lightsum.queue");
+        Ok(ctx)
+    }
+
+    /// The chosen device.
+    pub fn info(&self) -> &DeviceInfo {
+        &self.info
+    }
+
+    /// The validation messages so far (empty when validation is off). The returned
+    /// handle stays valid after the context is dropped.
+    pub fn validation_log(&self) -> Arc<ValidationLog> {
+        self.validation_log.clone()
+    }
+
+    /// Names a Vulkan object for validation messages and debuggers.
+    pub(crate) fn set_name<H: vk::Handle>(&self, handle: H, name: &str) {
+        let Some(utils) = &self.debug_utils else {
+            return;
+        };
+        let Ok(name) = std::ffi::CString::new(name) else {
+            return;
+        };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default()
+            .object_handle(handle)
+            .object_name(&name);
+        // Naming is a debugging aid; failing to name is not an error.
+        let _ = unsafe { utils.set_debug_utils_object_name(&info) };
+    }
+
+    pub(crate) fn allocator(&self) -> MutexGuard<'_, Allocator> {
+        self.allocator.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Number of live device-memory allocations (0 once everything is freed).
+    pub fn live_allocations(&self) -> usize {
+        self.allocator().generate_report().allocations.len()
+    }
+
+    /// Records commands with `record`, submits them and waits (bounded by the fence
+    /// timeout). `what` names the work in errors.
+    pub(crate) fn submit_and_wait(
+        &self,
+        what: &'static str,
+        record: impl FnOnce(vk::CommandBuffer),
+    ) -> Result<()> {
+        let submitter = self.submitter.lock().unwrap_or_else(|e| e.into_inner());
+        let d = &self.device;
+        let alloc_info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(submitter.pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let cmd =
+            unsafe { d.allocate_command_buffers(&alloc_info) }.vk("vkAllocateCommandBuffers")?[0];
+        self.set_name(cmd, what);
+        let free = || unsafe { d.free_command_buffers(submitter.pool, &[cmd]) };
+
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        if let Err(e) = unsafe { d.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer") {
+            free();
+            return Err(e);
+        }
+        record(cmd);
+        if let Err(e) = unsafe { d.end_command_buffer(cmd) }.vk("vkEndCommandBuffer") {
+            free();
+            return Err(e);
+        }
+        let fence = match unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }
+            .vk("vkCreateFence")
+        {
+            Ok(f) => f,
+            Err(e) => {
+                free();
+                return Err(e);
+            }
+        };
+        self.set_name(fence, what);
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        let result = unsafe { d.queue_submit(self.queue, &submit, fence) }
+            .vk("vkQueueSubmit")
+            .and_then(|()| {
+                let timeout = u64::try_from(self.fence_timeout.as_nanos()).unwrap_or(u64::MAX);
+                match unsafe { d.wait_for_fences(&[fence], true, timeout) } {
+                    Ok(()) => Ok(()),
+                    Err(vk::Result::TIMEOUT) => Err(Error::Timeout {
+                        what,
+                        seconds: self.fence_timeout.as_secs_f64(),
+                    }),
+                    Err(r) => Err(r).vk("vkWaitForFences"),
+                }
+            });
+        if matches!(result, Err(Error::Timeout { .. })) {
+            // The GPU may still use the command buffer and fence: leaking them is the
+            // only safe choice; the device is unusable anyway.
+            return result;
+        }
+        unsafe { d.destroy_fence(fence, None) };
+        free();
+        result
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            let pool = self
+                .submitter
+                .get_mut()
+                .unwrap_or_else(|e| e.into_inner())
+                .pool;
+            self.device.destroy_command_pool(pool, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some(d) = self.debug.as_mut() {
+                d.destroy();
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+struct Picked {
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+    info: DeviceInfo,
+}
+
+fn device_type_name(t: vk::PhysicalDeviceType) -> &'static str {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+        vk::PhysicalDeviceType::CPU => "CPU",
+        _ => "other",
+    }
+}
+
+fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+        vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+        vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+        vk::PhysicalDeviceType::CPU => 3,
+        _ => 4,
+    }
+}
+
+fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked> {
+    let physicals =
+        unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+    let mut candidates = Vec::new();
+    let mut rejected = Vec::new();
+    for physical in physicals {
+        let props = unsafe { instance.get_physical_device_properties(physical) };
+        let name = props
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let label = format!("{name} ({})", device_type_name(props.device_type));
+        if props.api_version < vk::API_VERSION_1_2 {
+            rejected.push(format!(
+                "{label}: Vulkan {} < 1.2",
+                version_string(props.api_version)
+            ));
+            continue;
+        }
+        if let Some(f) = filter {
+            if !name.to_lowercase().contains(&f.to_lowercase()) {
+                rejected.push(format!("{label}: name does not contain `{f}`"));
+                continue;
+            }
+        }
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+        let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+        let Some(family) = families.iter().position(|f| f.queue_flags.contains(wanted)) else {
+            rejected.push(format!("{label}: no graphics+compute queue"));
+            continue;
+        };
+        candidates.push((physical, props, family as u32, families[family], label));
+    }
+    candidates.sort_by_key(|c| type_rank(c.1.device_type));
+    let others: Vec<String> = candidates.iter().skip(1).map(|c| c.4.clone()).collect();
+    let Some((physical, props, queue_family, family_props, _)) = candidates.into_iter().next()
+    else {
+        let required = match filter {
+            Some(f) => format!("1.2 graphics+compute (name containing `{f}`)"),
+            None => "1.2 graphics+compute".into(),
+        };
+        let detail = if rejected.is_empty() {
+            String::new()
+        } else {
+            format!(" (seen: {})", rejected.join("; "))
+        };
+        return Err(Error::NoDevice { required, detail });
+    };
+
+    let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
+    unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+    let driver = format!(
+        "{} {}",
+        driver_props
+            .driver_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        driver_props
+            .driver_info_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    )
+    .trim()
+    .to_string();
+    let mem = unsafe { instance.get_physical_device_memory_properties(physical) };
+    let device_local_bytes = mem
+        .memory_heaps_as_slice()
+        .iter()
+        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+        .map(|h| h.size)
+        .sum();
+    let limits = props.limits;
+    let info = DeviceInfo {
+        name: props
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        device_type: device_type_name(props.device_type).into(),
+        api_version: version_string(props.api_version),
+        driver,
+        vendor_id: props.vendor_id,
+        device_id: props.device_id,
+        timestamp_period_ns: limits.timestamp_period,
+        timestamps: family_props.timestamp_valid_bits > 0
+            && (limits.timestamp_compute_and_graphics == vk::TRUE),
+        max_image_dimension_2d: limits.max_image_dimension2_d,
+        max_storage_buffer_range: limits.max_storage_buffer_range,
+        max_compute_work_group_count: limits.max_compute_work_group_count,
+        max_compute_work_group_invocations: limits.max_compute_work_group_invocations,
+        max_compute_shared_memory_size: limits.max_compute_shared_memory_size,
+        max_push_constants_size: limits.max_push_constants_size,
+        device_local_bytes,
+        other_devices: others,
+    };
+    Ok(Picked {
+        physical,
+        queue_family,
+        info,
+    })
+}

@@ -1,0 +1,18 @@
+//! SPIR-V compiled by `build.rs` from `shaders/`.
+
+macro_rules! spirv {
+    ($file:literal) => {
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $file, ".spv"))
+    };
+}
+
+/// G-buffer vertex shader.
+pub const GBUFFER_VERT: &[u8] = spirv!("gbuffer.vert");
+/// G-buffer fragment shader.
+pub const GBUFFER_FRAG: &[u8] = spirv!("gbuffer.frag");
+/// Brute-force lighting sum.
+pub const SHADE_COMP: &[u8] = spirv!("shade.comp");
+/// HDR to sRGB 8-bit.
+pub const TONEMAP_COMP: &[u8] = spirv!("tonemap.comp");
+/// Test-only struct layout probe.
+pub const LAYOUT_PROBE_COMP: &[u8] = spirv!("layout_probe.comp");

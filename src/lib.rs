@@ -1,0 +1,27 @@
+//! lightsum: headless Vulkan deferred shading of many lights.
+//!
+//! A raster pass writes a G-buffer (world position, normal, material index); a GLSL
+//! compute pass sums the seed's lighting model over a storage buffer of lights of
+//! any length; a tonemap pass encodes sRGB. [`reference`] shades the same G-buffer on
+//! the CPU, independently, with an error bound per pixel.
+//!
+//! ```no_run
+//! use lightsum::{Renderer, RenderSettings, Scene, gpu::ContextOptions};
+//! let mut renderer = Renderer::new(&ContextOptions::default())?;
+//! let frame = renderer.render(&Scene::default_scene(), &RenderSettings::new(640, 360))?;
+//! lightsum::output::write_frame(&frame, "out.png".as_ref())?;
+//! # Ok::<(), lightsum::Error>(())
+//! ```
+
+pub mod error;
+pub mod gpu;
+pub mod gpu_types;
+pub mod output;
+pub mod passes;
+pub mod reference;
+pub mod renderer;
+pub mod scene;
+
+pub use error::{Error, Result};
+pub use renderer::{Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap};
+pub use scene::Scene;

@@ -1,0 +1,188 @@
+//! The `lightsum` command line.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use lightsum::gpu::{Context, ContextOptions, Validation};
+use lightsum::output::{write_frame, Format};
+use lightsum::scene::BUILTIN_SCENES;
+use lightsum::{Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "lightsum",
+    version,
+    about = "Headless Vulkan deferred shading of many lights"
+)]
+struct Cli {
+    /// Use the first Vulkan device whose name contains this (also LIGHTSUM_DEVICE).
+    #[arg(long, global = true, value_name = "SUBSTRING")]
+    device: Option<String>,
+    /// Turn on VK_LAYER_KHRONOS_validation (also LIGHTSUM_VALIDATION=1 or =sync).
+    #[arg(long, global = true)]
+    validation: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ToneArg {
+    Clamp,
+    Reinhard,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a PNG (sRGB 8-bit) or EXR (linear HDR) file.
+    Render {
+        /// A built-in scene name (`lightsum scenes` lists them).
+        #[arg(default_value = "default")]
+        scene: String,
+        /// Output file; the extension picks the format (.png or .exr).
+        #[arg(short, long, default_value = "lightsum.png")]
+        output: PathBuf,
+        /// Image width in pixels.
+        #[arg(long, default_value_t = 1920)]
+        width: u32,
+        /// Image height in pixels.
+        #[arg(long, default_value_t = 1080)]
+        height: u32,
+        /// Linear factor applied before tonemapping.
+        #[arg(long, default_value_t = 1.0)]
+        exposure: f32,
+        /// HDR → LDR operator for PNG output.
+        #[arg(long, value_enum, default_value = "clamp")]
+        tonemap: ToneArg,
+    },
+    /// Print the Vulkan device, driver, version and the limits that matter.
+    Info,
+    /// List the built-in scenes.
+    Scenes,
+}
+
+fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
+    let mut options = ContextOptions::from_env()?;
+    if let Some(d) = &cli.device {
+        options.device = Some(d.clone());
+    }
+    if cli.validation && options.validation == Validation::Off {
+        options.validation = Validation::On;
+    }
+    Ok(options)
+}
+
+fn run(cli: &Cli) -> Result<(), Error> {
+    match &cli.command {
+        Command::Scenes => {
+            for (name, about) in BUILTIN_SCENES {
+                println!("{name:10} {about}");
+            }
+            Ok(())
+        }
+        Command::Info => {
+            let ctx = Context::new(&context_options(cli)?)?;
+            let i = ctx.info();
+            println!("device:            {} ({})", i.name, i.device_type);
+            println!("driver:            {}", i.driver);
+            println!("vulkan:            {}", i.api_version);
+            println!(
+                "vendor/device id:  {:#06x} / {:#06x}",
+                i.vendor_id, i.device_id
+            );
+            println!(
+                "device-local heap: {:.1} GiB",
+                i.device_local_bytes as f64 / (1u64 << 30) as f64
+            );
+            println!("max image 2D:      {}", i.max_image_dimension_2d);
+            println!(
+                "max storage range: {} bytes ({} lights)",
+                i.max_storage_buffer_range,
+                i.max_storage_buffer_range / 64
+            );
+            println!("max workgroups:    {:?}", i.max_compute_work_group_count);
+            println!(
+                "max invocations:   {}",
+                i.max_compute_work_group_invocations
+            );
+            println!(
+                "shared memory:     {} bytes",
+                i.max_compute_shared_memory_size
+            );
+            println!("push constants:    {} bytes", i.max_push_constants_size);
+            println!(
+                "timestamps:        {}",
+                if i.timestamps {
+                    format!("yes, {} ns/tick", i.timestamp_period_ns)
+                } else {
+                    "no".into()
+                }
+            );
+            for other in &i.other_devices {
+                println!("also available:    {other}");
+            }
+            Ok(())
+        }
+        Command::Render {
+            scene,
+            output,
+            width,
+            height,
+            exposure,
+            tonemap,
+        } => {
+            Format::from_path(output)?;
+            let scene_value = Scene::builtin(scene).ok_or_else(|| {
+                let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.0).collect();
+                Error::invalid(
+                    "SCENE",
+                    format!(
+                        "`{scene}` is not a built-in scene (built in: {})",
+                        names.join(", ")
+                    ),
+                )
+            })?;
+            let settings = RenderSettings {
+                tonemap: Tonemap {
+                    operator: match tonemap {
+                        ToneArg::Clamp => ToneOperator::Clamp,
+                        ToneArg::Reinhard => ToneOperator::Reinhard,
+                    },
+                    exposure: *exposure,
+                },
+                ..RenderSettings::new(*width, *height)
+            };
+            let mut renderer = Renderer::new(&context_options(cli)?)?;
+            eprintln!(
+                "lightsum: rendering `{scene}` ({} lights, {} objects) at {width}x{height} on {}",
+                scene_value.lights.len(),
+                scene_value.objects.len(),
+                renderer.device_info().name
+            );
+            let frame = renderer.render(&scene_value, &settings)?;
+            write_frame(&frame, output)?;
+            if let Some(t) = frame.timings {
+                eprintln!(
+                    "lightsum: GPU time {:.2} ms: gbuffer {:.2}, shade {:.2}, tonemap {:.2}, readback {:.2}",
+                    t.total_ms(),
+                    t.gbuffer_ms,
+                    t.shade_ms,
+                    t.tonemap_ms,
+                    t.readback_ms
+                );
+            }
+            println!("{}", output.display());
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("lightsum: error: {e}");
+            ExitCode::from(if e.is_input_error() { 2 } else { 1 })
+        }
+    }
+}

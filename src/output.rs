@@ -1,0 +1,86 @@
+//! Writing frames to files. The format follows the extension: `.png` is the
+//! tonemapped sRGB 8-bit image, `.exr` the linear HDR one (32-bit float RGBA).
+//! Files are written to a temporary name beside the target and renamed, so a failed
+//! write never leaves a partial file.
+
+use crate::error::{Error, Result};
+use crate::renderer::Frame;
+use std::path::{Path, PathBuf};
+
+/// The output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// 8-bit sRGB PNG.
+    Png,
+    /// Linear 32-bit float OpenEXR.
+    Exr,
+}
+
+impl Format {
+    /// The format for `path`'s extension.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("png") => Ok(Format::Png),
+            Some("exr") => Ok(Format::Exr),
+            other => Err(Error::invalid(
+                format!("output path {}", path.display()),
+                format!(
+                    "unknown extension {}; use .png (8-bit sRGB) or .exr (linear HDR)",
+                    other.map_or("(none)".to_string(), |e| format!(".{e}"))
+                ),
+            )),
+        }
+    }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = format!(".{name}.{}.tmp", std::process::id());
+    path.with_file_name(tmp)
+}
+
+/// Writes `frame` to `path` in the format its extension names.
+pub fn write_frame(frame: &Frame, path: &Path) -> Result<()> {
+    let format = Format::from_path(path)?;
+    let fail = |reason: String| Error::Output {
+        path: path.display().to_string(),
+        reason,
+    };
+    let tmp = temp_path(path);
+    let result = match format {
+        Format::Png => {
+            let img = image::RgbaImage::from_raw(
+                frame.width,
+                frame.height,
+                bytemuck::cast_slice(&frame.ldr).to_vec(),
+            )
+            .ok_or_else(|| fail("frame size does not match its pixels".into()))?;
+            img.save_with_format(&tmp, image::ImageFormat::Png)
+        }
+        Format::Exr => {
+            let img = image::Rgba32FImage::from_raw(
+                frame.width,
+                frame.height,
+                bytemuck::cast_slice(&frame.hdr).to_vec(),
+            )
+            .ok_or_else(|| fail("frame size does not match its pixels".into()))?;
+            img.save_with_format(&tmp, image::ImageFormat::OpenExr)
+        }
+    };
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(fail(e.to_string()));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        fail(e.to_string())
+    })
+}

@@ -1,0 +1,366 @@
+//! G-buffer pass: rasterises every object into world-space position, normal and
+//! material-index attachments plus depth.
+//!
+//! Reads: vertex/index buffers, the object storage buffer. Writes: the G-buffer
+//! images, left in `GENERAL` layout for the compute passes.
+
+use crate::error::{Result, VkResultExt};
+use crate::gpu::pipeline::{Binding, PipelineLayout};
+use crate::gpu::{shaders, Context, Image};
+use crate::gpu_types::{GbufferPush, GpuVertex, NO_MATERIAL};
+use ash::vk;
+use std::mem::{offset_of, size_of};
+
+/// World-space position (w = 1 where covered).
+pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// World-space unit normal.
+pub const NORMAL_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// Index into the material buffer, `NO_MATERIAL` where nothing is drawn.
+pub const MATERIAL_FORMAT: vk::Format = vk::Format::R32_UINT;
+/// Depth.
+pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// One draw: an object's index range in the shared index buffer.
+#[derive(Clone, Copy, Debug)]
+pub struct Draw {
+    /// First index.
+    pub first_index: u32,
+    /// Index count.
+    pub index_count: u32,
+    /// Added to each index.
+    pub vertex_offset: i32,
+    /// Index into the object buffer.
+    pub object: u32,
+}
+
+/// The pass's pipeline and render pass.
+pub struct GbufferPass {
+    render_pass: vk::RenderPass,
+    layout: PipelineLayout,
+    pipeline: vk::Pipeline,
+}
+
+impl GbufferPass {
+    /// Creates the render pass and graphics pipeline.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let render_pass = create_render_pass(ctx)?;
+        let layout = match ctx.create_pipeline_layout(
+            &[Binding::VERTEX_STORAGE_BUFFER],
+            size_of::<GbufferPush>() as u32,
+            vk::ShaderStageFlags::VERTEX,
+            "gbuffer",
+        ) {
+            Ok(l) => l,
+            Err(e) => {
+                unsafe { ctx.device.destroy_render_pass(render_pass, None) };
+                return Err(e);
+            }
+        };
+        let mut pass = Self {
+            render_pass,
+            layout,
+            pipeline: vk::Pipeline::null(),
+        };
+        match create_pipeline(ctx, render_pass, pass.layout.layout) {
+            Ok(p) => pass.pipeline = p,
+            Err(e) => {
+                pass.destroy(ctx);
+                return Err(e);
+            }
+        }
+        Ok(pass)
+    }
+
+    /// A framebuffer over the four attachments.
+    pub fn create_framebuffer(
+        &self,
+        ctx: &Context,
+        position: &Image,
+        normal: &Image,
+        material: &Image,
+        depth: &Image,
+    ) -> Result<vk::Framebuffer> {
+        let views = [position.view, normal.view, material.view, depth.view];
+        let info = vk::FramebufferCreateInfo::default()
+            .render_pass(self.render_pass)
+            .attachments(&views)
+            .width(position.desc.width)
+            .height(position.desc.height)
+            .layers(1);
+        let fb = unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
+        ctx.set_name(fb, "gbuffer.framebuffer");
+        Ok(fb)
+    }
+
+    /// Points the object binding at `objects`.
+    pub fn bind_objects(&self, ctx: &Context, objects: vk::Buffer) {
+        ctx.write_descriptors(&self.layout, &[], &[objects]);
+    }
+
+    /// Records the pass.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        framebuffer: vk::Framebuffer,
+        extent: vk::Extent2D,
+        vertices: vk::Buffer,
+        indices: vk::Buffer,
+        draws: &[Draw],
+        view_proj: glam::Mat4,
+    ) {
+        let d = &ctx.device;
+        let clear = [
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
+            },
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
+            },
+            vk::ClearValue {
+                color: vk::ClearColorValue {
+                    uint32: [NO_MATERIAL; 4],
+                },
+            },
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            },
+        ];
+        let area = vk::Rect2D {
+            offset: vk::Offset2D { x: 0, y: 0 },
+            extent,
+        };
+        let begin = vk::RenderPassBeginInfo::default()
+            .render_pass(self.render_pass)
+            .framebuffer(framebuffer)
+            .render_area(area)
+            .clear_values(&clear);
+        unsafe {
+            d.cmd_begin_render_pass(cmd, &begin, vk::SubpassContents::INLINE);
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
+            let viewport = vk::Viewport {
+                x: 0.0,
+                y: 0.0,
+                width: extent.width as f32,
+                height: extent.height as f32,
+                min_depth: 0.0,
+                max_depth: 1.0,
+            };
+            d.cmd_set_viewport(cmd, 0, &[viewport]);
+            d.cmd_set_scissor(cmd, 0, &[area]);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout.layout,
+                0,
+                &[self.layout.set],
+                &[],
+            );
+            d.cmd_bind_vertex_buffers(cmd, 0, &[vertices], &[0]);
+            d.cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
+            for draw in draws {
+                let push = GbufferPush {
+                    view_proj: view_proj.to_cols_array_2d(),
+                    object: draw.object,
+                    _pad: [0; 3],
+                };
+                d.cmd_push_constants(
+                    cmd,
+                    self.layout.layout,
+                    vk::ShaderStageFlags::VERTEX,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                d.cmd_draw_indexed(
+                    cmd,
+                    draw.index_count,
+                    1,
+                    draw.first_index,
+                    draw.vertex_offset,
+                    0,
+                );
+            }
+            d.cmd_end_render_pass(cmd);
+        }
+    }
+
+    /// Destroys the pipeline, layout and render pass.
+    pub fn destroy(self, ctx: &Context) {
+        if self.pipeline != vk::Pipeline::null() {
+            ctx.destroy_pipeline(self.pipeline);
+        }
+        ctx.destroy_pipeline_layout(self.layout);
+        unsafe { ctx.device.destroy_render_pass(self.render_pass, None) };
+    }
+}
+
+fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
+    let color = |format| {
+        vk::AttachmentDescription::default()
+            .format(format)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::GENERAL)
+    };
+    let attachments = [
+        color(POSITION_FORMAT),
+        color(NORMAL_FORMAT),
+        color(MATERIAL_FORMAT),
+        vk::AttachmentDescription::default()
+            .format(DEPTH_FORMAT)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+    ];
+    let color_refs = [0, 1, 2].map(|i| {
+        vk::AttachmentReference::default()
+            .attachment(i)
+            .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+    });
+    let depth_ref = vk::AttachmentReference::default()
+        .attachment(3)
+        .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
+    let subpasses = [vk::SubpassDescription::default()
+        .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+        .color_attachments(&color_refs)
+        .depth_stencil_attachment(&depth_ref)];
+    let fragment_tests =
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+    let dependencies = [
+        // The previous frame's compute reads and copies of these images come first.
+        vk::SubpassDependency::default()
+            .src_subpass(vk::SUBPASS_EXTERNAL)
+            .dst_subpass(0)
+            .src_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER
+                    | vk::PipelineStageFlags::TRANSFER
+                    | fragment_tests,
+            )
+            .src_access_mask(vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE)
+            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
+            .dst_access_mask(
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE
+                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE
+                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ,
+            ),
+        // The G-buffer is read by compute shaders and copied out.
+        vk::SubpassDependency::default()
+            .src_subpass(0)
+            .dst_subpass(vk::SUBPASS_EXTERNAL)
+            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+            .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+            .dst_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+            )
+            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
+    ];
+    let info = vk::RenderPassCreateInfo::default()
+        .attachments(&attachments)
+        .subpasses(&subpasses)
+        .dependencies(&dependencies);
+    let rp = unsafe { ctx.device.create_render_pass(&info, None) }.vk("vkCreateRenderPass")?;
+    ctx.set_name(rp, "gbuffer.render_pass");
+    Ok(rp)
+}
+
+fn create_pipeline(
+    ctx: &Context,
+    render_pass: vk::RenderPass,
+    layout: vk::PipelineLayout,
+) -> Result<vk::Pipeline> {
+    let vert = ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?;
+    let frag = match ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag") {
+        Ok(f) => f,
+        Err(e) => {
+            unsafe { ctx.device.destroy_shader_module(vert, None) };
+            return Err(e);
+        }
+    };
+    let stages = [
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::VERTEX)
+            .module(vert)
+            .name(c"main"),
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::FRAGMENT)
+            .module(frag)
+            .name(c"main"),
+    ];
+    let bindings = [vk::VertexInputBindingDescription::default()
+        .binding(0)
+        .stride(size_of::<GpuVertex>() as u32)
+        .input_rate(vk::VertexInputRate::VERTEX)];
+    let attributes = [
+        vk::VertexInputAttributeDescription::default()
+            .location(0)
+            .binding(0)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(offset_of!(GpuVertex, position) as u32),
+        vk::VertexInputAttributeDescription::default()
+            .location(1)
+            .binding(0)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(offset_of!(GpuVertex, normal) as u32),
+    ];
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&bindings)
+        .vertex_attribute_descriptions(&attributes);
+    let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    // Two-sided: the fragment shader flips the normal of back faces.
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::NONE)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(true)
+        .depth_write_enable(true)
+        .depth_compare_op(vk::CompareOp::LESS);
+    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::RGBA); 3];
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let info = [vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&input_assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(layout)
+        .render_pass(render_pass)
+        .subpass(0)];
+    let result = unsafe {
+        ctx.device
+            .create_graphics_pipelines(vk::PipelineCache::null(), &info, None)
+    };
+    unsafe {
+        ctx.device.destroy_shader_module(vert, None);
+        ctx.device.destroy_shader_module(frag, None);
+    }
+    let pipeline = result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0];
+    ctx.set_name(pipeline, "gbuffer.pipeline");
+    Ok(pipeline)
+}

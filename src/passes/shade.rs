@@ -1,0 +1,32 @@
+//! Shade pass (brute force): every pixel sums every light.
+//!
+//! Reads: G-buffer position, normal, material (storage images), the material and
+//! light storage buffers. Writes: the HDR image (RGBA32F).
+
+use super::compute::ComputePass;
+use crate::error::Result;
+use crate::gpu::pipeline::Binding;
+use crate::gpu::{shaders, Context};
+use crate::gpu_types::ShadePush;
+
+/// HDR output format.
+pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
+
+/// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 HDR out
+/// (storage images), 4 materials, 5 lights (storage buffers).
+pub fn new(ctx: &Context) -> Result<ComputePass> {
+    ComputePass::new(
+        ctx,
+        shaders::SHADE_COMP,
+        &[
+            Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
+        ],
+        std::mem::size_of::<ShadePush>() as u32,
+        "shade",
+    )
+}

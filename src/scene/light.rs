@@ -1,0 +1,102 @@
+//! Lights: point, directional and spot, with the seed's attenuation forms.
+
+use glam::Vec3;
+
+/// Distance attenuation att(r).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Attenuation {
+    /// att = 1.
+    None,
+    /// att = 1 / max(r, r_min)², r_min > 0.
+    InverseSquare {
+        /// Distance below which the light stops getting brighter.
+        r_min: f32,
+    },
+    /// att = 1 / (a1 + a2·r + a3·r²), with a1, a2, a3 ≥ 0 and a1 > 0.
+    Polynomial {
+        /// Constant term.
+        a1: f32,
+        /// Linear term.
+        a2: f32,
+        /// Quadratic term.
+        a3: f32,
+    },
+}
+
+/// Where a light is and how it radiates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// Radiates evenly from a position.
+    Point {
+        /// World-space position.
+        position: Vec3,
+    },
+    /// A point at infinity; never attenuated.
+    Directional {
+        /// The direction the light travels (towards the scene); need not be unit.
+        direction: Vec3,
+    },
+    /// A cone from a position: spot = cos^k θ for θ ≤ θ_L, else 0.
+    Spot {
+        /// World-space position.
+        position: Vec3,
+        /// Axis of the cone (where it points); need not be unit.
+        direction: Vec3,
+        /// θ_L in degrees, in (0, 90].
+        cutoff_degrees: f32,
+        /// k ≥ 0.
+        exponent: f32,
+    },
+}
+
+/// A light of RGB intensity I (≥ 0 per channel).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    /// Kind and placement.
+    pub kind: LightKind,
+    /// I_j, linear RGB.
+    pub intensity: Vec3,
+    /// att_j(d_j); ignored by directional lights.
+    pub attenuation: Attenuation,
+}
+
+impl Light {
+    /// A point light.
+    pub fn point(position: Vec3, intensity: Vec3, attenuation: Attenuation) -> Self {
+        Self {
+            kind: LightKind::Point { position },
+            intensity,
+            attenuation,
+        }
+    }
+
+    /// A directional light travelling along `direction`.
+    pub fn directional(direction: Vec3, intensity: Vec3) -> Self {
+        Self {
+            kind: LightKind::Directional { direction },
+            intensity,
+            attenuation: Attenuation::None,
+        }
+    }
+
+    /// A spot light.
+    pub fn spot(
+        position: Vec3,
+        direction: Vec3,
+        cutoff_degrees: f32,
+        exponent: f32,
+        intensity: Vec3,
+        attenuation: Attenuation,
+    ) -> Self {
+        Self {
+            kind: LightKind::Spot {
+                position,
+                direction,
+                cutoff_degrees,
+                exponent,
+            },
+            intensity,
+            attenuation,
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! Indexed triangle meshes and the built-in primitives.
+
+use glam::Vec3;
+use std::f32::consts::{PI, TAU};
+
+/// A vertex: position and unit normal, in the mesh's object space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vertex {
+    /// Object-space position.
+    pub position: Vec3,
+    /// Object-space unit normal.
+    pub normal: Vec3,
+}
+
+/// An indexed triangle list; triangles are counter-clockwise seen from outside.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    /// For messages and Vulkan object names.
+    pub name: String,
+    /// Vertices.
+    pub vertices: Vec<Vertex>,
+    /// Three indices per triangle.
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    /// A unit-radius sphere around the origin with `segments` around the axis (≥ 3) and
+    /// `rings` from pole to pole (≥ 2).
+    pub fn uv_sphere(segments: u32, rings: u32) -> Self {
+        let (segments, rings) = (segments.max(3), rings.max(2));
+        let mut vertices = Vec::with_capacity(((segments + 1) * (rings + 1)) as usize);
+        for r in 0..=rings {
+            let phi = PI * r as f32 / rings as f32; // from +y down
+            for s in 0..=segments {
+                let theta = TAU * s as f32 / segments as f32;
+                let n = Vec3::new(phi.sin() * theta.cos(), phi.cos(), -phi.sin() * theta.sin());
+                vertices.push(Vertex {
+                    position: n,
+                    normal: n,
+                });
+            }
+        }
+        let mut indices = Vec::with_capacity((segments * rings * 6) as usize);
+        let row = segments + 1;
+        for r in 0..rings {
+            for s in 0..segments {
+                let a = r * row + s;
+                let b = a + row;
+                // Skip the degenerate triangles at the poles.
+                if r != 0 {
+                    indices.extend_from_slice(&[a, b, a + 1]);
+                }
+                if r != rings - 1 {
+                    indices.extend_from_slice(&[a + 1, b, b + 1]);
+                }
+            }
+        }
+        Self {
+            name: "sphere".into(),
+            vertices,
+            indices,
+        }
+    }
+
+    /// A square in the xz-plane, side `size`, centred on the origin, normal +y.
+    pub fn plane(size: f32) -> Self {
+        let h = size * 0.5;
+        let n = Vec3::Y;
+        let vertices = [(-h, h), (h, h), (h, -h), (-h, -h)]
+            .into_iter()
+            .map(|(x, z)| Vertex {
+                position: Vec3::new(x, 0.0, z),
+                normal: n,
+            })
+            .collect();
+        Self {
+            name: "plane".into(),
+            vertices,
+            indices: vec![0, 1, 2, 0, 2, 3],
+        }
+    }
+
+    /// An axis-aligned box with the given half extents, flat-shaded (24 vertices).
+    pub fn cuboid(half: Vec3) -> Self {
+        let mut vertices = Vec::with_capacity(24);
+        let mut indices = Vec::with_capacity(36);
+        for axis in 0..3 {
+            for sign in [-1.0f32, 1.0] {
+                let mut n = Vec3::ZERO;
+                n[axis] = sign;
+                // u × v = n keeps each face counter-clockwise seen from outside.
+                let u_axis = (axis + 1) % 3;
+                let mut u = Vec3::ZERO;
+                u[u_axis] = 1.0;
+                let v = n.cross(u);
+                let base = vertices.len() as u32;
+                for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    let p = (n + u * a + v * b) * half;
+                    vertices.push(Vertex {
+                        position: p,
+                        normal: n,
+                    });
+                }
+                indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+            }
+        }
+        Self {
+            name: "box".into(),
+            vertices,
+            indices,
+        }
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_outward_ccw(mesh: &Mesh) {
+        assert_eq!(mesh.indices.len() % 3, 0);
+        for t in mesh.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|i| mesh.vertices[t[i] as usize]);
+            let face = (b.position - a.position).cross(c.position - a.position);
+            assert!(
+                face.length() > 0.0,
+                "{}: degenerate triangle {t:?}",
+                mesh.name
+            );
+            let avg_n = a.normal + b.normal + c.normal;
+            assert!(
+                face.dot(avg_n) > 0.0,
+                "{}: triangle {t:?} winds against its normals",
+                mesh.name
+            );
+        }
+        for v in &mesh.vertices {
+            assert!((v.normal.length() - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn primitives_are_closed_ccw_and_unit_normal() {
+        let sphere = Mesh::uv_sphere(16, 8);
+        check_outward_ccw(&sphere);
+        assert_eq!(sphere.triangle_count(), 16 * 8 * 2 - 2 * 16);
+        for v in &sphere.vertices {
+            assert!((v.position.length() - 1.0).abs() < 1e-5);
+        }
+        check_outward_ccw(&Mesh::plane(2.0));
+        let cube = Mesh::cuboid(Vec3::new(1.0, 2.0, 3.0));
+        check_outward_ccw(&cube);
+        assert_eq!(cube.triangle_count(), 12);
+        let max = cube
+            .vertices
+            .iter()
+            .fold(Vec3::ZERO, |m, v| m.max(v.position.abs()));
+        assert_eq!(max, Vec3::new(1.0, 2.0, 3.0));
+    }
+}

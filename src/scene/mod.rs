@@ -1,0 +1,398 @@
+//! What is rendered: meshes placed as objects, materials, lights, camera, ambient.
+
+mod camera;
+mod light;
+mod material;
+mod mesh;
+
+pub use camera::Camera;
+pub use light::{Attenuation, Light, LightKind};
+pub use material::{metal_f0, Material, ShadingModel};
+pub use mesh::{Mesh, Vertex};
+
+use crate::error::{Error, Result};
+use crate::gpu_types::*;
+use glam::{Mat3, Mat4, Vec3};
+
+/// A mesh placed in the world with a material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    /// Index into [`Scene::meshes`].
+    pub mesh: usize,
+    /// Object → world.
+    pub transform: Mat4,
+    /// Index into [`Scene::materials`].
+    pub material: usize,
+}
+
+/// Limits that keep one scene within what one device buffer and one `u32` index hold.
+pub mod limits {
+    /// Most lights in one scene (64 bytes each: 1 GiB of light buffer).
+    pub const MAX_LIGHTS: usize = 1 << 24;
+    /// Most materials.
+    pub const MAX_MATERIALS: usize = 1 << 20;
+    /// Most triangles over all meshes.
+    pub const MAX_TRIANGLES: usize = 1 << 26;
+}
+
+/// A complete scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Shared geometry.
+    pub meshes: Vec<Mesh>,
+    /// Placed meshes.
+    pub objects: Vec<Object>,
+    /// Materials referenced by objects.
+    pub materials: Vec<Material>,
+    /// The lights summed at each pixel.
+    pub lights: Vec<Light>,
+    /// The camera.
+    pub camera: Camera,
+    /// I_a, the global ambient intensity (RGB, ≥ 0).
+    pub ambient: Vec3,
+    /// Linear HDR colour of pixels no geometry covers.
+    pub background: Vec3,
+}
+
+fn check_finite(field: impl Fn() -> String, v: &[f32]) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::invalid(field(), format!("{v:?} is not finite")))
+    }
+}
+
+fn check_range(field: impl Fn() -> String, v: Vec3, lo: f32, hi: f32) -> Result<()> {
+    check_finite(&field, &v.to_array())?;
+    if v.min_element() < lo || v.max_element() > hi {
+        return Err(Error::invalid(
+            field(),
+            format!("{v} has a channel outside [{lo}, {hi}]"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_direction(field: impl Fn() -> String, v: Vec3) -> Result<()> {
+    check_finite(&field, &v.to_array())?;
+    if v.length_squared() < 1e-12 {
+        return Err(Error::invalid(field(), "a direction cannot be zero"));
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Checks every value against the ranges the lighting model gives it meaning in,
+    /// naming the first offending field.
+    pub fn validate(&self) -> Result<()> {
+        if self.lights.len() > limits::MAX_LIGHTS {
+            return Err(Error::invalid(
+                "lights",
+                format!(
+                    "{} lights exceed the limit of {}",
+                    self.lights.len(),
+                    limits::MAX_LIGHTS
+                ),
+            ));
+        }
+        if self.materials.is_empty() || self.materials.len() > limits::MAX_MATERIALS {
+            return Err(Error::invalid(
+                "materials",
+                format!(
+                    "need 1..={} materials, got {}",
+                    limits::MAX_MATERIALS,
+                    self.materials.len()
+                ),
+            ));
+        }
+        let triangles: usize = self.meshes.iter().map(Mesh::triangle_count).sum();
+        if triangles > limits::MAX_TRIANGLES {
+            return Err(Error::invalid(
+                "meshes",
+                format!(
+                    "{triangles} triangles exceed the limit of {}",
+                    limits::MAX_TRIANGLES
+                ),
+            ));
+        }
+        for (i, m) in self.meshes.iter().enumerate() {
+            if m.indices.len() % 3 != 0 {
+                return Err(Error::invalid(
+                    format!("meshes[{i}] ({}).indices", m.name),
+                    format!("{} indices is not a multiple of 3", m.indices.len()),
+                ));
+            }
+            if let Some(bad) = m
+                .indices
+                .iter()
+                .find(|&&ix| ix as usize >= m.vertices.len())
+            {
+                return Err(Error::invalid(
+                    format!("meshes[{i}] ({}).indices", m.name),
+                    format!(
+                        "index {bad} is out of range for {} vertices",
+                        m.vertices.len()
+                    ),
+                ));
+            }
+            for (j, v) in m.vertices.iter().enumerate() {
+                check_finite(
+                    || format!("meshes[{i}].vertices[{j}].position"),
+                    &v.position.to_array(),
+                )?;
+                check_direction(|| format!("meshes[{i}].vertices[{j}].normal"), v.normal)?;
+            }
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            if o.mesh >= self.meshes.len() {
+                return Err(Error::invalid(
+                    format!("objects[{i}].mesh"),
+                    format!(
+                        "{} is out of range for {} meshes",
+                        o.mesh,
+                        self.meshes.len()
+                    ),
+                ));
+            }
+            if o.material >= self.materials.len() {
+                return Err(Error::invalid(
+                    format!("objects[{i}].material"),
+                    format!(
+                        "{} is out of range for {} materials",
+                        o.material,
+                        self.materials.len()
+                    ),
+                ));
+            }
+            check_finite(
+                || format!("objects[{i}].transform"),
+                &o.transform.to_cols_array(),
+            )?;
+            if Mat3::from_mat4(o.transform).determinant().abs() < 1e-12 {
+                return Err(Error::invalid(
+                    format!("objects[{i}].transform"),
+                    "the transform is singular (zero scale)",
+                ));
+            }
+        }
+        for (i, m) in self.materials.iter().enumerate() {
+            let f = |name: &str| format!("materials[{i}] ({}).{name}", m.name);
+            check_range(|| f("ambient"), m.ambient, 0.0, 1.0)?;
+            check_range(|| f("diffuse"), m.diffuse, 0.0, 1.0)?;
+            check_range(|| f("specular"), m.specular, 0.0, 1.0)?;
+            check_range(|| f("emission"), m.emission, 0.0, f32::MAX)?;
+            if !(m.shininess.is_finite() && m.shininess >= 1.0) {
+                return Err(Error::invalid(
+                    f("shininess"),
+                    format!("{} is not ≥ 1", m.shininess),
+                ));
+            }
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            let f = |name: &str| format!("lights[{i}].{name}");
+            check_range(|| f("intensity"), l.intensity, 0.0, f32::MAX)?;
+            match l.kind {
+                LightKind::Point { position } => {
+                    check_finite(|| f("position"), &position.to_array())?;
+                }
+                LightKind::Directional { direction } => {
+                    check_direction(|| f("direction"), direction)?
+                }
+                LightKind::Spot {
+                    position,
+                    direction,
+                    cutoff_degrees,
+                    exponent,
+                } => {
+                    check_finite(|| f("position"), &position.to_array())?;
+                    check_direction(|| f("direction"), direction)?;
+                    if !(cutoff_degrees > 0.0 && cutoff_degrees <= 90.0) {
+                        return Err(Error::invalid(
+                            f("cutoff_degrees"),
+                            format!("{cutoff_degrees} is not in (0, 90]"),
+                        ));
+                    }
+                    if !(exponent.is_finite() && exponent >= 0.0) {
+                        return Err(Error::invalid(
+                            f("exponent"),
+                            format!("{exponent} is not ≥ 0"),
+                        ));
+                    }
+                }
+            }
+            match l.attenuation {
+                Attenuation::None => {}
+                Attenuation::InverseSquare { r_min } => {
+                    if !(r_min.is_finite() && r_min > 0.0) {
+                        return Err(Error::invalid(
+                            f("attenuation.r_min"),
+                            format!("{r_min} is not > 0"),
+                        ));
+                    }
+                }
+                Attenuation::Polynomial { a1, a2, a3 } => {
+                    check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
+                    if a1 <= 0.0 {
+                        return Err(Error::invalid(
+                            f("attenuation.a1"),
+                            format!("{a1} is not > 0 (att would be infinite at r = 0)"),
+                        ));
+                    }
+                }
+            }
+        }
+        let c = &self.camera;
+        let f = |name: &str| format!("camera.{name}");
+        check_finite(|| f("position"), &c.position.to_array())?;
+        check_finite(|| f("target"), &c.target.to_array())?;
+        check_direction(|| f("up"), c.up)?;
+        let forward = c.target - c.position;
+        check_direction(|| f("target"), forward)?;
+        if forward.normalize().cross(c.up.normalize()).length() < 1e-4 {
+            return Err(Error::invalid(f("up"), "parallel to the view direction"));
+        }
+        if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
+            return Err(Error::invalid(
+                f("fov_y_degrees"),
+                format!("{} is not in (0, 180)", c.fov_y_degrees),
+            ));
+        }
+        if !(c.near > 0.0 && c.far > c.near && c.far.is_finite()) {
+            return Err(Error::invalid(
+                f("near"),
+                format!("need 0 < near ({}) < far ({})", c.near, c.far),
+            ));
+        }
+        check_range(|| "ambient".into(), self.ambient, 0.0, f32::MAX)?;
+        check_range(|| "background".into(), self.background, 0.0, f32::MAX)?;
+        Ok(())
+    }
+
+    /// Lights as the shader reads them: unit directions, cos θ_L.
+    pub fn gpu_lights(&self) -> Vec<GpuLight> {
+        self.lights.iter().map(gpu_light).collect()
+    }
+
+    /// Materials as the shader reads them.
+    pub fn gpu_materials(&self) -> Vec<GpuMaterial> {
+        self.materials
+            .iter()
+            .map(|m| GpuMaterial {
+                emission: m.emission.to_array(),
+                model: match m.model {
+                    ShadingModel::Phong => MODEL_PHONG,
+                    ShadingModel::BlinnPhong => MODEL_BLINN_PHONG,
+                },
+                ambient: m.ambient.to_array(),
+                shininess: m.shininess,
+                diffuse: m.diffuse.to_array(),
+                specular: m.specular.to_array(),
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    /// Objects as the vertex shader reads them.
+    pub fn gpu_objects(&self) -> Vec<GpuObject> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let normal = Mat4::from_mat3(Mat3::from_mat4(o.transform).inverse().transpose());
+                GpuObject {
+                    model: o.transform.to_cols_array_2d(),
+                    normal_matrix: normal.to_cols_array_2d(),
+                    material: o.material as u32,
+                    _pad: [0; 3],
+                }
+            })
+            .collect()
+    }
+}
+
+fn gpu_light(l: &Light) -> GpuLight {
+    let (a1, a2, a3, attenuation) = match l.attenuation {
+        Attenuation::None => (0.0, 0.0, 0.0, ATTENUATION_NONE),
+        Attenuation::InverseSquare { r_min } => (r_min, 0.0, 0.0, ATTENUATION_INVERSE_SQUARE),
+        Attenuation::Polynomial { a1, a2, a3 } => (a1, a2, a3, ATTENUATION_POLYNOMIAL),
+    };
+    let mut g = GpuLight {
+        intensity: l.intensity.to_array(),
+        attenuation,
+        a1,
+        a2,
+        a3,
+        ..Default::default()
+    };
+    match l.kind {
+        LightKind::Point { position } => {
+            g.kind = LIGHT_POINT;
+            g.position = position.to_array();
+        }
+        LightKind::Directional { direction } => {
+            g.kind = LIGHT_DIRECTIONAL;
+            g.direction = direction.normalize().to_array();
+            g.attenuation = ATTENUATION_NONE;
+        }
+        LightKind::Spot {
+            position,
+            direction,
+            cutoff_degrees,
+            exponent,
+        } => {
+            g.kind = LIGHT_SPOT;
+            g.position = position.to_array();
+            g.direction = direction.normalize().to_array();
+            g.cos_cutoff = cutoff_degrees.to_radians().cos();
+            g.spot_exponent = exponent;
+        }
+    }
+    g
+}
+
+/// A small, fixed pseudo-random sequence (SplitMix64), so that a seed gives the
+/// same scene on every platform and crate version.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A sequence from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.next_f32()
+    }
+}
+
+/// A fully saturated colour of the given hue in [0, 1), linear RGB.
+pub fn hue(h: f32) -> Vec3 {
+    let h = h.rem_euclid(1.0) * 6.0;
+    let x = 1.0 - (h % 2.0 - 1.0).abs();
+    match h as u32 {
+        0 => Vec3::new(1.0, x, 0.0),
+        1 => Vec3::new(x, 1.0, 0.0),
+        2 => Vec3::new(0.0, 1.0, x),
+        3 => Vec3::new(0.0, x, 1.0),
+        4 => Vec3::new(x, 0.0, 1.0),
+        _ => Vec3::new(1.0, 0.0, x),
+    }
+}
+
+mod default_scene;
+pub use default_scene::BUILTIN_SCENES;
