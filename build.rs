@@ -41,10 +41,6 @@ fn main() {
     }
 
     if !failures.is_empty() {
-        for f in &failures {
-            // cargo shows a build script's stderr when it fails.
-            eprintln!("{f}");
-        }
         panic!(
             "{} shader(s) failed to compile:\n{}",
             failures.len(),
@@ -93,7 +89,7 @@ fn compile(
     let file_name = path.display().to_string();
     let artifact = compiler
         .compile_into_spirv(&source, kind, &file_name, "main", Some(&options))
-        .map_err(|e| format!("shader compile error:\n{e}"))?;
+        .map_err(|e| e.to_string())?;
     let included = included.lock().unwrap().clone();
     Ok((artifact.as_binary_u8().to_vec(), included))
 }

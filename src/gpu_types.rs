@@ -150,3 +150,237 @@ const _: () = {
     assert!(size_of::<GpuVertex>() == 24);
     assert!(offset_of!(GpuVertex, normal) == 12);
 };
+
+/// Runs `shaders/layout_probe.comp`, which reads two of each struct (and the shade
+/// push constants) and writes every field back in declaration order, then compares
+/// with the host's view of the same fields. Any offset, size or enum mismatch
+/// between this file and `types.glsl` fails here.
+#[cfg(test)]
+mod layout_probe {
+    use super::*;
+    use crate::gpu::pipeline::Binding;
+    use crate::gpu::{shaders, BufferDesc, Context, ContextOptions, Validation};
+    use crate::passes::compute::ComputePass;
+    use ash::vk;
+
+    /// Distinct, exactly representable values: field i of the probe gets 1 + i/4.
+    struct Seq(u32);
+    impl Seq {
+        fn f(&mut self) -> f32 {
+            self.0 += 1;
+            1.0 + self.0 as f32 * 0.25
+        }
+        fn u(&mut self) -> u32 {
+            self.0 += 1;
+            1000 + self.0
+        }
+        fn v3(&mut self) -> [f32; 3] {
+            [self.f(), self.f(), self.f()]
+        }
+        fn m4(&mut self) -> [[f32; 4]; 4] {
+            let mut m = [[0.0; 4]; 4];
+            for col in &mut m {
+                for x in col.iter_mut() {
+                    *x = self.f();
+                }
+            }
+            m
+        }
+    }
+
+    #[test]
+    fn shader_reads_every_field_where_the_host_wrote_it() {
+        let mut seq = Seq(0);
+        let lights: Vec<GpuLight> = (0..2)
+            .map(|_| GpuLight {
+                position: seq.v3(),
+                kind: seq.u(),
+                direction: seq.v3(),
+                attenuation: seq.u(),
+                intensity: seq.v3(),
+                spot_exponent: seq.f(),
+                cos_cutoff: seq.f(),
+                a1: seq.f(),
+                a2: seq.f(),
+                a3: seq.f(),
+            })
+            .collect();
+        let materials: Vec<GpuMaterial> = (0..2)
+            .map(|_| GpuMaterial {
+                emission: seq.v3(),
+                model: seq.u(),
+                ambient: seq.v3(),
+                shininess: seq.f(),
+                diffuse: seq.v3(),
+                _pad0: -1.0,
+                specular: seq.v3(),
+                _pad1: -1.0,
+            })
+            .collect();
+        let objects: Vec<GpuObject> = (0..2)
+            .map(|_| GpuObject {
+                model: seq.m4(),
+                normal_matrix: seq.m4(),
+                material: seq.u(),
+                _pad: [u32::MAX; 3],
+            })
+            .collect();
+        let gbuffer_push = GbufferPush {
+            view_proj: seq.m4(),
+            object: seq.u(),
+            _pad: [u32::MAX; 3],
+        };
+        let tonemap_push = TonemapPush {
+            exposure: seq.f(),
+            mode: seq.u(),
+            width: seq.u(),
+            height: seq.u(),
+        };
+        let shade_push = ShadePush {
+            camera_position: seq.v3(),
+            light_count: seq.u(),
+            ambient: seq.v3(),
+            material_count: seq.u(),
+            background: seq.v3(),
+            width: seq.u(),
+            height: seq.u(),
+            _pad: [u32::MAX; 3],
+        };
+
+        // What the shader must write: the same fields, in the same order.
+        let mut expected: Vec<u32> = Vec::new();
+        let put_f = |e: &mut Vec<u32>, x: &[f32]| e.extend(x.iter().map(|f| f.to_bits()));
+        for l in &lights {
+            put_f(&mut expected, &l.position);
+            expected.push(l.kind);
+            put_f(&mut expected, &l.direction);
+            expected.push(l.attenuation);
+            put_f(&mut expected, &l.intensity);
+            put_f(
+                &mut expected,
+                &[l.spot_exponent, l.cos_cutoff, l.a1, l.a2, l.a3],
+            );
+        }
+        for m in &materials {
+            put_f(&mut expected, &m.emission);
+            expected.push(m.model);
+            put_f(&mut expected, &m.ambient);
+            put_f(&mut expected, &[m.shininess]);
+            put_f(&mut expected, &m.diffuse);
+            put_f(&mut expected, &m.specular);
+        }
+        for o in &objects {
+            put_f(&mut expected, o.model.as_flattened());
+            put_f(&mut expected, o.normal_matrix.as_flattened());
+            expected.push(o.material);
+        }
+        put_f(&mut expected, gbuffer_push.view_proj.as_flattened());
+        expected.push(gbuffer_push.object);
+        put_f(&mut expected, &[tonemap_push.exposure]);
+        expected.extend([tonemap_push.mode, tonemap_push.width, tonemap_push.height]);
+        put_f(&mut expected, &shade_push.camera_position);
+        expected.push(shade_push.light_count);
+        put_f(&mut expected, &shade_push.ambient);
+        expected.push(shade_push.material_count);
+        put_f(&mut expected, &shade_push.background);
+        expected.extend([shade_push.width, shade_push.height]);
+        expected.extend([
+            LIGHT_POINT,
+            LIGHT_DIRECTIONAL,
+            LIGHT_SPOT,
+            ATTENUATION_NONE,
+            ATTENUATION_INVERSE_SQUARE,
+            ATTENUATION_POLYNOMIAL,
+            MODEL_PHONG,
+            MODEL_BLINN_PHONG,
+            TONEMAP_CLAMP,
+            TONEMAP_REINHARD,
+            NO_MATERIAL,
+        ]);
+
+        let mut options = ContextOptions::from_env().unwrap();
+        options.validation = Validation::Synchronization;
+        let ctx = Context::new(&options).expect("Vulkan device");
+        let log = ctx.validation_log();
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let mut pushes = bytemuck::bytes_of(&gbuffer_push).to_vec();
+        pushes.extend_from_slice(bytemuck::bytes_of(&tonemap_push));
+        let inputs = [
+            ctx.create_buffer_with_data(bytemuck::cast_slice(&lights), storage, "probe.lights")
+                .unwrap(),
+            ctx.create_buffer_with_data(
+                bytemuck::cast_slice(&materials),
+                storage,
+                "probe.materials",
+            )
+            .unwrap(),
+            ctx.create_buffer_with_data(bytemuck::cast_slice(&objects), storage, "probe.objects")
+                .unwrap(),
+            ctx.create_buffer_with_data(&pushes, storage, "probe.pushes")
+                .unwrap(),
+        ];
+        let out_size = (expected.len() * 4) as u64;
+        let out = ctx
+            .create_buffer(
+                BufferDesc {
+                    usage: storage,
+                    ..BufferDesc::readback(out_size)
+                },
+                "probe.out",
+            )
+            .unwrap();
+        let pass = ComputePass::new(
+            &ctx,
+            shaders::LAYOUT_PROBE_COMP,
+            &[Binding::COMPUTE_STORAGE_BUFFER; 5],
+            std::mem::size_of::<ShadePush>() as u32,
+            "layout_probe",
+        )
+        .unwrap();
+        pass.bind(
+            &ctx,
+            &[],
+            &[
+                inputs[0].raw,
+                inputs[1].raw,
+                inputs[2].raw,
+                inputs[3].raw,
+                out.raw,
+            ],
+        );
+        ctx.submit_and_wait("layout probe", |cmd| {
+            pass.dispatch(&ctx, cmd, bytemuck::bytes_of(&shade_push), [1, 1, 1]);
+            let barrier = vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ);
+            unsafe {
+                ctx.device.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &[barrier],
+                    &[],
+                    &[],
+                )
+            };
+        })
+        .unwrap();
+        let got: Vec<u32> = bytemuck::pod_collect_to_vec(out.mapped().unwrap());
+        pass.destroy(&ctx);
+        ctx.destroy_buffer(out);
+        inputs.into_iter().for_each(|b| ctx.destroy_buffer(b));
+        assert_eq!(ctx.live_allocations(), 0);
+        drop(ctx);
+        for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+            assert_eq!(
+                g,
+                e,
+                "word {i}: shader read {g:#x} ({}), host wrote {e:#x} ({})",
+                f32::from_bits(*g),
+                f32::from_bits(*e)
+            );
+        }
+        assert!(log.messages().is_empty(), "{:?}", log.messages());
+    }
+}

@@ -2,7 +2,7 @@
 //!
 //! A raster pass writes a G-buffer (world position, normal, material index); a GLSL
 //! compute pass sums the seed's lighting model over a storage buffer of lights of
-//! any length; a tonemap pass encodes sRGB. [`reference`] shades the same G-buffer on
+//! any length; a tonemap pass encodes sRGB. [`reference`](mod@reference) shades the same G-buffer on
 //! the CPU, independently, with an error bound per pixel.
 //!
 //! ```no_run

@@ -48,11 +48,15 @@ enum Command {
         #[arg(long, default_value_t = 1080)]
         height: u32,
         /// Linear factor applied before tonemapping.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         exposure: f32,
         /// HDR → LDR operator for PNG output.
         #[arg(long, value_enum, default_value = "clamp")]
         tonemap: ToneArg,
+        /// Render this many frames (the first ones warm up the driver's shader
+        /// compiler and caches) and report the GPU time of the last.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        frames: u32,
     },
     /// Print the Vulkan device, driver, version and the limits that matter.
     Info,
@@ -129,6 +133,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
             height,
             exposure,
             tonemap,
+            frames,
         } => {
             Format::from_path(output)?;
             let scene_value = Scene::builtin(scene).ok_or_else(|| {
@@ -158,7 +163,10 @@ fn run(cli: &Cli) -> Result<(), Error> {
                 scene_value.objects.len(),
                 renderer.device_info().name
             );
-            let frame = renderer.render(&scene_value, &settings)?;
+            let mut frame = renderer.render(&scene_value, &settings)?;
+            for _ in 1..*frames {
+                frame = renderer.render(&scene_value, &settings)?;
+            }
             write_frame(&frame, output)?;
             if let Some(t) = frame.timings {
                 eprintln!(

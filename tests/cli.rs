@@ -1,0 +1,209 @@
+//! The `lightsum` binary: outputs, exit codes and messages.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn lightsum(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lightsum"))
+        .args(args)
+        .env("LIGHTSUM_VALIDATION", "sync")
+        .output()
+        .expect("run lightsum")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    let _ = std::fs::remove_file(&p);
+    p
+}
+
+#[test]
+fn render_default_scene_to_png() {
+    let out = tmp("default.png");
+    let o = lightsum(&[
+        "render",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "160",
+        "--height",
+        "90",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("validation:"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("shade"),
+        "per-pass timings are printed: {}",
+        stderr(&o)
+    );
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (160, 90));
+    // Upright: the dark background is at the top, the lit ground at the bottom.
+    let row_mean = |y: u32| {
+        (0..160)
+            .map(|x| img.get_pixel(x, y).0.iter().map(|&c| c as u32).sum::<u32>())
+            .sum::<u32>()
+            / 160
+    };
+    // The background (0.015, 0.02, 0.03) encodes to sRGB (31, 39, 48): 118 summed.
+    assert!(
+        (100..140).contains(&row_mean(2)),
+        "top row should be background, mean {}",
+        row_mean(2)
+    );
+    assert!(
+        row_mean(85) > 2 * row_mean(2),
+        "bottom row should be lit ground, mean {}",
+        row_mean(85)
+    );
+    // Colourful: plastics and coloured lights give saturated pixels.
+    let saturated = img.pixels().filter(|p| {
+        let (mx, mn) = (p.0.iter().max().unwrap(), p.0.iter().min().unwrap());
+        mx - mn > 100
+    });
+    assert!(saturated.count() > 200);
+}
+
+#[test]
+fn render_exr_is_linear_hdr() {
+    let out = tmp("sphere.exr");
+    let o = lightsum(&[
+        "render",
+        "sphere",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&out).unwrap().to_rgba32f();
+    assert_eq!(img.dimensions(), (64, 64));
+    let max = img.pixels().map(|p| p.0[0]).fold(0.0f32, f32::max);
+    // The sphere's highlight exceeds 1: HDR is not clamped.
+    assert!(max > 1.0, "max {max}");
+    assert_eq!(
+        img.get_pixel(0, 0).0,
+        [0.0, 0.0, 0.0, 1.0],
+        "background of the sphere scene is black"
+    );
+}
+
+#[test]
+fn tonemap_and_exposure_options() {
+    let a = tmp("clamp.png");
+    let b = tmp("reinhard.png");
+    for (path, extra) in [
+        (&a, ["--tonemap", "clamp"]),
+        (&b, ["--tonemap", "reinhard"]),
+    ] {
+        let o = lightsum(&[
+            "render",
+            "sphere",
+            "-o",
+            path.to_str().unwrap(),
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--exposure",
+            "2",
+            extra[0],
+            extra[1],
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (a, b) = (
+        image::open(&a).unwrap().to_rgb8(),
+        image::open(&b).unwrap().to_rgb8(),
+    );
+    let saturated = |img: &image::RgbImage| img.pixels().filter(|p| p.0[0] == 255).count();
+    assert!(
+        saturated(&a) > 10,
+        "exposure 2 with clamp saturates the highlight"
+    );
+    assert_eq!(saturated(&b), 0, "Reinhard never reaches 1");
+}
+
+#[test]
+fn bad_input_exits_2_with_a_message() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "no-such-scene"], "no-such-scene"),
+        (&["render", "-o", "out.jpg"], ".jpg"),
+        (&["render", "-o", "out"], "(none)"),
+        (&["render", "--width", "0"], "width"),
+        (&["render", "--height", "100000"], "height"),
+        (&["render", "--width", "-3"], "-3"),
+        (&["render", "--exposure", "nan"], "exposure"),
+        (&["render", "--exposure", "-1"], "exposure"),
+        (&["render", "--tonemap", "filmic"], "filmic"),
+        (&["frobnicate"], "frobnicate"),
+    ];
+    for (args, needle) in cases {
+        let o = lightsum(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(needle),
+            "{args:?}: message should name `{needle}`: {}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn unknown_device_is_a_runtime_error_naming_the_filter() {
+    let o = lightsum(&["info", "--device", "no-such-gpu-xyz"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no-such-gpu-xyz"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
+}
+
+#[test]
+fn info_prints_device_and_limits() {
+    let o = lightsum(&["info"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    for key in [
+        "device:",
+        "driver:",
+        "vulkan:",
+        "max image 2D:",
+        "max storage range:",
+        "timestamps:",
+    ] {
+        assert!(s.contains(key), "missing {key} in\n{s}");
+    }
+}
+
+#[test]
+fn failed_render_leaves_no_file() {
+    let out = tmp("never.png");
+    let o = lightsum(&["render", "-o", out.to_str().unwrap(), "--width", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+    // A directory that does not exist: a runtime (I/O) failure after rendering.
+    let o = lightsum(&[
+        "render",
+        "sphere",
+        "-o",
+        "/nonexistent-dir/x.png",
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent-dir/x.png"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -1,0 +1,219 @@
+//! Shared test helpers: a validated renderer, reference comparison with failure
+//! images, and scene builders.
+#![allow(dead_code)]
+
+use glam::{Mat4, Vec3};
+use lightsum::gpu::{ContextOptions, Validation, ValidationLog};
+use lightsum::reference::{self, ReferenceImage};
+use lightsum::scene::{Camera, Material, Mesh, Object};
+use lightsum::{Frame, RenderSettings, Renderer, Scene};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A renderer on the test device (LIGHTSUM_DEVICE, lavapipe in CI) with the
+/// validation layer and synchronization validation on.
+pub fn renderer() -> Renderer {
+    let mut options = ContextOptions::from_env().expect("LIGHTSUM_* environment");
+    options.validation = Validation::Synchronization;
+    Renderer::new(&options).expect("a Vulkan device with validation layers")
+}
+
+/// Fails the test if the validation layer said anything.
+pub fn assert_no_validation_messages(log: &ValidationLog) {
+    let messages = log.messages();
+    assert!(
+        messages.is_empty(),
+        "validation messages:\n{}",
+        messages.join("\n")
+    );
+}
+
+/// Runs `f` with a validated renderer, then drops the renderer (destroying every
+/// object) and checks that validation stayed silent throughout, teardown included.
+pub fn with_renderer<T>(f: impl FnOnce(&mut Renderer) -> T) -> T {
+    let mut r = renderer();
+    let log: Arc<ValidationLog> = r.validation_log();
+    let out = f(&mut r);
+    drop(r);
+    assert_no_validation_messages(&log);
+    out
+}
+
+/// Where failing tests write their images.
+pub fn output_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("test-output")
+        .join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn to_png(
+    width: u32,
+    height: u32,
+    rgb: impl Iterator<Item = [f32; 3]>,
+    scale: f32,
+) -> image::RgbImage {
+    let data: Vec<u8> = rgb
+        .flat_map(|c| {
+            c.map(|x| {
+                (lightsum::reference::srgb_encode((x * scale).clamp(0.0, 1.0) as f64) * 255.0)
+                    .round() as u8
+            })
+        })
+        .collect();
+    image::RgbImage::from_raw(width, height, data).unwrap()
+}
+
+/// Statistics of a GPU-versus-reference comparison.
+#[derive(Debug)]
+pub struct Comparison {
+    /// Channels outside their tolerance.
+    pub failures: usize,
+    /// Largest |gpu − reference| / tolerance over channels with non-zero tolerance.
+    pub worst_ratio: f64,
+    /// Largest absolute difference.
+    pub max_abs: f32,
+    /// Pixels covered by geometry.
+    pub covered: usize,
+}
+
+/// Compares the HDR frame with the reference per pixel and channel; on failure writes
+/// actual, expected and difference images (difference scaled so the worst is white)
+/// to `target/tmp/test-output/NAME/` and panics.
+pub fn assert_matches_reference(
+    name: &str,
+    frame: &Frame,
+    reference: &ReferenceImage,
+) -> Comparison {
+    assert_eq!(frame.hdr.len(), reference.value.len());
+    let mut cmp = Comparison {
+        failures: 0,
+        worst_ratio: 0.0,
+        max_abs: 0.0,
+        covered: 0,
+    };
+    let mut first = None;
+    let gb = frame.gbuffer.as_ref().expect("render with read_gbuffer");
+    for (i, (g, (e, tol))) in frame
+        .hdr
+        .iter()
+        .zip(reference.value.iter().zip(&reference.tolerance))
+        .enumerate()
+    {
+        if gb.position[i][3] != 0.0 {
+            cmp.covered += 1;
+        }
+        for c in 0..3 {
+            let d = (g[c] - e[c]).abs();
+            cmp.max_abs = cmp.max_abs.max(d);
+            if tol[c] > 0.0 {
+                cmp.worst_ratio = cmp.worst_ratio.max(f64::from(d / tol[c]));
+            }
+            // NaN on the GPU side fails too.
+            if d.is_nan() || d > tol[c] {
+                cmp.failures += 1;
+                first.get_or_insert((i, c, g[c], e[c], tol[c]));
+            }
+        }
+    }
+    if let Some((i, c, g, e, tol)) = first {
+        let dir = output_dir(name);
+        let (w, h) = (frame.width, frame.height);
+        to_png(w, h, frame.hdr.iter().map(|p| [p[0], p[1], p[2]]), 1.0)
+            .save(dir.join("actual.png"))
+            .unwrap();
+        to_png(w, h, reference.value.iter().copied(), 1.0)
+            .save(dir.join("expected.png"))
+            .unwrap();
+        let diffs: Vec<[f32; 3]> = frame
+            .hdr
+            .iter()
+            .zip(&reference.value)
+            .map(|(g, e)| [0, 1, 2].map(|c| (g[c] - e[c]).abs()))
+            .collect();
+        let scale = 1.0 / cmp.max_abs.max(f32::MIN_POSITIVE);
+        to_png(w, h, diffs.into_iter(), scale)
+            .save(dir.join("difference.png"))
+            .unwrap();
+        panic!(
+            "{name}: {} channels outside tolerance; first at pixel ({}, {}) channel {c}: gpu {g} vs reference {e} (tolerance {tol}); images in {}",
+            cmp.failures,
+            i as u32 % w,
+            i as u32 / w,
+            dir.display()
+        );
+    }
+    cmp
+}
+
+/// Renders `scene` with the G-buffer read back, shades it with the reference and
+/// asserts they agree; also checks the tonemapped image against the CPU tonemap
+/// within one 8-bit step. Returns the frame.
+pub fn render_and_compare(
+    r: &mut Renderer,
+    name: &str,
+    scene: &Scene,
+    width: u32,
+    height: u32,
+) -> (Frame, Comparison) {
+    let settings = RenderSettings {
+        read_gbuffer: true,
+        ..RenderSettings::new(width, height)
+    };
+    let frame = r.render(scene, &settings).expect("render");
+    let gbuffer = frame.gbuffer.as_ref().unwrap();
+    let reference = reference::shade_gbuffer(scene, gbuffer, width, height);
+    let cmp = assert_matches_reference(name, &frame, &reference);
+    for (i, (hdr, ldr)) in frame.hdr.iter().zip(&frame.ldr).enumerate() {
+        let expected = reference::tonemap([hdr[0], hdr[1], hdr[2]], &settings.tonemap);
+        for c in 0..3 {
+            assert!(
+                (i32::from(ldr[c]) - i32::from(expected[c])).abs() <= 1,
+                "{name}: tonemap at pixel {i} channel {c}: gpu {} vs cpu {}",
+                ldr[c],
+                expected[c]
+            );
+        }
+        assert_eq!(ldr[3], 255);
+    }
+    (frame, cmp)
+}
+
+/// A ground plane (material 0) and a unit sphere resting on it (material 1), seen
+/// from the front and above.
+pub fn stage(ground: Material, sphere: Material) -> Scene {
+    Scene {
+        meshes: vec![Mesh::plane(8.0), Mesh::uv_sphere(32, 16)],
+        objects: vec![
+            Object {
+                mesh: 0,
+                transform: Mat4::IDENTITY,
+                material: 0,
+            },
+            Object {
+                mesh: 1,
+                transform: Mat4::from_translation(Vec3::Y),
+                material: 1,
+            },
+        ],
+        materials: vec![ground, sphere],
+        lights: Vec::new(),
+        camera: Camera::look_at(Vec3::new(0.0, 3.0, 5.0), Vec3::new(0.0, 0.6, 0.0)),
+        ambient: Vec3::splat(0.05),
+        background: Vec3::new(0.1, 0.2, 0.3),
+    }
+}
+
+/// Fraction of covered pixels whose HDR red+green+blue exceeds `threshold`.
+pub fn lit_fraction(frame: &Frame, threshold: f32) -> f64 {
+    let gb = frame.gbuffer.as_ref().unwrap();
+    let covered: Vec<usize> = (0..frame.hdr.len())
+        .filter(|&i| gb.position[i][3] != 0.0)
+        .collect();
+    let lit = covered
+        .iter()
+        .filter(|&&i| frame.hdr[i][..3].iter().sum::<f32>() > threshold)
+        .count();
+    lit as f64 / covered.len().max(1) as f64
+}

@@ -1,0 +1,350 @@
+//! The lighting compute pass against the CPU reference and closed forms, on the test
+//! device with validation on. Each test checks the image is not trivially dark.
+
+mod common;
+
+use common::*;
+use glam::Vec3;
+use lightsum::scene::{Attenuation, Light, Material, ShadingModel, SplitMix64};
+use lightsum::{RenderSettings, Scene};
+
+const W: u32 = 96;
+const H: u32 = 72;
+
+fn plastic() -> Material {
+    Material::plastic("orange plastic", Vec3::new(0.9, 0.4, 0.1), 0.7, 24.0)
+}
+
+fn ground() -> Material {
+    Material::plastic("ground", Vec3::splat(0.5), 0.3, 8.0)
+}
+
+#[test]
+fn point_lights_each_attenuation_form() {
+    with_renderer(|r| {
+        for (label, attenuation) in [
+            ("none", Attenuation::None),
+            ("inverse_square", Attenuation::InverseSquare { r_min: 0.3 }),
+            (
+                "polynomial",
+                Attenuation::Polynomial {
+                    a1: 0.5,
+                    a2: 0.3,
+                    a3: 0.2,
+                },
+            ),
+        ] {
+            let mut scene = stage(ground(), plastic());
+            let intensity = if attenuation == Attenuation::None {
+                0.4
+            } else {
+                3.0
+            };
+            scene.lights = vec![
+                Light::point(
+                    Vec3::new(2.0, 2.5, 2.0),
+                    Vec3::new(1.0, 0.9, 0.8) * intensity,
+                    attenuation,
+                ),
+                Light::point(
+                    Vec3::new(-2.0, 1.0, 1.0),
+                    Vec3::new(0.2, 0.4, 1.0) * intensity,
+                    attenuation,
+                ),
+            ];
+            let (frame, cmp) = render_and_compare(r, &format!("point_{label}"), &scene, W, H);
+            assert!(
+                cmp.covered > (W * H / 2) as usize,
+                "{label}: the stage should fill the view"
+            );
+            assert!(
+                lit_fraction(&frame, 0.3) > 0.3,
+                "{label}: too dark to test anything"
+            );
+        }
+    });
+}
+
+#[test]
+fn directional_light_phong_and_blinn_phong() {
+    with_renderer(|r| {
+        for model in [ShadingModel::Phong, ShadingModel::BlinnPhong] {
+            let mut scene = stage(ground().with_model(model), plastic().with_model(model));
+            scene.lights = vec![Light::directional(
+                Vec3::new(-0.5, -1.0, -0.7),
+                Vec3::new(0.9, 0.85, 0.8),
+            )];
+            let (frame, _) = render_and_compare(r, &format!("directional_{model:?}"), &scene, W, H);
+            assert!(lit_fraction(&frame, 0.4) > 0.5);
+        }
+    });
+}
+
+#[test]
+fn spot_light_cone_each_attenuation_form() {
+    with_renderer(|r| {
+        for (label, attenuation) in [
+            ("none", Attenuation::None),
+            ("inverse_square", Attenuation::InverseSquare { r_min: 0.5 }),
+            (
+                "polynomial",
+                Attenuation::Polynomial {
+                    a1: 1.0,
+                    a2: 0.0,
+                    a3: 0.1,
+                },
+            ),
+        ] {
+            let mut scene = stage(ground(), plastic());
+            scene.ambient = Vec3::ZERO;
+            scene.lights = vec![Light::spot(
+                Vec3::new(1.5, 4.0, 1.0),
+                Vec3::new(-1.5, -4.0, -1.0),
+                25.0,
+                4.0,
+                Vec3::splat(if attenuation == Attenuation::None {
+                    1.0
+                } else {
+                    8.0
+                }),
+                attenuation,
+            )];
+            let (frame, _) = render_and_compare(r, &format!("spot_{label}"), &scene, W, H);
+            // The cone lights part of the stage and leaves the rest black.
+            let lit = lit_fraction(&frame, 0.05);
+            assert!(
+                lit > 0.15 && lit < 0.85,
+                "{label}: lit fraction {lit}: no visible cone"
+            );
+        }
+    });
+}
+
+#[test]
+fn emission_ambient_and_background_without_lights() {
+    with_renderer(|r| {
+        let glowing = plastic().with_emission(Vec3::new(0.3, 0.1, 0.6));
+        let scene = stage(ground(), glowing);
+        let (frame, _) = render_and_compare(r, "no_lights", &scene, W, H);
+        let gb = frame.gbuffer.as_ref().unwrap();
+        for (i, px) in frame.hdr.iter().enumerate() {
+            let expected = match gb.material[i] {
+                0 => Vec3::splat(0.5 * 0.05),
+                1 => Vec3::new(0.3, 0.1, 0.6) + Vec3::new(0.9, 0.4, 0.1) * 0.05,
+                _ => scene.background,
+            };
+            for c in 0..3 {
+                assert!(
+                    (px[c] - expected[c]).abs() <= 1e-6,
+                    "pixel {i}: {px:?} vs {expected}"
+                );
+            }
+        }
+    });
+}
+
+#[test]
+fn many_random_lights_of_every_kind() {
+    with_renderer(|r| {
+        let mut scene = stage(ground(), plastic().with_model(ShadingModel::BlinnPhong));
+        let mut rng = SplitMix64::new(7);
+        for i in 0..300 {
+            let p = Vec3::new(
+                rng.range(-4.0, 4.0),
+                rng.range(0.1, 4.0),
+                rng.range(-4.0, 4.0),
+            );
+            let color = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.2;
+            let attenuation = match i % 3 {
+                0 => Attenuation::None,
+                1 => Attenuation::InverseSquare { r_min: 0.2 },
+                _ => Attenuation::Polynomial {
+                    a1: 1.0,
+                    a2: 0.5,
+                    a3: 0.5,
+                },
+            };
+            scene.lights.push(match i % 5 {
+                0 => Light::directional(-p, color * 0.05),
+                1 => Light::spot(
+                    p,
+                    Vec3::new(0.0, 0.6, 0.0) - p,
+                    rng.range(5.0, 90.0),
+                    rng.range(0.0, 20.0),
+                    color * 4.0,
+                    attenuation,
+                ),
+                _ => Light::point(p, color, attenuation),
+            });
+        }
+        let (frame, cmp) = render_and_compare(r, "many_lights", &scene, W, H);
+        assert!(lit_fraction(&frame, 0.3) > 0.5);
+        eprintln!(
+            "many_lights: worst |gpu-ref|/tolerance = {:.3}, max abs {:.2e}",
+            cmp.worst_ratio, cmp.max_abs
+        );
+    });
+}
+
+#[test]
+fn the_default_scene_matches_the_reference() {
+    with_renderer(|r| {
+        let scene = Scene::default_scene();
+        let (frame, cmp) = render_and_compare(r, "default_scene", &scene, 128, 72);
+        assert!(lit_fraction(&frame, 0.2) > 0.5);
+        eprintln!(
+            "default scene: worst |gpu-ref|/tolerance = {:.3}",
+            cmp.worst_ratio
+        );
+    });
+}
+
+/// Closed form: a plane facing up under a directional light straight down is lit
+/// ρ_a·I_a + ρ_d·I everywhere; under a point light at height h with 1/r²
+/// attenuation it is ρ_d·I·h/d³ (cos φ = h/d, att = 1/d²) at distance d.
+#[test]
+fn plane_closed_forms() {
+    with_renderer(|r| {
+        let mut matte = Material::plastic("matte", Vec3::new(0.6, 0.5, 0.4), 0.0, 1.0);
+        matte.specular = Vec3::ZERO;
+        let mut scene = stage(matte.clone(), matte);
+        scene.objects.truncate(1);
+        scene.lights = vec![Light::directional(-Vec3::Y, Vec3::new(1.0, 2.0, 0.5))];
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(W, H)
+        };
+        let frame = r.render(&scene, &settings).unwrap();
+        let gb = frame.gbuffer.as_ref().unwrap();
+        let expected =
+            Vec3::new(0.6, 0.5, 0.4) * 0.05 + Vec3::new(0.6, 0.5, 0.4) * Vec3::new(1.0, 2.0, 0.5);
+        let mut checked = 0;
+        for (i, px) in frame.hdr.iter().enumerate() {
+            if gb.material[i] == 0 {
+                checked += 1;
+                for c in 0..3 {
+                    assert!(
+                        (px[c] - expected[c]).abs() <= 4e-6 * expected[c],
+                        "{px:?} vs {expected}"
+                    );
+                }
+            }
+        }
+        assert!(checked > (W * H / 2) as usize);
+
+        let h = 1.5f32;
+        scene.ambient = Vec3::ZERO;
+        scene.lights = vec![Light::point(
+            Vec3::new(0.3, h, 0.2),
+            Vec3::splat(2.0),
+            Attenuation::InverseSquare { r_min: 0.01 },
+        )];
+        let frame = r.render(&scene, &settings).unwrap();
+        let gb = frame.gbuffer.as_ref().unwrap();
+        for (i, px) in frame.hdr.iter().enumerate() {
+            if gb.material[i] == 0 {
+                let p = Vec3::from_slice(&gb.position[i][..3]);
+                let d = (Vec3::new(0.3, h, 0.2) - p).length();
+                let e = 0.6 * 2.0 * h / (d * d * d);
+                assert!((px[0] - e).abs() <= 1e-5 * e, "at {p}: {} vs {e}", px[0]);
+            }
+        }
+    });
+}
+
+/// The picture is upright and not mirrored: light from above and the right lights
+/// the top and right of a sphere, and the G-buffer's centre pixel faces the camera.
+#[test]
+fn image_orientation() {
+    with_renderer(|r| {
+        let mut scene = Scene::single_sphere();
+        scene.ambient = Vec3::ZERO;
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(64, 64)
+        };
+        let brightness = |frame: &lightsum::Frame,
+                          rows: std::ops::Range<u32>,
+                          cols: std::ops::Range<u32>|
+         -> f32 {
+            let mut sum = 0.0;
+            for y in rows {
+                for x in cols.clone() {
+                    sum += frame.hdr[(y * 64 + x) as usize][..3].iter().sum::<f32>();
+                }
+            }
+            sum
+        };
+        scene.lights = vec![Light::directional(-Vec3::Y, Vec3::ONE)];
+        let top_lit = r.render(&scene, &settings).unwrap();
+        assert!(
+            brightness(&top_lit, 0..32, 0..64)
+                > 10.0 * brightness(&top_lit, 32..64, 0..64).max(1e-3)
+        );
+        scene.lights = vec![Light::directional(-Vec3::X, Vec3::ONE)];
+        let right_lit = r.render(&scene, &settings).unwrap();
+        assert!(
+            brightness(&right_lit, 0..64, 32..64)
+                > 10.0 * brightness(&right_lit, 0..64, 0..32).max(1e-3)
+        );
+
+        let gb = right_lit.gbuffer.as_ref().unwrap();
+        let centre = (32 * 64 + 32) as usize;
+        let n = Vec3::from_slice(&gb.normal[centre][..3]);
+        let p = Vec3::from_slice(&gb.position[centre][..3]);
+        assert!(n.dot(Vec3::Z) > 0.99, "centre normal {n}");
+        assert!((p - Vec3::Z).length() < 0.05, "centre position {p}");
+        assert_eq!(gb.position[0][3], 0.0, "corner is background");
+    });
+}
+
+/// Only the images that persist between frames stay allocated; teardown destroys
+/// everything (a leaked object is a validation error when the device is destroyed).
+#[test]
+fn resources_are_released() {
+    with_renderer(|r| {
+        let scene = Scene::single_sphere();
+        let before = r.live_allocations();
+        for size in [(32, 32), (48, 16), (48, 16)] {
+            r.render(
+                &scene,
+                &RenderSettings {
+                    read_gbuffer: true,
+                    ..RenderSettings::new(size.0, size.1)
+                },
+            )
+            .unwrap();
+        }
+        // Six render targets persist; every buffer of a frame is freed.
+        assert_eq!(r.live_allocations(), before + 6);
+    });
+}
+
+#[test]
+fn invalid_input_is_an_error_not_a_panic() {
+    with_renderer(|r| {
+        let mut scene = Scene::single_sphere();
+        scene.lights[0].intensity = Vec3::new(f32::NAN, 1.0, 1.0);
+        let e = r.render(&scene, &RenderSettings::new(8, 8)).unwrap_err();
+        assert!(e.to_string().contains("lights[0].intensity"), "{e}");
+        let scene = Scene::single_sphere();
+        let e = r.render(&scene, &RenderSettings::new(0, 8)).unwrap_err();
+        assert!(e.to_string().contains("width"), "{e}");
+        let mut bad = scene.clone();
+        bad.materials[0].shininess = 0.5;
+        assert!(r
+            .render(&bad, &RenderSettings::new(8, 8))
+            .unwrap_err()
+            .to_string()
+            .contains("shininess"));
+        let mut bad = scene.clone();
+        bad.objects[0].material = 3;
+        assert!(r
+            .render(&bad, &RenderSettings::new(8, 8))
+            .unwrap_err()
+            .to_string()
+            .contains("objects[0].material"));
+        // The renderer still works afterwards.
+        r.render(&scene, &RenderSettings::new(8, 8)).unwrap();
+    });
+}
