@@ -23,33 +23,43 @@ float safe_pow(float x, float y) {
 // One light's term of the sum at point p with unit normal n and unit view vector v.
 vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 v) {
     vec3 l;
-    float factor = 1.0; // spot * att
+    float d = 0.0;
     if (light.kind == LIGHT_DIRECTIONAL) {
         l = -light.direction;
     } else {
         vec3 to_light = light.position - p;
-        float d = length(to_light);
-        if (d == 0.0) {
+        float d2 = dot(to_light, to_light);
+        if (d2 == 0.0) {
             return vec3(0.0); // a light at the surface point has no direction
         }
-        l = to_light / d;
+        float inv_d = inversesqrt(d2);
+        l = to_light * inv_d;
+        d = d2 * inv_d;
+    }
+
+    // Facing away: neither diffuse nor specular. Tested first, as the cheapest reject.
+    float n_dot_l = dot(n, l);
+    if (n_dot_l <= 0.0) {
+        return vec3(0.0);
+    }
+
+    float factor = 1.0; // spot * att
+    if (light.kind != LIGHT_DIRECTIONAL) {
         factor = attenuation(light, d);
         if (light.kind == LIGHT_SPOT) {
             float cos_theta = dot(light.direction, -l);
-            factor *= cos_theta >= light.cos_cutoff ? safe_pow(cos_theta, light.spot_exponent) : 0.0;
+            if (cos_theta < light.cos_cutoff) {
+                return vec3(0.0);
+            }
+            factor *= safe_pow(cos_theta, light.spot_exponent);
         }
-    }
-
-    float n_dot_l = dot(n, l);
-    if (n_dot_l <= 0.0) {
-        return vec3(0.0); // facing away: neither diffuse nor specular
     }
 
     float spec;
     if (m.model == MODEL_BLINN_PHONG) {
         vec3 h = l + v;
-        float h_len = length(h);
-        spec = h_len > 0.0 ? safe_pow(max(dot(n, h / h_len), 0.0), 4.0 * m.shininess) : 0.0;
+        float h2 = dot(h, h);
+        spec = h2 > 0.0 ? safe_pow(max(dot(n, h) * inversesqrt(h2), 0.0), 4.0 * m.shininess) : 0.0;
     } else {
         vec3 r = 2.0 * n * n_dot_l - l;
         spec = safe_pow(max(dot(r, v), 0.0), m.shininess);
