@@ -35,7 +35,7 @@ void main() {
     put(gbuffer_push.view_proj); put(gbuffer_push.object);
     put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
     put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
-    put(pc.background); put(pc.width); put(pc.height);
+    put(pc.background); put(pc.width); put(pc.height); put(pc.first_light);
     // The shader's view of the enums, so a renumbering on one side is caught.
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT);
     put(ATTENUATION_NONE); put(ATTENUATION_INVERSE_SQUARE); put(ATTENUATION_POLYNOMIAL);

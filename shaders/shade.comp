@@ -1,5 +1,8 @@
 #version 460
-// Brute force: every pixel sums every light of the storage buffer.
+// Brute force: every pixel sums lights [first_light, light_count) of the storage
+// buffer. The host splits long light lists into several dispatches (llvmpipe ends a
+// shader's loops after 65535 iterations in all); the first writes
+// I_e + rho_a I_a + its sum, later ones add to the image.
 #include "types.glsl"
 #include "lighting.glsl"
 
@@ -8,7 +11,7 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
 layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
-layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D hdr;
+layout(set = 0, binding = 3, rgba32f) uniform image2D hdr;
 layout(std430, set = 0, binding = 4) readonly buffer Materials { Material materials[]; };
 layout(std430, set = 0, binding = 5) readonly buffer Lights { Light lights[]; };
 
@@ -22,7 +25,9 @@ void main() {
     vec4 position = imageLoad(g_position, px);
     uint material_index = imageLoad(g_material, px).r;
     if (position.w == 0.0 || material_index >= pc.material_count) {
-        imageStore(hdr, px, vec4(pc.background, 1.0));
+        if (pc.first_light == 0u) {
+            imageStore(hdr, px, vec4(pc.background, 1.0));
+        }
         return;
     }
     Material m = materials[material_index];
@@ -30,9 +35,9 @@ void main() {
     vec3 n = normalize(imageLoad(g_normal, px).xyz);
     vec3 v = normalize(pc.camera_position - p);
 
-    vec3 sum = vec3(0.0);
-    for (uint i = 0u; i < pc.light_count; ++i) {
+    vec3 sum = pc.first_light == 0u ? m.emission + m.ambient * pc.ambient : imageLoad(hdr, px).rgb;
+    for (uint i = pc.first_light; i < pc.light_count; ++i) {
         sum += light_term(lights[i], m, p, n, v);
     }
-    imageStore(hdr, px, vec4(m.emission + m.ambient * pc.ambient + sum, 1.0));
+    imageStore(hdr, px, vec4(sum, 1.0));
 }

@@ -63,15 +63,15 @@ struct GbufferPush {
 
 struct ShadePush {
     vec3 camera_position;
-    uint light_count;
+    uint light_count;    // one past the last light of this dispatch
     vec3 ambient;        // I_a
     uint material_count;
     vec3 background;
     uint width;
     uint height;
+    uint first_light;    // first light of this dispatch; 0 also writes I_e + rho_a I_a
     uint _pad0;
     uint _pad1;
-    uint _pad2;
 };
 
 struct TonemapPush {

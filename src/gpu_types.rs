@@ -91,7 +91,8 @@ pub struct ShadePush {
     pub background: [f32; 3],
     pub width: u32,
     pub height: u32,
-    pub _pad: [u32; 3],
+    pub first_light: u32,
+    pub _pad: [u32; 2],
 }
 
 /// `struct TonemapPush` (push constants of the tonemap pass, 16 bytes).
@@ -145,6 +146,7 @@ const _: () = {
     assert!(offset_of!(ShadePush, background) == 32);
     assert!(offset_of!(ShadePush, width) == 44);
     assert!(offset_of!(ShadePush, height) == 48);
+    assert!(offset_of!(ShadePush, first_light) == 52);
 
     assert!(size_of::<TonemapPush>() == 16);
     assert!(size_of::<GpuVertex>() == 24);
@@ -244,7 +246,8 @@ mod layout_probe {
             background: seq.v3(),
             width: seq.u(),
             height: seq.u(),
-            _pad: [u32::MAX; 3],
+            first_light: seq.u(),
+            _pad: [u32::MAX; 2],
         };
 
         // What the shader must write: the same fields, in the same order.
@@ -283,7 +286,7 @@ mod layout_probe {
         put_f(&mut expected, &shade_push.ambient);
         expected.push(shade_push.material_count);
         put_f(&mut expected, &shade_push.background);
-        expected.extend([shade_push.width, shade_push.height]);
+        expected.extend([shade_push.width, shade_push.height, shade_push.first_light]);
         expected.extend([
             LIGHT_POINT,
             LIGHT_DIRECTIONAL,

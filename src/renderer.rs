@@ -454,15 +454,17 @@ impl Renderer {
         );
         tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);
 
-        let shade_push = ShadePush {
+        let light_count = scene.lights.len() as u32;
+        let shade_push = |first_light: u32| ShadePush {
             camera_position: scene.camera.position.to_array(),
-            light_count: scene.lights.len() as u32,
+            light_count: light_count.min(first_light.saturating_add(shade::LIGHTS_PER_DISPATCH)),
             ambient: scene.ambient.to_array(),
             material_count: scene.materials.len() as u32,
             background: scene.background.to_array(),
             width: w,
             height: h,
-            _pad: [0; 3],
+            first_light,
+            _pad: [0; 2],
         };
         let tonemap_push = TonemapPush {
             exposure: settings.tonemap.exposure,
@@ -520,7 +522,28 @@ impl Renderer {
                     image_barrier(t.ldr.raw, color, previous, Access::COMPUTE_WRITE),
                 ],
             );
-            shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&shade_push), w, h);
+            let mut first = 0;
+            loop {
+                let push = shade_push(first);
+                shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&push), w, h);
+                if push.light_count >= light_count {
+                    break;
+                }
+                first = push.light_count;
+                // The next dispatch reads and adds to what this one wrote.
+                let rw = Access {
+                    access: vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ..Access::COMPUTE_WRITE
+                };
+                pipeline_barrier(
+                    d,
+                    cmd,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    &[],
+                    &[image_barrier(t.hdr.raw, color, Access::COMPUTE_WRITE, rw)],
+                );
+            }
             stamp(vk::PipelineStageFlags::BOTTOM_OF_PIPE, 2);
 
             pipeline_barrier(

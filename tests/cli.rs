@@ -207,3 +207,17 @@ fn failed_render_leaves_no_file() {
         stderr(&o)
     );
 }
+
+#[test]
+fn no_vulkan_driver_names_the_packages() {
+    let o = Command::new(env!("CARGO_BIN_EXE_lightsum"))
+        .args(["info"])
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env_remove("LIGHTSUM_DEVICE")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}

@@ -9,6 +9,11 @@ use crate::gpu::pipeline::Binding;
 use crate::gpu::{shaders, Context};
 use crate::gpu_types::ShadePush;
 
+/// Lights one dispatch sums at most. llvmpipe stops every shader after 65535 loop
+/// iterations in total (`LP_MAX_TGSI_LOOP_ITERATIONS`), silently dropping the rest,
+/// so longer light lists are split into dispatches that each add to the HDR image.
+pub const LIGHTS_PER_DISPATCH: u32 = 32768;
+
 /// HDR output format.
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
