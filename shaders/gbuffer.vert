@@ -3,6 +3,7 @@
 
 layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
+layout(location = 2) in vec4 in_tangent;
 
 layout(std430, set = 0, binding = 0) readonly buffer Objects { Object objects[]; };
 layout(push_constant) uniform Push { GbufferPush pc; };
@@ -10,6 +11,7 @@ layout(push_constant) uniform Push { GbufferPush pc; };
 layout(location = 0) out vec3 world_position;
 layout(location = 1) out vec3 world_normal;
 layout(location = 2) flat out uint material;
+layout(location = 3) out vec4 world_tangent;
 
 void main() {
     Object o = objects[pc.object];
@@ -17,5 +19,7 @@ void main() {
     world_position = wp.xyz;
     world_normal = mat3(o.normal_matrix) * in_normal;
     material = o.material;
+    // Tangents lie in the surface: they transform with the model matrix itself.
+    world_tangent = vec4(mat3(o.model) * in_tangent.xyz, in_tangent.w);
     gl_Position = pc.view_proj * wp;
 }

@@ -23,11 +23,12 @@ void main() {
         Light l = lights[i];
         put(l.position); put(l.kind); put(l.direction); put(l.attenuation);
         put(l.intensity); put(l.spot_exponent); put(l.cos_cutoff); put(l.a1); put(l.a2); put(l.a3);
+        put(l.cos_inner);
     }
     for (int i = 0; i < 2; ++i) {
         Material m = materials[i];
         put(m.emission); put(m.model); put(m.ambient); put(m.shininess);
-        put(m.diffuse); put(m.specular);
+        put(m.diffuse); put(m.roughness); put(m.specular); put(m.roughness_y); put(m.metallic);
     }
     for (int i = 0; i < 2; ++i) {
         put(objects[i].model); put(objects[i].normal_matrix); put(objects[i].material);
@@ -37,8 +38,9 @@ void main() {
     put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
     put(pc.background); put(pc.width); put(pc.height); put(pc.first_light);
     // The shader's view of the enums, so a renumbering on one side is caught.
-    put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT);
+    put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
     put(ATTENUATION_NONE); put(ATTENUATION_INVERSE_SQUARE); put(ATTENUATION_POLYNOMIAL);
-    put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
+    put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);
+    put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
     put(NO_MATERIAL);
 }

@@ -1,8 +1,10 @@
-// The seed's lighting model, exactly as DESIGN.md states it:
-//   I = I_e + rho_a I_a + sum_j (rho_d max(0,<n,l>) + rho_s spec_j) I_j spot_j att_j(d_j)
+// One light's term of the lighting sum, exactly as DESIGN.md states it:
+//   seed models:  (rho_d max(0,<n,l>) + rho_s spec) I spot att
+//   BRDF models:  f_r(l, v) max(0,<n,l>) I spot att
 #ifndef LIGHTSUM_LIGHTING_GLSL
 #define LIGHTSUM_LIGHTING_GLSL
 #include "types.glsl"
+#include "brdf.glsl"
 
 float attenuation(Light light, float d) {
     if (light.attenuation == ATTENUATION_INVERSE_SQUARE) {
@@ -20,8 +22,8 @@ float safe_pow(float x, float y) {
     return x > 0.0 ? pow(x, y) : (y == 0.0 ? 1.0 : 0.0);
 }
 
-// One light's term of the sum at point p with unit normal n and unit view vector v.
-vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 v) {
+// The term at point p with shading frame (n, x, y) and unit view vector v.
+vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 l;
     float d = 0.0;
     if (light.kind == LIGHT_DIRECTIONAL) {
@@ -46,13 +48,22 @@ vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 v) {
     float factor = 1.0; // spot * att
     if (light.kind != LIGHT_DIRECTIONAL) {
         factor = attenuation(light, d);
+        // theta: between the cone axis and the direction from the light to p.
+        float cos_theta = dot(light.direction, -l);
         if (light.kind == LIGHT_SPOT) {
-            float cos_theta = dot(light.direction, -l);
             if (cos_theta < light.cos_cutoff) {
                 return vec3(0.0);
             }
             factor *= safe_pow(cos_theta, light.spot_exponent);
+        } else if (light.kind == LIGHT_SPOT_SMOOTH) {
+            float scale = 1.0 / max(light.cos_inner - light.cos_cutoff, 0.001);
+            float t = clamp((cos_theta - light.cos_cutoff) * scale, 0.0, 1.0);
+            factor *= t * t;
         }
+    }
+
+    if (m.model > MODEL_BLINN_PHONG) {
+        return brdf(m, n, x, y, l, v, n_dot_l) * (n_dot_l * factor) * light.intensity;
     }
 
     float spec;

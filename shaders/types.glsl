@@ -1,18 +1,25 @@
 // GPU structs and enums shared by every pass. The host mirrors live in
-// src/gpu_types.rs; tests/struct_layout.rs runs layout_probe.comp to prove the two agree.
+// src/gpu_types.rs, whose layout_probe test runs layout_probe.comp to prove the two agree.
 #ifndef LIGHTSUM_TYPES_GLSL
 #define LIGHTSUM_TYPES_GLSL
 
 const uint LIGHT_POINT = 0u;
 const uint LIGHT_DIRECTIONAL = 1u;
-const uint LIGHT_SPOT = 2u;
+const uint LIGHT_SPOT = 2u;        // the seed's cone: cos^k(theta) inside theta_L, 0 outside
+const uint LIGHT_SPOT_SMOOTH = 3u; // KHR_lights_punctual: smooth from the inner to the outer cone
 
 const uint ATTENUATION_NONE = 0u;
 const uint ATTENUATION_INVERSE_SQUARE = 1u; // 1 / max(r, r_min)^2, r_min in a1
 const uint ATTENUATION_POLYNOMIAL = 2u;     // 1 / (a1 + a2 r + a3 r^2)
 
+// Seed convention (no 1/pi): Phong, Blinn-Phong. Radiometric (f_r <n,l> I): the rest.
 const uint MODEL_PHONG = 0u;
 const uint MODEL_BLINN_PHONG = 1u;
+const uint MODEL_LAMBERT = 2u;
+const uint MODEL_COOK_TORRANCE_GGX = 3u;
+const uint MODEL_COOK_TORRANCE_BECKMANN = 4u;
+const uint MODEL_WARD = 5u;
+const uint MODEL_GLTF = 6u;
 
 const uint TONEMAP_CLAMP = 0u;
 const uint TONEMAP_REINHARD = 1u;
@@ -27,21 +34,29 @@ struct Light {
     uint attenuation;
     vec3 intensity;      // RGB
     float spot_exponent; // k of cos^k(theta)
-    float cos_cutoff;    // cos(theta_L)
+    float cos_cutoff;    // cos(theta_L); smooth spot: cos(outer angle)
     float a1;
     float a2;
     float a3;
+    float cos_inner;     // smooth spot: cos(inner angle)
+    float _pad0;
+    float _pad1;
+    float _pad2;
 };
 
 struct Material {
-    vec3 emission;  // I_e
+    vec3 emission;     // I_e
     uint model;
-    vec3 ambient;   // rho_a
-    float shininess; // k >= 1
-    vec3 diffuse;   // rho_d
-    float _pad0;
-    vec3 specular;  // rho_s
-    float _pad1;
+    vec3 ambient;      // rho_a
+    float shininess;   // k >= 1 (Phong, Blinn-Phong)
+    vec3 diffuse;      // rho_d; glTF: base colour
+    float roughness;   // Cook-Torrance: alpha; Ward: alpha_x; glTF: perceptual roughness
+    vec3 specular;     // rho_s; Cook-Torrance: F0
+    float roughness_y; // Ward: alpha_y
+    float metallic;    // glTF
+    uint _pad0;
+    uint _pad1;
+    uint _pad2;
 };
 
 struct Object {

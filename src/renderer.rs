@@ -100,6 +100,9 @@ pub struct GBuffer {
     pub normal: Vec<[f32; 4]>,
     /// Material index, [`crate::gpu_types::NO_MATERIAL`] where nothing is drawn.
     pub material: Vec<u32>,
+    /// World-space tangent as interpolated (xyz, not normalised; zero where the mesh
+    /// has none) and handedness (w).
+    pub tangent: Vec<[f32; 4]>,
 }
 
 /// GPU time of each pass, in milliseconds, from timestamp queries.
@@ -139,12 +142,17 @@ pub struct Frame {
     pub timings: Option<PassTimings>,
 }
 
+/// Index of each G-buffer colour attachment in [`Targets::gbuffer`].
+const POSITION: usize = 0;
+const NORMAL: usize = 1;
+const MATERIAL: usize = 2;
+const TANGENT: usize = 3;
+
 struct Targets {
     width: u32,
     height: u32,
-    position: Image,
-    normal: Image,
-    material: Image,
+    /// Position, normal, material, tangent: the colour attachments in order.
+    gbuffer: [Image; 4],
     depth: Image,
     hdr: Image,
     ldr: Image,
@@ -163,7 +171,7 @@ struct SceneBuffers {
 struct Readback {
     hdr: Buffer,
     ldr: Buffer,
-    gbuffer: Option<[Buffer; 3]>,
+    gbuffer: Option<[Buffer; 4]>,
 }
 
 /// Renders scenes on one device. Create once; each [`Renderer::render`] uploads the
@@ -209,7 +217,7 @@ impl Renderer {
         self.ctx.validation_log()
     }
 
-    /// Live device-memory allocations (images and buffers that persist between frames).
+    /// Live device-memory allocations (the render targets that persist between frames).
     pub fn live_allocations(&self) -> usize {
         self.ctx.live_allocations()
     }
@@ -218,7 +226,8 @@ impl Renderer {
     pub fn render(&mut self, scene: &Scene, settings: &RenderSettings) -> Result<Frame> {
         scene.validate()?;
         settings.validate(self.ctx.info())?;
-        let light_bytes = (scene.lights.len() as u64) * 64;
+        let light_bytes =
+            (scene.lights.len() * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
         let max_range = u64::from(self.ctx.info().max_storage_buffer_range);
         if light_bytes > max_range {
             return Err(Error::Unsupported(format!(
@@ -249,70 +258,56 @@ impl Renderer {
         let ctx = &self.ctx;
         let storage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC;
         let attachment = storage | vk::ImageUsageFlags::COLOR_ATTACHMENT;
-        let mut made: Vec<Image> = Vec::new();
-        let descs = [
+        let desc = |format| ImageDesc::new_2d(width, height, format);
+        let [position, normal, material, tangent, depth, hdr, ldr] = ctx.create_images([
             (
                 "gbuffer.position",
-                ImageDesc::new_2d(width, height, gbuffer::POSITION_FORMAT).usage(attachment),
+                desc(gbuffer::POSITION_FORMAT).usage(attachment),
             ),
             (
                 "gbuffer.normal",
-                ImageDesc::new_2d(width, height, gbuffer::NORMAL_FORMAT).usage(attachment),
+                desc(gbuffer::NORMAL_FORMAT).usage(attachment),
             ),
             (
                 "gbuffer.material",
-                ImageDesc::new_2d(width, height, gbuffer::MATERIAL_FORMAT).usage(attachment),
+                desc(gbuffer::MATERIAL_FORMAT).usage(attachment),
+            ),
+            (
+                "gbuffer.tangent",
+                desc(gbuffer::TANGENT_FORMAT).usage(attachment),
             ),
             (
                 "gbuffer.depth",
-                ImageDesc::new_2d(width, height, gbuffer::DEPTH_FORMAT)
-                    .usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
+                desc(gbuffer::DEPTH_FORMAT).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
             ),
-            (
-                "hdr",
-                ImageDesc::new_2d(width, height, shade::HDR_FORMAT).usage(storage),
-            ),
-            (
-                "ldr",
-                ImageDesc::new_2d(width, height, tonemap::LDR_FORMAT).usage(storage),
-            ),
-        ];
-        for (name, desc) in descs {
-            match ctx.create_image(desc, name) {
-                Ok(i) => made.push(i),
-                Err(e) => {
-                    made.into_iter().for_each(|i| ctx.destroy_image(i));
-                    return Err(e);
-                }
-            }
-        }
-        let mut it = made.into_iter();
-        let mut next = || it.next().expect("six images");
-        let (position, normal, material, depth, hdr, ldr) =
-            (next(), next(), next(), next(), next(), next());
+            ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
+            ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
+        ])?;
         let pass = self.gbuffer.as_ref().expect("built in new");
-        let framebuffer = match pass.create_framebuffer(ctx, &position, &normal, &material, &depth)
-        {
-            Ok(f) => f,
-            Err(e) => {
-                for i in [position, normal, material, depth, hdr, ldr] {
-                    ctx.destroy_image(i);
-                }
-                return Err(e);
-            }
-        };
-        self.targets = Some(Targets {
+        let framebuffer =
+            pass.create_framebuffer(ctx, [&position, &normal, &material, &tangent, &depth]);
+        let targets = Targets {
             width,
             height,
-            position,
-            normal,
-            material,
+            gbuffer: [position, normal, material, tangent],
             depth,
             hdr,
             ldr,
-            framebuffer,
-        });
-        Ok(())
+            framebuffer: vk::Framebuffer::null(),
+        };
+        match framebuffer {
+            Ok(f) => {
+                self.targets = Some(Targets {
+                    framebuffer: f,
+                    ..targets
+                });
+                Ok(())
+            }
+            Err(e) => {
+                self.destroy_targets(targets);
+                Err(e)
+            }
+        }
     }
 
     fn upload(&self, scene: &Scene) -> Result<SceneBuffers> {
@@ -329,6 +324,7 @@ impl Renderer {
             vertices.extend(mesh.vertices.iter().map(|v| GpuVertex {
                 position: v.position.to_array(),
                 normal: v.normal.to_array(),
+                tangent: v.tangent.to_array(),
             }));
             indices.extend_from_slice(&mesh.indices);
         }
@@ -353,39 +349,27 @@ impl Renderer {
             scene.gpu_materials(),
             scene.gpu_lights(),
         );
-        let mut made: Vec<Buffer> = Vec::new();
-        let uploads: [(&[u8], vk::BufferUsageFlags, &str); 5] = [
+        let [vertices, indices, objects, materials, lights] = ctx.create_buffers_with_data([
             (
+                "scene.vertices",
                 bytemuck::cast_slice(&vertices),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
-                "scene.vertices",
             ),
             (
+                "scene.indices",
                 bytemuck::cast_slice(&indices),
                 vk::BufferUsageFlags::INDEX_BUFFER,
-                "scene.indices",
             ),
-            (bytemuck::cast_slice(&objects), storage, "scene.objects"),
-            (bytemuck::cast_slice(&materials), storage, "scene.materials"),
-            (bytemuck::cast_slice(&lights), storage, "scene.lights"),
-        ];
-        for (data, usage, name) in uploads {
-            match ctx.create_buffer_with_data(data, usage, name) {
-                Ok(b) => made.push(b),
-                Err(e) => {
-                    made.into_iter().for_each(|b| ctx.destroy_buffer(b));
-                    return Err(e);
-                }
-            }
-        }
-        let mut it = made.into_iter();
-        let mut next = || it.next().expect("five buffers");
+            ("scene.objects", bytemuck::cast_slice(&objects), storage),
+            ("scene.materials", bytemuck::cast_slice(&materials), storage),
+            ("scene.lights", bytemuck::cast_slice(&lights), storage),
+        ])?;
         Ok(SceneBuffers {
-            vertices: next(),
-            indices: next(),
-            objects: next(),
-            materials: next(),
-            lights: next(),
+            vertices,
+            indices,
+            objects,
+            materials,
+            lights,
             draws,
         })
     }
@@ -393,38 +377,27 @@ impl Renderer {
     fn create_readback(&self, settings: &RenderSettings) -> Result<Readback> {
         let ctx = &self.ctx;
         let pixels = u64::from(settings.width) * u64::from(settings.height);
-        let hdr = ctx.create_buffer(BufferDesc::readback(pixels * 16), "readback.hdr")?;
-        let ldr = match ctx.create_buffer(BufferDesc::readback(pixels * 4), "readback.ldr") {
-            Ok(b) => b,
-            Err(e) => {
-                ctx.destroy_buffer(hdr);
-                return Err(e);
-            }
-        };
+        let desc = |bytes_per_pixel: u64| BufferDesc::readback(pixels * bytes_per_pixel);
+        let [hdr, ldr] =
+            ctx.create_buffers([("readback.hdr", desc(16)), ("readback.ldr", desc(4))])?;
         let mut readback = Readback {
             hdr,
             ldr,
             gbuffer: None,
         };
         if settings.read_gbuffer {
-            let sizes = [
-                ("readback.position", 16),
-                ("readback.normal", 16),
-                ("readback.material", 4),
-            ];
-            let mut made = Vec::new();
-            for (name, bpp) in sizes {
-                match ctx.create_buffer(BufferDesc::readback(pixels * bpp), name) {
-                    Ok(b) => made.push(b),
-                    Err(e) => {
-                        made.into_iter().for_each(|b| ctx.destroy_buffer(b));
-                        self.destroy_readback(readback);
-                        return Err(e);
-                    }
+            match ctx.create_buffers([
+                ("readback.position", desc(16)),
+                ("readback.normal", desc(16)),
+                ("readback.material", desc(4)),
+                ("readback.tangent", desc(16)),
+            ]) {
+                Ok(b) => readback.gbuffer = Some(b),
+                Err(e) => {
+                    self.destroy_readback(readback);
+                    return Err(e);
                 }
             }
-            let mut it = made.into_iter();
-            readback.gbuffer = Some([it.next().unwrap(), it.next().unwrap(), it.next().unwrap()]);
         }
         Ok(readback)
     }
@@ -449,7 +422,13 @@ impl Renderer {
         gbuffer_pass.bind_objects(ctx, buffers.objects.raw);
         shade_pass.bind(
             ctx,
-            &[t.position.view, t.normal.view, t.material.view, t.hdr.view],
+            &[
+                t.gbuffer[POSITION].view,
+                t.gbuffer[NORMAL].view,
+                t.gbuffer[MATERIAL].view,
+                t.gbuffer[TANGENT].view,
+                t.hdr.view,
+            ],
             &[buffers.materials.raw, buffers.lights.raw],
         );
         tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);
@@ -579,7 +558,7 @@ impl Renderer {
                 ),
             ];
             if readback.gbuffer.is_some() {
-                for image in [&t.position, &t.normal, &t.material] {
+                for image in &t.gbuffer {
                     to_copy.push(image_barrier(
                         image.raw,
                         color,
@@ -618,10 +597,10 @@ impl Renderer {
             };
             copy(&t.hdr, &readback.hdr);
             copy(&t.ldr, &readback.ldr);
-            if let Some([p, n, m]) = &readback.gbuffer {
-                copy(&t.position, p);
-                copy(&t.normal, n);
-                copy(&t.material, m);
+            if let Some(buffers) = &readback.gbuffer {
+                for (image, buffer) in t.gbuffer.iter().zip(buffers) {
+                    copy(image, buffer);
+                }
             }
             pipeline_barrier(
                 d,
@@ -649,10 +628,11 @@ impl Renderer {
         fn read(b: &Buffer) -> &[u8] {
             b.mapped().expect("readback memory is mapped")
         }
-        let gbuffer = readback.gbuffer.as_ref().map(|[p, n, m]| GBuffer {
-            position: bytemuck::pod_collect_to_vec(read(p)),
-            normal: bytemuck::pod_collect_to_vec(read(n)),
-            material: bytemuck::pod_collect_to_vec(read(m)),
+        let gbuffer = readback.gbuffer.as_ref().map(|b| GBuffer {
+            position: bytemuck::pod_collect_to_vec(read(&b[POSITION])),
+            normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
+            material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
+            tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
         });
         Ok(Frame {
             width: w,
@@ -679,8 +659,10 @@ impl Renderer {
     }
 
     fn destroy_targets(&self, t: Targets) {
-        unsafe { self.ctx.device.destroy_framebuffer(t.framebuffer, None) };
-        for i in [t.position, t.normal, t.material, t.depth, t.hdr, t.ldr] {
+        if t.framebuffer != vk::Framebuffer::null() {
+            unsafe { self.ctx.device.destroy_framebuffer(t.framebuffer, None) };
+        }
+        for i in t.gbuffer.into_iter().chain([t.depth, t.hdr, t.ldr]) {
             self.ctx.destroy_image(i);
         }
     }

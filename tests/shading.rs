@@ -315,8 +315,9 @@ fn resources_are_released() {
             )
             .unwrap();
         }
-        // Six render targets persist; every buffer of a frame is freed.
-        assert_eq!(r.live_allocations(), before + 6);
+        // Seven render targets persist (four G-buffer colour images, depth, HDR, LDR);
+        // every buffer of a frame is freed.
+        assert_eq!(r.live_allocations(), before + 7);
     });
 }
 

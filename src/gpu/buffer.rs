@@ -172,3 +172,46 @@ impl Context {
         }
     }
 }
+
+impl Context {
+    /// Creates several buffers; on failure destroys the ones already made.
+    pub fn create_buffers<const N: usize>(
+        &self,
+        descs: [(&str, BufferDesc); N],
+    ) -> Result<[Buffer; N]> {
+        let mut made = Vec::with_capacity(N);
+        for (name, desc) in descs {
+            match self.create_buffer(desc, name) {
+                Ok(b) => made.push(b),
+                Err(e) => {
+                    made.into_iter().for_each(|b| self.destroy_buffer(b));
+                    return Err(e);
+                }
+            }
+        }
+        Ok(made
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("N buffers were made")))
+    }
+
+    /// Creates several buffers holding data (see [`Context::create_buffer_with_data`]);
+    /// on failure destroys the ones already made.
+    pub fn create_buffers_with_data<const N: usize>(
+        &self,
+        uploads: [(&str, &[u8], vk::BufferUsageFlags); N],
+    ) -> Result<[Buffer; N]> {
+        let mut made = Vec::with_capacity(N);
+        for (name, data, usage) in uploads {
+            match self.create_buffer_with_data(data, usage, name) {
+                Ok(b) => made.push(b),
+                Err(e) => {
+                    made.into_iter().for_each(|b| self.destroy_buffer(b));
+                    return Err(e);
+                }
+            }
+        }
+        Ok(made
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("N buffers were made")))
+    }
+}

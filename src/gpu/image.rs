@@ -156,3 +156,25 @@ pub fn subresource_range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRa
         .level_count(1)
         .layer_count(1)
 }
+
+impl Context {
+    /// Creates several images; on failure destroys the ones already made.
+    pub fn create_images<const N: usize>(
+        &self,
+        descs: [(&str, ImageDesc); N],
+    ) -> Result<[Image; N]> {
+        let mut made = Vec::with_capacity(N);
+        for (name, desc) in descs {
+            match self.create_image(desc, name) {
+                Ok(i) => made.push(i),
+                Err(e) => {
+                    made.into_iter().for_each(|i| self.destroy_image(i));
+                    return Err(e);
+                }
+            }
+        }
+        Ok(made
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("N images were made")))
+    }
+}

@@ -1,5 +1,5 @@
-//! G-buffer pass: rasterises every object into world-space position, normal and
-//! material-index attachments plus depth.
+//! G-buffer pass: rasterises every object into world-space position, normal,
+//! material-index and tangent attachments plus depth.
 //!
 //! Reads: vertex/index buffers, the object storage buffer. Writes: the G-buffer
 //! images, left in `GENERAL` layout for the compute passes.
@@ -15,6 +15,8 @@ use std::mem::{offset_of, size_of};
 pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// World-space unit normal.
 pub const NORMAL_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// World-space tangent (xyz, zero where the mesh has none) and handedness (w).
+pub const TANGENT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Index into the material buffer, `NO_MATERIAL` where nothing is drawn.
 pub const MATERIAL_FORMAT: vk::Format = vk::Format::R32_UINT;
 /// Depth.
@@ -71,21 +73,19 @@ impl GbufferPass {
         Ok(pass)
     }
 
-    /// A framebuffer over the four attachments.
+    /// A framebuffer over the attachments, in the order position, normal, material,
+    /// tangent, depth.
     pub fn create_framebuffer(
         &self,
         ctx: &Context,
-        position: &Image,
-        normal: &Image,
-        material: &Image,
-        depth: &Image,
+        attachments: [&Image; 5],
     ) -> Result<vk::Framebuffer> {
-        let views = [position.view, normal.view, material.view, depth.view];
+        let views = attachments.map(|i| i.view);
         let info = vk::FramebufferCreateInfo::default()
             .render_pass(self.render_pass)
             .attachments(&views)
-            .width(position.desc.width)
-            .height(position.desc.height)
+            .width(attachments[0].desc.width)
+            .height(attachments[0].desc.height)
             .layers(1);
         let fb = unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
         ctx.set_name(fb, "gbuffer.framebuffer");
@@ -122,6 +122,9 @@ impl GbufferPass {
                 color: vk::ClearColorValue {
                     uint32: [NO_MATERIAL; 4],
                 },
+            },
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
             },
             vk::ClearValue {
                 depth_stencil: vk::ClearDepthStencilValue {
@@ -214,6 +217,7 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
         color(POSITION_FORMAT),
         color(NORMAL_FORMAT),
         color(MATERIAL_FORMAT),
+        color(TANGENT_FORMAT),
         vk::AttachmentDescription::default()
             .format(DEPTH_FORMAT)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -224,13 +228,13 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
             .initial_layout(vk::ImageLayout::UNDEFINED)
             .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
     ];
-    let color_refs = [0, 1, 2].map(|i| {
+    let color_refs = [0, 1, 2, 3].map(|i| {
         vk::AttachmentReference::default()
             .attachment(i)
             .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
     });
     let depth_ref = vk::AttachmentReference::default()
-        .attachment(3)
+        .attachment(4)
         .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
     let subpasses = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
@@ -313,6 +317,11 @@ fn create_pipeline(
             .binding(0)
             .format(vk::Format::R32G32B32_SFLOAT)
             .offset(offset_of!(GpuVertex, normal) as u32),
+        vk::VertexInputAttributeDescription::default()
+            .location(2)
+            .binding(0)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(offset_of!(GpuVertex, tangent) as u32),
     ];
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
@@ -335,7 +344,7 @@ fn create_pipeline(
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA); 3];
+        .color_write_mask(vk::ColorComponentFlags::RGBA); 4];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);

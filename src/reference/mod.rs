@@ -21,6 +21,12 @@
 //!   either way within 10⁻⁵ of the edge, where positions of magnitude ~10 give cosines
 //!   good to ~10⁻⁶ in `f32`. Such a light adds its whole term to the bound.
 //!
+//! - the physically based models add what [`brdf::eval`] derives for each: the
+//!   peaked GGX lobe's 32ε/(cos²θ_h(α²−1)+1), the exponentials of Beckmann and Ward
+//!   (3 + 2|x| ulp plus their argument's error times |x|), 32 ε absolute on every
+//!   Fresnel weight (whose (1 − v·h)⁵ loses its relative precision near v·h = 1), and
+//!   the whole lobe where ⟨n,v⟩ or ⟨n,h⟩ is within 10⁻⁵ of 0 (lobe on or off).
+//!
 //! The sum of these is the per-pixel, per-channel tolerance. It is a float-precision
 //! bound, not a convenience margin: a wrong exponent, a missing factor or a
 //! mis-ordered field changes a pixel by orders of magnitude more.
@@ -28,36 +34,13 @@
 use crate::gpu_types::NO_MATERIAL;
 use crate::renderer::{GBuffer, ToneOperator, Tonemap};
 use crate::scene::{Attenuation, Light, LightKind, Material, Scene, ShadingModel};
+use glam::DVec3;
 
-type V3 = [f64; 3];
+pub mod brdf;
+#[cfg(test)]
+mod properties;
 
-fn v3(v: glam::Vec3) -> V3 {
-    [v.x as f64, v.y as f64, v.z as f64]
-}
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn mul(a: V3, b: V3) -> V3 {
-    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-fn unit(a: V3) -> V3 {
-    scale(a, 1.0 / norm(a))
-}
-fn abs3(a: V3) -> V3 {
-    a.map(f64::abs)
-}
+pub use brdf::Frame;
 
 const EPS32: f64 = f32::EPSILON as f64;
 /// Width of the band around a hard edge (spot cone, horizon) where `f32` may decide
@@ -68,32 +51,75 @@ pub const EDGE_BAND: f64 = 1e-5;
 #[derive(Clone, Copy, Debug)]
 pub struct Surface {
     /// Position p.
-    pub p: V3,
-    /// Unit normal n.
-    pub n: V3,
+    pub p: DVec3,
+    /// Shading frame; `frame.n` is the unit normal.
+    pub frame: Frame,
     /// Unit direction to the viewer v.
-    pub v: V3,
+    pub v: DVec3,
+}
+
+impl Surface {
+    /// A surface at `p` with normal `n` (made unit), tangent frame from `tangent`
+    /// (xyz; w the handedness) as the shade pass builds it, viewed from `eye`.
+    pub fn new(p: DVec3, n: DVec3, tangent: [f32; 4], eye: DVec3) -> Self {
+        let n = n.normalize();
+        Self {
+            p,
+            frame: shading_frame(n, tangent),
+            v: (eye - p).normalize(),
+        }
+    }
+}
+
+/// The tangent frame: x = the tangent made orthogonal to n, y = w·(n × x); without a
+/// tangent, the basis of Duff et al., "Building an Orthonormal Basis, Revisited"
+/// (JCGT 2017), which the shader uses too.
+pub fn shading_frame(n: DVec3, tangent: [f32; 4]) -> Frame {
+    let t = DVec3::new(tangent[0] as f64, tangent[1] as f64, tangent[2] as f64);
+    let t = t - n * n.dot(t);
+    if t.length_squared() > 1e-12 {
+        let x = t.normalize();
+        let w = if tangent[3] < 0.0 { -1.0 } else { 1.0 };
+        Frame {
+            n,
+            x,
+            y: n.cross(x) * w,
+        }
+    } else {
+        let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
+        let a = -1.0 / (s + n.z);
+        let b = n.x * n.y * a;
+        let x = DVec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x);
+        Frame {
+            n,
+            x,
+            y: n.cross(x),
+        }
+    }
 }
 
 /// One light's term and the bound on a correct `f32` evaluation's distance from it.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Term {
     /// The term's RGB value.
-    pub value: V3,
+    pub value: DVec3,
     /// Per-channel error bound (without the summation part).
-    pub bound: V3,
+    pub bound: DVec3,
 }
 
-/// Direction to the light and the product spot·att (as if inside the cone), whether
-/// p is inside the cone, and whether that decision is within [`EDGE_BAND`] of its edge.
+/// Direction to the light, the product spot·att (as if inside the cone), whether p
+/// is inside the cone, and whether that decision is within [`EDGE_BAND`] of its edge.
 struct Incidence {
-    l: V3,
+    l: DVec3,
     factor: f64,
+    /// Relative error of `factor` in f32 beyond the 64 ε of every term.
+    factor_rel: f64,
     inside: bool,
     spot_edge: bool,
 }
 
-fn attenuation(a: &Attenuation, d: f64) -> f64 {
+/// att(d) of DESIGN.md.
+pub fn attenuation(a: &Attenuation, d: f64) -> f64 {
     match *a {
         Attenuation::None => 1.0,
         Attenuation::InverseSquare { r_min } => 1.0 / d.max(r_min as f64).powi(2),
@@ -103,20 +129,26 @@ fn attenuation(a: &Attenuation, d: f64) -> f64 {
     }
 }
 
-fn incidence(light: &Light, p: V3) -> Option<Incidence> {
+fn incidence(light: &Light, p: DVec3) -> Option<Incidence> {
+    let towards = |position: glam::Vec3| {
+        let to = position.as_dvec3() - p;
+        let d = to.length();
+        (d > 0.0).then(|| (to / d, d))
+    };
     match light.kind {
         LightKind::Directional { direction } => Some(Incidence {
-            l: scale(unit(v3(direction)), -1.0),
+            l: -direction.as_dvec3().normalize(),
             factor: 1.0,
+            factor_rel: 0.0,
             inside: true,
             spot_edge: false,
         }),
         LightKind::Point { position } => {
-            let to = sub(v3(position), p);
-            let d = norm(to);
-            (d > 0.0).then(|| Incidence {
-                l: scale(to, 1.0 / d),
+            let (l, d) = towards(position)?;
+            Some(Incidence {
+                l,
                 factor: attenuation(&light.attenuation, d),
+                factor_rel: 0.0,
                 inside: true,
                 spot_edge: false,
             })
@@ -127,14 +159,9 @@ fn incidence(light: &Light, p: V3) -> Option<Incidence> {
             cutoff_degrees,
             exponent,
         } => {
-            let to = sub(v3(position), p);
-            let d = norm(to);
-            if d == 0.0 {
-                return None;
-            }
-            let l = scale(to, 1.0 / d);
+            let (l, d) = towards(position)?;
             // θ: between the cone axis and the direction from the light to p.
-            let cos_theta = -dot(unit(v3(direction)), l);
+            let cos_theta = direction.as_dvec3().normalize().dot(-l);
             let cos_cutoff = (cutoff_degrees as f64).to_radians().cos();
             let spot_edge = (cos_theta - cos_cutoff).abs() <= EDGE_BAND;
             let inside = cos_theta >= cos_cutoff;
@@ -149,8 +176,38 @@ fn incidence(light: &Light, p: V3) -> Option<Incidence> {
             Some(Incidence {
                 l,
                 factor: spot * attenuation(&light.attenuation, d),
+                factor_rel: 0.0,
                 inside,
                 spot_edge,
+            })
+        }
+        LightKind::SpotSmooth {
+            position,
+            direction,
+            inner_degrees,
+            outer_degrees,
+        } => {
+            let (l, d) = towards(position)?;
+            let cos_theta = direction.as_dvec3().normalize().dot(-l);
+            let cos_outer = (outer_degrees as f64).to_radians().cos();
+            let cos_inner = (inner_degrees as f64).to_radians().cos();
+            // KHR_lights_punctual's reference: scale 1 / max(cos_inner − cos_outer, 0.001),
+            // then the square of the clamped ramp.
+            let width = (cos_inner - cos_outer).max(0.001);
+            let t = ((cos_theta - cos_outer) / width).clamp(0.0, 1.0);
+            // cos θ − cos θ_outer cancels near the outer edge: its ~32ε absolute error
+            // (cos θ, and the host's f32 cosines) becomes 32ε/width in t, 2δt/t in t².
+            let delta_t = 32.0 * EPS32 / width;
+            (t > 0.0).then(|| Incidence {
+                l,
+                factor: t * t * attenuation(&light.attenuation, d),
+                factor_rel: if t < 1.0 {
+                    2.0 * delta_t / t + (delta_t / t).powi(2)
+                } else {
+                    0.0
+                },
+                inside: true,
+                spot_edge: false,
             })
         }
     }
@@ -161,49 +218,57 @@ pub fn light_term(light: &Light, m: &Material, s: &Surface) -> Term {
     let Some(inc) = incidence(light, s.p) else {
         return Term::default();
     };
-    let n_dot_l = dot(s.n, inc.l);
+    let n = s.frame.n;
+    let n_dot_l = n.dot(inc.l);
     let horizon_edge = n_dot_l.abs() <= EDGE_BAND;
     if n_dot_l <= 0.0 && !horizon_edge {
         return Term::default();
     }
-    let (x, k) = match m.model {
-        ShadingModel::Phong => {
+    let radiance = light.intensity.as_dvec3() * inc.factor;
+    let (value, mut bound, whole) = if m.model.is_physically_based() {
+        let e = brdf::eval(m, &s.frame, inc.l, s.v);
+        let value = e.f * radiance * n_dot_l.max(0.0);
+        let whole = (e.f + e.abs) * radiance * n_dot_l.abs();
+        (
+            value,
+            value.abs() * 64.0 * EPS32 + e.abs * radiance * n_dot_l.abs(),
+            whole,
+        )
+    } else {
+        let (x, k) = match m.model {
+            ShadingModel::BlinnPhong => {
+                let h = inc.l + s.v;
+                let x = if h.length_squared() > 0.0 {
+                    n.dot(h.normalize())
+                } else {
+                    0.0
+                };
+                (x, 4.0 * m.shininess as f64)
+            }
             // r = 2n⟨n,l⟩ − l, the mirror direction of l.
-            let r = sub(scale(s.n, 2.0 * n_dot_l), inc.l);
-            (dot(r, s.v), m.shininess as f64)
-        }
-        ShadingModel::BlinnPhong => {
-            let h = add(inc.l, s.v);
-            let len = norm(h);
-            let x = if len > 0.0 { dot(s.n, h) / len } else { 0.0 };
-            (x, 4.0 * m.shininess as f64)
-        }
+            _ => ((2.0 * n_dot_l * n - inc.l).dot(s.v), m.shininess as f64),
+        };
+        let diffuse = m.diffuse.as_dvec3() * radiance * n_dot_l.max(0.0);
+        let specular_scale = m.specular.as_dvec3() * radiance;
+        let specular = specular_scale * x.max(0.0).powf(k);
+        let bound = diffuse.abs() * 64.0 * EPS32
+            + specular.abs() * (64.0 * EPS32 + k * 2f64.powi(-21) * std::f64::consts::LN_2)
+            + specular_scale.abs() * (k * 8.0 * EPS32);
+        (
+            diffuse + specular,
+            bound,
+            diffuse.abs() + specular_scale.abs(),
+        )
     };
-    let spec = x.max(0.0).powf(k);
-    let light_scale = scale(v3(light.intensity), inc.factor);
-    let diffuse = scale(mul(v3(m.diffuse), light_scale), n_dot_l.max(0.0));
-    let specular_scale = mul(v3(m.specular), light_scale);
-    let specular = scale(specular_scale, spec);
-    let value = add(diffuse, specular);
-
-    let mut bound = add(
-        scale(abs3(diffuse), 64.0 * EPS32),
-        add(
-            scale(
-                abs3(specular),
-                64.0 * EPS32 + k * 2f64.powi(-21) * std::f64::consts::LN_2,
-            ),
-            scale(abs3(specular_scale), k * 8.0 * EPS32),
-        ),
-    );
+    bound += whole * inc.factor_rel;
     if inc.spot_edge || horizon_edge {
         // Either side of the edge is a correct f32 answer: the whole term may be absent.
-        bound = add(bound, add(abs3(diffuse), abs3(specular_scale)));
+        bound += whole;
     }
     let value = if n_dot_l > 0.0 && inc.inside {
         value
     } else {
-        [0.0; 3]
+        DVec3::ZERO
     };
     Term { value, bound }
 }
@@ -223,47 +288,50 @@ pub struct ReferenceImage {
 
 /// The full sum at one surface point: I_e + ρ_a·I_a + Σ_j terms, with its bound.
 pub fn shade_point(scene: &Scene, m: &Material, s: &Surface) -> Term {
-    let base = add(v3(m.emission), mul(v3(m.ambient), v3(scene.ambient)));
+    let base = m.emission.as_dvec3() + m.ambient.as_dvec3() * scene.ambient.as_dvec3();
     let mut sum = base;
-    let mut bound = scale(abs3(base), 4.0 * EPS32);
-    let mut magnitude = abs3(base);
+    let mut bound = base.abs() * 4.0 * EPS32;
+    let mut magnitude = base.abs();
     for light in &scene.lights {
         let t = light_term(light, m, s);
-        sum = add(sum, t.value);
-        bound = add(bound, t.bound);
-        magnitude = add(magnitude, add(abs3(t.value), t.bound));
+        sum += t.value;
+        bound += t.bound;
+        magnitude += t.value.abs() + t.bound;
     }
     let n = scene.lights.len() as f64 + 2.0;
-    bound = add(bound, scale(magnitude, n * EPS32));
+    // Vulkan lets f32 denormals flush to zero: each term may lose up to 2⁻¹²⁶.
+    bound += magnitude * n * EPS32 + DVec3::splat(n * 2f64.powi(-126));
     Term { value: sum, bound }
 }
 
 /// Shades a G-buffer read back from the GPU with `scene`'s materials and lights.
 pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) -> ReferenceImage {
-    let eye = v3(scene.camera.position);
+    let eye = scene.camera.position.as_dvec3();
     let count = (width as usize) * (height as usize);
     let mut value = Vec::with_capacity(count);
     let mut tolerance = Vec::with_capacity(count);
     let background = scene.background.to_array();
+    let dvec = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     for i in 0..count {
-        let pos = gbuffer.position[i];
         let mat = gbuffer.material[i];
-        if pos[3] == 0.0 || mat == NO_MATERIAL || mat as usize >= scene.materials.len() {
+        if gbuffer.position[i][3] == 0.0
+            || mat == NO_MATERIAL
+            || mat as usize >= scene.materials.len()
+        {
             value.push(background);
             tolerance.push([0.0; 3]);
             continue;
         }
-        let p = [pos[0] as f64, pos[1] as f64, pos[2] as f64];
-        let nr = gbuffer.normal[i];
-        let s = Surface {
-            p,
-            n: unit([nr[0] as f64, nr[1] as f64, nr[2] as f64]),
-            v: unit(sub(eye, p)),
-        };
+        let s = Surface::new(
+            dvec(gbuffer.position[i]),
+            dvec(gbuffer.normal[i]),
+            gbuffer.tangent[i],
+            eye,
+        );
         let t = shade_point(scene, &scene.materials[mat as usize], &s);
-        value.push(t.value.map(|x| x as f32));
+        value.push(t.value.as_vec3().to_array());
         // The final f32 rounding of the stored value is one more ulp.
-        tolerance.push([0, 1, 2].map(|c| (t.bound[c] + t.value[c].abs() * EPS32) as f32));
+        tolerance.push((t.bound + t.value.abs() * EPS32).as_vec3().to_array());
     }
     ReferenceImage {
         width,
@@ -292,125 +360,4 @@ pub fn tonemap(rgb: [f32; 3], t: &Tonemap) -> [u8; 3] {
         };
         (srgb_encode(y.clamp(0.0, 1.0)) * 255.0).round() as u8
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::Vec3;
-
-    fn surface_up() -> Surface {
-        Surface {
-            p: [0.0; 3],
-            n: [0.0, 1.0, 0.0],
-            v: [0.0, 1.0, 0.0],
-        }
-    }
-
-    fn matte() -> Material {
-        Material {
-            specular: Vec3::ZERO,
-            ..Material::plastic("m", Vec3::splat(0.5), 0.0, 1.0)
-        }
-    }
-
-    #[test]
-    fn lambert_cosine_law() {
-        let m = matte();
-        for deg in [0.0f32, 30.0, 60.0, 89.0] {
-            let dir = Vec3::new(deg.to_radians().sin(), -deg.to_radians().cos(), 0.0);
-            let t = light_term(&Light::directional(dir, Vec3::ONE), &m, &surface_up());
-            let expected = 0.5 * (deg as f64).to_radians().cos();
-            assert!(
-                (t.value[0] - expected).abs() < 1e-6,
-                "{deg}°: {} vs {expected}",
-                t.value[0]
-            );
-        }
-    }
-
-    #[test]
-    fn facing_away_gets_nothing() {
-        let m = Material::plastic("m", Vec3::ONE, 1.0, 1.0);
-        let t = light_term(&Light::directional(Vec3::Y, Vec3::ONE), &m, &surface_up());
-        assert_eq!(t.value, [0.0; 3]);
-    }
-
-    #[test]
-    fn attenuation_forms() {
-        let m = matte();
-        let at = |a| {
-            light_term(
-                &Light::point(Vec3::new(0.0, 2.0, 0.0), Vec3::ONE, a),
-                &m,
-                &surface_up(),
-            )
-            .value[0]
-        };
-        assert!((at(Attenuation::None) - 0.5).abs() < 1e-12);
-        assert!((at(Attenuation::InverseSquare { r_min: 0.1 }) - 0.5 / 4.0).abs() < 1e-12);
-        assert!((at(Attenuation::InverseSquare { r_min: 4.0 }) - 0.5 / 16.0).abs() < 1e-12);
-        let poly = Attenuation::Polynomial {
-            a1: 1.0,
-            a2: 0.5,
-            a3: 0.25,
-        };
-        assert!((at(poly) - 0.5 / (1.0 + 1.0 + 1.0)).abs() < 1e-12);
-    }
-
-    #[test]
-    fn spot_cone_and_falloff() {
-        let m = matte();
-        let spot = |x: f32| {
-            let l = Light::spot(
-                Vec3::new(0.0, 1.0, 0.0),
-                -Vec3::Y,
-                30.0,
-                2.0,
-                Vec3::ONE,
-                Attenuation::None,
-            );
-            let s = Surface {
-                p: [x as f64, 0.0, 0.0],
-                ..surface_up()
-            };
-            light_term(&l, &m, &s).value[0]
-        };
-        // On the axis: cos θ = 1.
-        assert!((spot(0.0) - 0.5).abs() < 1e-12);
-        // θ = 20°: cos²θ · ⟨n,l⟩ (= cos θ) · ρ_d.
-        let x = 20f32.to_radians().tan();
-        let c = 20f64.to_radians().cos();
-        assert!((spot(x) - 0.5 * c * c * c).abs() < 1e-6);
-        // θ = 40° is outside the 30° cone.
-        assert_eq!(spot(40f32.to_radians().tan()), 0.0);
-    }
-
-    #[test]
-    fn phong_peak_in_mirror_direction() {
-        let m = Material::plastic("m", Vec3::ZERO, 1.0, 50.0);
-        let l = Light::directional(Vec3::new(-1.0, -1.0, 0.0), Vec3::ONE);
-        let at = |vx: f64| {
-            let v = unit([vx, 1.0, 0.0]);
-            light_term(&l, &m, &Surface { v, ..surface_up() }).value[0]
-        };
-        // The mirror direction of l = (1,1,0)/√2 is v = (−1,1,0)/√2.
-        let peak = at(-1.0);
-        assert!((peak - 1.0).abs() < 1e-9, "peak {peak}");
-        assert!(at(-0.8) < peak && at(-1.2) < peak);
-    }
-
-    #[test]
-    fn tonemap_encodes_srgb() {
-        let t = Tonemap::default();
-        assert_eq!(tonemap([0.0, 1.0, 2.0], &t), [0, 255, 255]);
-        // Linear 18 % grey is sRGB 0.461, i.e. 117.6 of 255.
-        assert_eq!(tonemap([0.18, 0.0, 0.0], &t)[0], 118);
-        let r = Tonemap {
-            operator: ToneOperator::Reinhard,
-            exposure: 1.0,
-        };
-        // Reinhard maps 1 to 1/2, sRGB-encoded as 188.
-        assert_eq!(tonemap([1.0, 0.0, 0.0], &r)[0], 188);
-    }
 }

@@ -47,6 +47,20 @@ pub enum LightKind {
         /// k ≥ 0.
         exponent: f32,
     },
+    /// The spot of glTF's KHR_lights_punctual: full intensity inside the inner cone,
+    /// zero outside the outer one, and between them spot = t² with
+    /// t = clamp((cos θ − cos θ_outer) / (cos θ_inner − cos θ_outer), 0, 1) (the
+    /// denominator kept ≥ 0.001, as the extension's reference code does).
+    SpotSmooth {
+        /// World-space position.
+        position: Vec3,
+        /// Axis of the cone; need not be unit.
+        direction: Vec3,
+        /// Inner cone angle in degrees, in [0, outer).
+        inner_degrees: f32,
+        /// Outer cone angle in degrees, in (inner, 90].
+        outer_degrees: f32,
+    },
 }
 
 /// A light of RGB intensity I (≥ 0 per channel).
@@ -61,6 +75,27 @@ pub struct Light {
 }
 
 impl Light {
+    /// A spot light with the smooth cone of KHR_lights_punctual.
+    pub fn spot_smooth(
+        position: Vec3,
+        direction: Vec3,
+        inner_degrees: f32,
+        outer_degrees: f32,
+        intensity: Vec3,
+        attenuation: Attenuation,
+    ) -> Self {
+        Self {
+            kind: LightKind::SpotSmooth {
+                position,
+                direction,
+                inner_degrees,
+                outer_degrees,
+            },
+            intensity,
+            attenuation,
+        }
+    }
+
     /// A point light.
     pub fn point(position: Vec3, intensity: Vec3, attenuation: Attenuation) -> Self {
         Self {

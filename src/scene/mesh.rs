@@ -1,6 +1,6 @@
 //! Indexed triangle meshes and the built-in primitives.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use std::f32::consts::{PI, TAU};
 
 /// A vertex: position and unit normal, in the mesh's object space.
@@ -10,6 +10,9 @@ pub struct Vertex {
     pub position: Vec3,
     /// Object-space unit normal.
     pub normal: Vec3,
+    /// Object-space tangent (xyz, w = ±1 handedness of the bitangent n × t), the x
+    /// axis of anisotropic materials; zero where the mesh has none.
+    pub tangent: Vec4,
 }
 
 /// An indexed triangle list; triangles are counter-clockwise seen from outside.
@@ -34,9 +37,12 @@ impl Mesh {
             for s in 0..=segments {
                 let theta = TAU * s as f32 / segments as f32;
                 let n = Vec3::new(phi.sin() * theta.cos(), phi.cos(), -phi.sin() * theta.sin());
+                // ∂n/∂θ: along the parallels, in the direction of increasing θ.
+                let t = Vec3::new(-theta.sin(), 0.0, -theta.cos());
                 vertices.push(Vertex {
                     position: n,
                     normal: n,
+                    tangent: t.extend(1.0),
                 });
             }
         }
@@ -71,6 +77,7 @@ impl Mesh {
             .map(|(x, z)| Vertex {
                 position: Vec3::new(x, 0.0, z),
                 normal: n,
+                tangent: Vec4::new(1.0, 0.0, 0.0, 1.0),
             })
             .collect();
         Self {
@@ -99,6 +106,7 @@ impl Mesh {
                     vertices.push(Vertex {
                         position: p,
                         normal: n,
+                        tangent: u.extend(1.0),
                     });
                 }
                 indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
@@ -140,6 +148,17 @@ mod tests {
         }
         for v in &mesh.vertices {
             assert!((v.normal.length() - 1.0).abs() < 1e-5);
+            let t = v.tangent.truncate();
+            assert!(
+                (t.length() - 1.0).abs() < 1e-5,
+                "{}: tangent {t}",
+                mesh.name
+            );
+            assert!(
+                t.dot(v.normal).abs() < 1e-5,
+                "{}: tangent not ⟂ normal",
+                mesh.name
+            );
         }
     }
 

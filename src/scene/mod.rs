@@ -141,6 +141,10 @@ impl Scene {
                     &v.position.to_array(),
                 )?;
                 check_direction(|| format!("meshes[{i}].vertices[{j}].normal"), v.normal)?;
+                check_finite(
+                    || format!("meshes[{i}].vertices[{j}].tangent"),
+                    &v.tangent.to_array(),
+                )?;
             }
         }
         for (i, o) in self.objects.iter().enumerate() {
@@ -187,6 +191,29 @@ impl Scene {
                     format!("{} is not ≥ 1", m.shininess),
                 ));
             }
+            let unit_range = |name: &str, v: f32, lo_open: bool| {
+                let ok = v.is_finite() && v <= 1.0 && if lo_open { v > 0.0 } else { v >= 0.0 };
+                if ok {
+                    Ok(())
+                } else {
+                    let range = if lo_open { "(0, 1]" } else { "[0, 1]" };
+                    Err(Error::invalid(f(name), format!("{v} is not in {range}")))
+                }
+            };
+            match m.model {
+                ShadingModel::CookTorranceGgx | ShadingModel::CookTorranceBeckmann => {
+                    unit_range("roughness", m.roughness, true)?
+                }
+                ShadingModel::Ward => {
+                    unit_range("roughness", m.roughness, true)?;
+                    unit_range("roughness_y", m.roughness_y, true)?;
+                }
+                ShadingModel::Gltf => {
+                    unit_range("roughness", m.roughness, false)?;
+                    unit_range("metallic", m.metallic, false)?;
+                }
+                ShadingModel::Phong | ShadingModel::BlinnPhong | ShadingModel::Lambert => {}
+            }
         }
         for (i, l) in self.lights.iter().enumerate() {
             let f = |name: &str| format!("lights[{i}].{name}");
@@ -216,6 +243,29 @@ impl Scene {
                         return Err(Error::invalid(
                             f("exponent"),
                             format!("{exponent} is not ≥ 0"),
+                        ));
+                    }
+                }
+                LightKind::SpotSmooth {
+                    position,
+                    direction,
+                    inner_degrees,
+                    outer_degrees,
+                } => {
+                    check_finite(|| f("position"), &position.to_array())?;
+                    check_direction(|| f("direction"), direction)?;
+                    if !(outer_degrees > 0.0 && outer_degrees <= 90.0) {
+                        return Err(Error::invalid(
+                            f("outer_degrees"),
+                            format!("{outer_degrees} is not in (0, 90]"),
+                        ));
+                    }
+                    if !(inner_degrees >= 0.0 && inner_degrees < outer_degrees) {
+                        return Err(Error::invalid(
+                            f("inner_degrees"),
+                            format!(
+                                "{inner_degrees} is not in [0, outer_degrees = {outer_degrees})"
+                            ),
                         ));
                     }
                 }
@@ -282,12 +332,20 @@ impl Scene {
                 model: match m.model {
                     ShadingModel::Phong => MODEL_PHONG,
                     ShadingModel::BlinnPhong => MODEL_BLINN_PHONG,
+                    ShadingModel::Lambert => MODEL_LAMBERT,
+                    ShadingModel::CookTorranceGgx => MODEL_COOK_TORRANCE_GGX,
+                    ShadingModel::CookTorranceBeckmann => MODEL_COOK_TORRANCE_BECKMANN,
+                    ShadingModel::Ward => MODEL_WARD,
+                    ShadingModel::Gltf => MODEL_GLTF,
                 },
                 ambient: m.ambient.to_array(),
                 shininess: m.shininess,
                 diffuse: m.diffuse.to_array(),
+                roughness: m.roughness,
                 specular: m.specular.to_array(),
-                ..Default::default()
+                roughness_y: m.roughness_y,
+                metallic: m.metallic,
+                _pad: [0; 3],
             })
             .collect()
     }
@@ -344,6 +402,18 @@ fn gpu_light(l: &Light) -> GpuLight {
             g.direction = direction.normalize().to_array();
             g.cos_cutoff = cutoff_degrees.to_radians().cos();
             g.spot_exponent = exponent;
+        }
+        LightKind::SpotSmooth {
+            position,
+            direction,
+            inner_degrees,
+            outer_degrees,
+        } => {
+            g.kind = LIGHT_SPOT_SMOOTH;
+            g.position = position.to_array();
+            g.direction = direction.normalize().to_array();
+            g.cos_cutoff = outer_degrees.to_radians().cos();
+            g.cos_inner = inner_degrees.to_radians().cos();
         }
     }
     g
