@@ -21,7 +21,7 @@ void put(mat4 m) { for (int c = 0; c < 4; ++c) for (int r = 0; r < 4; ++r) put(m
 void main() {
     for (int i = 0; i < 2; ++i) {
         Light l = lights[i];
-        put(l.position); put(l.kind); put(l.direction); put(l.attenuation);
+        put(l.position); put(l.kind); put(l.direction); put(l.r_min);
         put(l.intensity); put(l.spot_exponent); put(l.cos_cutoff); put(l.a1); put(l.a2); put(l.a3);
         put(l.cos_inner);
     }
@@ -37,9 +37,9 @@ void main() {
     put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
     put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
     put(pc.background); put(pc.width); put(pc.height); put(pc.first_light);
+    put(pc.kind_end.x); put(pc.kind_end.y); put(pc.kind_end.z); put(pc.kind_end.w);
     // The shader's view of the enums, so a renumbering on one side is caught.
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
-    put(ATTENUATION_NONE); put(ATTENUATION_INVERSE_SQUARE); put(ATTENUATION_POLYNOMIAL);
     put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);
     put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
     put(NO_MATERIAL);

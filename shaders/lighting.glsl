@@ -7,14 +7,8 @@
 #include "brdf.glsl"
 
 float attenuation(Light light, float d) {
-    if (light.attenuation == ATTENUATION_INVERSE_SQUARE) {
-        float r = max(d, light.a1);
-        return 1.0 / (r * r);
-    }
-    if (light.attenuation == ATTENUATION_POLYNOMIAL) {
-        return 1.0 / (light.a1 + light.a2 * d + light.a3 * d * d);
-    }
-    return 1.0;
+    float r = max(d, light.r_min);
+    return 1.0 / (light.a1 + light.a2 * d + light.a3 * r * r);
 }
 
 // pow() is undefined for x <= 0 in GLSL; every caller has y >= 0.
@@ -22,11 +16,14 @@ float safe_pow(float x, float y) {
     return x > 0.0 ? pow(x, y) : (y == 0.0 ? 1.0 : 0.0);
 }
 
-// The term at point p with shading frame (n, x, y) and unit view vector v.
-vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+// The term at point p with shading frame (n, x, y) and unit view vector v, for a
+// light of the given kind and a material of the given model. Callers pass both as
+// constants: after inlining, the optimiser folds every branch on them away, which
+// matters on llvmpipe, where both sides of a branch run (masked) whatever the data.
+vec3 light_term(Light light, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 l;
     float d = 0.0;
-    if (light.kind == LIGHT_DIRECTIONAL) {
+    if (kind == LIGHT_DIRECTIONAL) {
         l = -light.direction;
     } else {
         vec3 to_light = light.position - p;
@@ -46,28 +43,28 @@ vec3 light_term(Light light, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v)
     }
 
     float factor = 1.0; // spot * att
-    if (light.kind != LIGHT_DIRECTIONAL) {
+    if (kind != LIGHT_DIRECTIONAL) {
         factor = attenuation(light, d);
         // theta: between the cone axis and the direction from the light to p.
         float cos_theta = dot(light.direction, -l);
-        if (light.kind == LIGHT_SPOT) {
+        if (kind == LIGHT_SPOT) {
             if (cos_theta < light.cos_cutoff) {
                 return vec3(0.0);
             }
             factor *= safe_pow(cos_theta, light.spot_exponent);
-        } else if (light.kind == LIGHT_SPOT_SMOOTH) {
+        } else if (kind == LIGHT_SPOT_SMOOTH) {
             float scale = 1.0 / max(light.cos_inner - light.cos_cutoff, 0.001);
             float t = clamp((cos_theta - light.cos_cutoff) * scale, 0.0, 1.0);
             factor *= t * t;
         }
     }
 
-    if (m.model > MODEL_BLINN_PHONG) {
-        return brdf(m, n, x, y, l, v, n_dot_l) * (n_dot_l * factor) * light.intensity;
+    if (model > MODEL_BLINN_PHONG) {
+        return brdf(model, m, n, x, y, l, v, n_dot_l) * (n_dot_l * factor) * light.intensity;
     }
 
     float spec;
-    if (m.model == MODEL_BLINN_PHONG) {
+    if (model == MODEL_BLINN_PHONG) {
         vec3 h = l + v;
         float h2 = dot(h, h);
         spec = h2 > 0.0 ? safe_pow(max(dot(n, h) * inversesqrt(h2), 0.0), 4.0 * m.shininess) : 0.0;

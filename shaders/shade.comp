@@ -3,6 +3,9 @@
 // buffer. The host splits long light lists into several dispatches (llvmpipe ends a
 // shader's loops after 65535 iterations in all); the first writes
 // I_e + rho_a I_a + its sum, later ones add to the image.
+//
+// Lights come sorted by kind, and each (model, kind) pair has a loop of its own in
+// which both are constants: no branch on either is left inside a loop.
 #include "types.glsl"
 #include "lighting.glsl"
 
@@ -35,6 +38,24 @@ void shading_frame(vec3 n, vec4 tangent, out vec3 x, out vec3 y) {
     }
 }
 
+vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 s = vec3(0.0);
+    for (uint i = begin; i < end; ++i) {
+        s += light_term(lights[i], kind, model, m, p, n, x, y, v);
+    }
+    return s;
+}
+
+vec3 sum_lights(uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    uint first = pc.first_light;
+    uint last = pc.light_count;
+    uvec4 e = pc.kind_end;
+    return sum_range(LIGHT_POINT, model, first, min(last, e.x), m, p, n, x, y, v)
+        + sum_range(LIGHT_DIRECTIONAL, model, max(first, e.x), min(last, e.y), m, p, n, x, y, v)
+        + sum_range(LIGHT_SPOT, model, max(first, e.y), min(last, e.z), m, p, n, x, y, v)
+        + sum_range(LIGHT_SPOT_SMOOTH, model, max(first, e.z), min(last, e.w), m, p, n, x, y, v);
+}
+
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
@@ -56,8 +77,14 @@ void main() {
     shading_frame(n, imageLoad(g_tangent, px), x, y);
 
     vec3 sum = pc.first_light == 0u ? m.emission + m.ambient * pc.ambient : imageLoad(hdr, px).rgb;
-    for (uint i = pc.first_light; i < pc.light_count; ++i) {
-        sum += light_term(lights[i], m, p, n, x, y, v);
+    switch (m.model) {
+    case MODEL_PHONG: sum += sum_lights(MODEL_PHONG, m, p, n, x, y, v); break;
+    case MODEL_BLINN_PHONG: sum += sum_lights(MODEL_BLINN_PHONG, m, p, n, x, y, v); break;
+    case MODEL_LAMBERT: sum += sum_lights(MODEL_LAMBERT, m, p, n, x, y, v); break;
+    case MODEL_COOK_TORRANCE_GGX: sum += sum_lights(MODEL_COOK_TORRANCE_GGX, m, p, n, x, y, v); break;
+    case MODEL_COOK_TORRANCE_BECKMANN: sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, m, p, n, x, y, v); break;
+    case MODEL_WARD: sum += sum_lights(MODEL_WARD, m, p, n, x, y, v); break;
+    case MODEL_GLTF: sum += sum_lights(MODEL_GLTF, m, p, n, x, y, v); break;
     }
     imageStore(hdr, px, vec4(sum, 1.0));
 }

@@ -8,10 +8,6 @@ const uint LIGHT_DIRECTIONAL = 1u;
 const uint LIGHT_SPOT = 2u;        // the seed's cone: cos^k(theta) inside theta_L, 0 outside
 const uint LIGHT_SPOT_SMOOTH = 3u; // KHR_lights_punctual: smooth from the inner to the outer cone
 
-const uint ATTENUATION_NONE = 0u;
-const uint ATTENUATION_INVERSE_SQUARE = 1u; // 1 / max(r, r_min)^2, r_min in a1
-const uint ATTENUATION_POLYNOMIAL = 2u;     // 1 / (a1 + a2 r + a3 r^2)
-
 // Seed convention (no 1/pi): Phong, Blinn-Phong. Radiometric (f_r <n,l> I): the rest.
 const uint MODEL_PHONG = 0u;
 const uint MODEL_BLINN_PHONG = 1u;
@@ -31,7 +27,9 @@ struct Light {
     vec3 position;       // point, spot
     uint kind;
     vec3 direction;      // directional: direction light travels; spot: cone axis (unit)
-    uint attenuation;
+    // att(d) = 1 / (a1 + a2 d + a3 max(d, r_min)^2): every form of DESIGN.md without a
+    // branch. None: (1, 0, 0, 0); 1/max(d, r_min)^2: (0, 0, 1, r_min); polynomial: (a1, a2, a3, 0).
+    float r_min;
     vec3 intensity;      // RGB
     float spot_exponent; // k of cos^k(theta)
     float cos_cutoff;    // cos(theta_L); smooth spot: cos(outer angle)
@@ -76,6 +74,8 @@ struct GbufferPush {
     uint _pad2;
 };
 
+// The shade pass reads lights sorted by kind: [0, kind_end.x) point,
+// [kind_end.x, kind_end.y) directional, then spot, then smooth spot.
 struct ShadePush {
     vec3 camera_position;
     uint light_count;    // one past the last light of this dispatch
@@ -87,6 +87,7 @@ struct ShadePush {
     uint first_light;    // first light of this dispatch; 0 also writes I_e + rho_a I_a
     uint _pad0;
     uint _pad1;
+    uvec4 kind_end;      // one past the last light of each kind
 };
 
 struct TonemapPush {

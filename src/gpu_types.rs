@@ -16,12 +16,6 @@ pub const LIGHT_DIRECTIONAL: u32 = 1;
 pub const LIGHT_SPOT: u32 = 2;
 /// Spot light with the smooth inner/outer cone of KHR_lights_punctual.
 pub const LIGHT_SPOT_SMOOTH: u32 = 3;
-/// `ATTENUATION_*` in `types.glsl`.
-pub const ATTENUATION_NONE: u32 = 0;
-/// 1 / max(r, r_min)², with r_min in `a1`.
-pub const ATTENUATION_INVERSE_SQUARE: u32 = 1;
-/// 1 / (a1 + a2·r + a3·r²).
-pub const ATTENUATION_POLYNOMIAL: u32 = 2;
 /// `MODEL_*` in `types.glsl`.
 pub const MODEL_PHONG: u32 = 0;
 /// Blinn-Phong with exponent 4k.
@@ -50,7 +44,8 @@ pub struct GpuLight {
     pub position: [f32; 3],
     pub kind: u32,
     pub direction: [f32; 3],
-    pub attenuation: u32,
+    /// att(d) = 1 / (a1 + a2·d + a3·max(d, r_min)²), which holds every form.
+    pub r_min: f32,
     pub intensity: [f32; 3],
     pub spot_exponent: f32,
     pub cos_cutoff: f32,
@@ -96,7 +91,7 @@ pub struct GbufferPush {
     pub _pad: [u32; 3],
 }
 
-/// `struct ShadePush` (push constants of the shade pass, 64 bytes).
+/// `struct ShadePush` (push constants of the shade pass, 80 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct ShadePush {
@@ -109,6 +104,7 @@ pub struct ShadePush {
     pub height: u32,
     pub first_light: u32,
     pub _pad: [u32; 2],
+    pub kind_end: [u32; 4],
 }
 
 /// `struct TonemapPush` (push constants of the tonemap pass, 16 bytes).
@@ -136,7 +132,7 @@ const _: () = {
     assert!(offset_of!(GpuLight, cos_inner) == 64);
     assert!(offset_of!(GpuLight, kind) == 12);
     assert!(offset_of!(GpuLight, direction) == 16);
-    assert!(offset_of!(GpuLight, attenuation) == 28);
+    assert!(offset_of!(GpuLight, r_min) == 28);
     assert!(offset_of!(GpuLight, intensity) == 32);
     assert!(offset_of!(GpuLight, spot_exponent) == 44);
     assert!(offset_of!(GpuLight, cos_cutoff) == 48);
@@ -161,7 +157,8 @@ const _: () = {
     assert!(size_of::<GbufferPush>() == 80);
     assert!(offset_of!(GbufferPush, object) == 64);
 
-    assert!(size_of::<ShadePush>() == 64);
+    assert!(size_of::<ShadePush>() == 80);
+    assert!(offset_of!(ShadePush, kind_end) == 64);
     assert!(offset_of!(ShadePush, light_count) == 12);
     assert!(offset_of!(ShadePush, ambient) == 16);
     assert!(offset_of!(ShadePush, material_count) == 28);
@@ -221,7 +218,7 @@ mod layout_probe {
                 position: seq.v3(),
                 kind: seq.u(),
                 direction: seq.v3(),
-                attenuation: seq.u(),
+                r_min: seq.f(),
                 intensity: seq.v3(),
                 spot_exponent: seq.f(),
                 cos_cutoff: seq.f(),
@@ -275,6 +272,7 @@ mod layout_probe {
             height: seq.u(),
             first_light: seq.u(),
             _pad: [u32::MAX; 2],
+            kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
         };
 
         // What the shader must write: the same fields, in the same order.
@@ -284,7 +282,7 @@ mod layout_probe {
             put_f(&mut expected, &l.position);
             expected.push(l.kind);
             put_f(&mut expected, &l.direction);
-            expected.push(l.attenuation);
+            put_f(&mut expected, &[l.r_min]);
             put_f(&mut expected, &l.intensity);
             put_f(
                 &mut expected,
@@ -316,14 +314,12 @@ mod layout_probe {
         expected.push(shade_push.material_count);
         put_f(&mut expected, &shade_push.background);
         expected.extend([shade_push.width, shade_push.height, shade_push.first_light]);
+        expected.extend(shade_push.kind_end);
         expected.extend([
             LIGHT_POINT,
             LIGHT_DIRECTIONAL,
             LIGHT_SPOT,
             LIGHT_SPOT_SMOOTH,
-            ATTENUATION_NONE,
-            ATTENUATION_INVERSE_SQUARE,
-            ATTENUATION_POLYNOMIAL,
             MODEL_PHONG,
             MODEL_BLINN_PHONG,
             MODEL_LAMBERT,

@@ -14,8 +14,10 @@
 //! ```
 
 pub mod error;
+pub mod gallery;
 pub mod gpu;
 pub mod gpu_types;
+pub mod label;
 pub mod output;
 pub mod passes;
 pub mod reference;

@@ -58,6 +58,15 @@ enum Command {
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
         frames: u32,
     },
+    /// Render the lecture's figures (PNG each) and a labelled contact sheet.
+    Gallery {
+        /// Output folder (created if missing).
+        #[arg(short, long, default_value = "gallery")]
+        output: PathBuf,
+        /// Edge of each square panel in pixels.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(16..=2048))]
+        panel: u32,
+    },
     /// Print the Vulkan device, driver, version and the limits that matter.
     Info,
     /// List the built-in scenes.
@@ -81,6 +90,18 @@ fn run(cli: &Cli) -> Result<(), Error> {
             for (name, about) in BUILTIN_SCENES {
                 println!("{name:10} {about}");
             }
+            Ok(())
+        }
+        Command::Gallery { output, panel } => {
+            let mut renderer = Renderer::new(&context_options(cli)?)?;
+            eprintln!(
+                "lightsum: rendering the gallery into {} on {}",
+                output.display(),
+                renderer.device_info().name
+            );
+            lightsum::gallery::write_gallery(&mut renderer, output, *panel, |p| {
+                println!("{}", p.display())
+            })?;
             Ok(())
         }
         Command::Info => {

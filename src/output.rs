@@ -47,40 +47,52 @@ fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(tmp)
 }
 
-/// Writes `frame` to `path` in the format its extension names.
-pub fn write_frame(frame: &Frame, path: &Path) -> Result<()> {
-    let format = Format::from_path(path)?;
+/// Runs `save` on a temporary path beside `path`, then renames it to `path`; on any
+/// failure the temporary file is removed and nothing is left at `path`.
+fn write_atomically(path: &Path, save: impl FnOnce(&Path) -> Result<(), String>) -> Result<()> {
     let fail = |reason: String| Error::Output {
         path: path.display().to_string(),
         reason,
     };
     let tmp = temp_path(path);
-    let result = match format {
-        Format::Png => {
-            let img = image::RgbaImage::from_raw(
-                frame.width,
-                frame.height,
-                bytemuck::cast_slice(&frame.ldr).to_vec(),
-            )
-            .ok_or_else(|| fail("frame size does not match its pixels".into()))?;
-            img.save_with_format(&tmp, image::ImageFormat::Png)
-        }
-        Format::Exr => {
-            let img = image::Rgba32FImage::from_raw(
-                frame.width,
-                frame.height,
-                bytemuck::cast_slice(&frame.hdr).to_vec(),
-            )
-            .ok_or_else(|| fail("frame size does not match its pixels".into()))?;
-            img.save_with_format(&tmp, image::ImageFormat::OpenExr)
-        }
-    };
-    if let Err(e) = result {
+    if let Err(e) = save(&tmp) {
         let _ = std::fs::remove_file(&tmp);
-        return Err(fail(e.to_string()));
+        return Err(fail(e));
     }
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         fail(e.to_string())
+    })
+}
+
+/// Writes an 8-bit RGB image as PNG.
+pub fn write_png(img: &image::RgbImage, path: &Path) -> Result<()> {
+    write_atomically(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes `frame` to `path` in the format its extension names.
+pub fn write_frame(frame: &Frame, path: &Path) -> Result<()> {
+    let format = Format::from_path(path)?;
+    let size_error = || "frame size does not match its pixels".to_string();
+    write_atomically(path, |tmp| match format {
+        Format::Png => image::RgbaImage::from_raw(
+            frame.width,
+            frame.height,
+            bytemuck::cast_slice(&frame.ldr).to_vec(),
+        )
+        .ok_or_else(size_error)?
+        .save_with_format(tmp, image::ImageFormat::Png)
+        .map_err(|e| e.to_string()),
+        Format::Exr => image::Rgba32FImage::from_raw(
+            frame.width,
+            frame.height,
+            bytemuck::cast_slice(&frame.hdr).to_vec(),
+        )
+        .ok_or_else(size_error)?
+        .save_with_format(tmp, image::ImageFormat::OpenExr)
+        .map_err(|e| e.to_string()),
     })
 }

@@ -165,6 +165,8 @@ struct SceneBuffers {
     objects: Buffer,
     materials: Buffer,
     lights: Buffer,
+    /// One past the last light of each kind in `lights` (sorted by kind).
+    kind_end: [u32; 4],
     draws: Vec<Draw>,
 }
 
@@ -344,7 +346,7 @@ impl Renderer {
             .filter(|d| d.index_count > 0)
             .collect();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let (objects, materials, lights) = (
+        let (objects, materials, gpu_lights) = (
             scene.gpu_objects(),
             scene.gpu_materials(),
             scene.gpu_lights(),
@@ -362,7 +364,11 @@ impl Renderer {
             ),
             ("scene.objects", bytemuck::cast_slice(&objects), storage),
             ("scene.materials", bytemuck::cast_slice(&materials), storage),
-            ("scene.lights", bytemuck::cast_slice(&lights), storage),
+            (
+                "scene.lights",
+                bytemuck::cast_slice(&gpu_lights.lights),
+                storage,
+            ),
         ])?;
         Ok(SceneBuffers {
             vertices,
@@ -370,6 +376,7 @@ impl Renderer {
             objects,
             materials,
             lights,
+            kind_end: gpu_lights.kind_end,
             draws,
         })
     }
@@ -444,6 +451,7 @@ impl Renderer {
             height: h,
             first_light,
             _pad: [0; 2],
+            kind_end: buffers.kind_end,
         };
         let tonemap_push = TonemapPush {
             exposure: settings.tonemap.exposure,

@@ -319,8 +319,15 @@ impl Scene {
     }
 
     /// Lights as the shader reads them: unit directions, cos θ_L.
-    pub fn gpu_lights(&self) -> Vec<GpuLight> {
-        self.lights.iter().map(gpu_light).collect()
+    pub fn gpu_lights(&self) -> GpuLights {
+        let mut lights: Vec<GpuLight> = self.lights.iter().map(gpu_light).collect();
+        // Stable: lights of one kind keep their order.
+        lights.sort_by_key(|l| l.kind);
+        let mut kind_end = [0u32; 4];
+        for (k, end) in kind_end.iter_mut().enumerate() {
+            *end = lights.partition_point(|l| l.kind <= k as u32) as u32;
+        }
+        GpuLights { lights, kind_end }
     }
 
     /// Materials as the shader reads them.
@@ -368,14 +375,15 @@ impl Scene {
 }
 
 fn gpu_light(l: &Light) -> GpuLight {
-    let (a1, a2, a3, attenuation) = match l.attenuation {
-        Attenuation::None => (0.0, 0.0, 0.0, ATTENUATION_NONE),
-        Attenuation::InverseSquare { r_min } => (r_min, 0.0, 0.0, ATTENUATION_INVERSE_SQUARE),
-        Attenuation::Polynomial { a1, a2, a3 } => (a1, a2, a3, ATTENUATION_POLYNOMIAL),
+    // att(d) = 1 / (a1 + a2·d + a3·max(d, r_min)²) holds every form.
+    let (a1, a2, a3, r_min) = match l.attenuation {
+        Attenuation::None => (1.0, 0.0, 0.0, 0.0),
+        Attenuation::InverseSquare { r_min } => (0.0, 0.0, 1.0, r_min),
+        Attenuation::Polynomial { a1, a2, a3 } => (a1, a2, a3, 0.0),
     };
     let mut g = GpuLight {
         intensity: l.intensity.to_array(),
-        attenuation,
+        r_min,
         a1,
         a2,
         a3,
@@ -389,7 +397,6 @@ fn gpu_light(l: &Light) -> GpuLight {
         LightKind::Directional { direction } => {
             g.kind = LIGHT_DIRECTIONAL;
             g.direction = direction.normalize().to_array();
-            g.attenuation = ATTENUATION_NONE;
         }
         LightKind::Spot {
             position,
@@ -417,6 +424,16 @@ fn gpu_light(l: &Light) -> GpuLight {
         }
     }
     g
+}
+
+/// The light buffer as the shade pass reads it: sorted by kind (point, directional,
+/// spot, smooth spot), so that each kind has a branch-free loop of its own.
+#[derive(Clone, Debug, Default)]
+pub struct GpuLights {
+    /// Lights sorted by kind.
+    pub lights: Vec<GpuLight>,
+    /// One past the last light of each kind.
+    pub kind_end: [u32; 4],
 }
 
 /// A small, fixed pseudo-random sequence (SplitMix64), so that a seed gives the
