@@ -79,6 +79,7 @@ fn main() -> Result<(), lightsum::Error> {
             camera: Camera::look_at(Vec3::new(0.0, 4.0, 0.01), Vec3::ZERO),
             ambient: Vec3::ZERO,
             background: Vec3::ZERO,
+            textures: Vec::new(),
         };
         let settings = RenderSettings::new(size, size);
         renderer.render(&scene, &settings)?;

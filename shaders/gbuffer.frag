@@ -5,11 +5,18 @@ layout(location = 0) in vec3 world_position;
 layout(location = 1) in vec3 world_normal;
 layout(location = 2) flat in uint material;
 layout(location = 3) in vec4 world_tangent;
+layout(location = 4) in vec2 uv;
+layout(location = 5) in vec4 color;
+layout(location = 6) flat in uint texture_layer;
+
+// Base-colour textures, one layer each (sRGB: sampling returns linear values).
+layout(set = 0, binding = 1) uniform sampler2DArray textures;
 
 layout(location = 0) out vec4 out_position; // w = 1 marks covered pixels
 layout(location = 1) out vec4 out_normal;
 layout(location = 2) out uint out_material;
 layout(location = 3) out vec4 out_tangent;  // xyz unnormalised (0 where none), w handedness
+layout(location = 4) out vec4 out_albedo;   // multiplies rho_a and rho_d: vertex colour x texture
 
 void main() {
     // Surfaces are two-sided: the back of a plane is lit like its front.
@@ -21,4 +28,9 @@ void main() {
     out_normal = vec4(n, 0.0);
     out_material = material;
     out_tangent = world_tangent;
+    vec4 albedo = color;
+    if (texture_layer != NO_TEXTURE) {
+        albedo *= texture(textures, vec3(uv, float(texture_layer)));
+    }
+    out_albedo = albedo;
 }

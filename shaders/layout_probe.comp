@@ -31,7 +31,7 @@ void main() {
         put(m.diffuse); put(m.roughness); put(m.specular); put(m.roughness_y); put(m.metallic);
     }
     for (int i = 0; i < 2; ++i) {
-        put(objects[i].model); put(objects[i].normal_matrix); put(objects[i].material);
+        put(objects[i].model); put(objects[i].normal_matrix); put(objects[i].material); put(objects[i].texture);
     }
     put(gbuffer_push.view_proj); put(gbuffer_push.object);
     put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
@@ -42,5 +42,5 @@ void main() {
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
     put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);
     put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
-    put(NO_MATERIAL);
+    put(NO_MATERIAL); put(NO_TEXTURE);
 }

@@ -15,9 +15,10 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
 layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
 layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
-layout(set = 0, binding = 4, rgba32f) uniform image2D hdr;
-layout(std430, set = 0, binding = 5) readonly buffer Materials { Material materials[]; };
-layout(std430, set = 0, binding = 6) readonly buffer Lights { Light lights[]; };
+layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
+layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
+layout(std430, set = 0, binding = 6) readonly buffer Materials { Material materials[]; };
+layout(std430, set = 0, binding = 7) readonly buffer Lights { Light lights[]; };
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -70,6 +71,10 @@ void main() {
         return;
     }
     Material m = materials[material_index];
+    // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
+    vec3 albedo = imageLoad(g_albedo, px).rgb;
+    m.diffuse *= albedo;
+    m.ambient *= albedo;
     vec3 p = position.xyz;
     vec3 n = normalize(imageLoad(g_normal, px).xyz);
     vec3 v = normalize(pc.camera_position - p);

@@ -22,6 +22,8 @@ const uint TONEMAP_REINHARD = 1u;
 
 // Written to the material attachment where no geometry covers a pixel.
 const uint NO_MATERIAL = 0xffffffffu;
+// Object::texture of an untextured object.
+const uint NO_TEXTURE = 0xffffffffu;
 
 struct Light {
     vec3 position;       // point, spot
@@ -61,9 +63,9 @@ struct Object {
     mat4 model;
     mat4 normal_matrix; // inverse-transpose of model's upper 3x3, in a mat4 for std430
     uint material;
+    uint texture;       // layer of the base-colour texture array, or NO_TEXTURE
     uint _pad0;
     uint _pad1;
-    uint _pad2;
 };
 
 struct GbufferPush {

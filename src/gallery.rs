@@ -57,6 +57,7 @@ fn sphere(m: Material, lights: Vec<Light>, ambient: f32) -> Scene {
         },
         ambient: Vec3::splat(ambient),
         background: Vec3::ZERO,
+        textures: Vec::new(),
     }
 }
 
@@ -85,6 +86,7 @@ fn stage(sphere: Material, lights: Vec<Light>) -> Scene {
         camera: Camera::look_at(Vec3::new(0.0, 3.2, 4.6), Vec3::new(0.0, 0.3, 0.0)),
         ambient: Vec3::splat(0.03),
         background: Vec3::ZERO,
+        textures: Vec::new(),
     }
 }
 

@@ -36,6 +36,8 @@ pub const TONEMAP_CLAMP: u32 = 0;
 pub const TONEMAP_REINHARD: u32 = 1;
 /// Material attachment value where no geometry covers the pixel.
 pub const NO_MATERIAL: u32 = u32::MAX;
+/// `GpuObject::texture` of an untextured object.
+pub const NO_TEXTURE: u32 = u32::MAX;
 
 /// `struct Light` (std430, 80 bytes).
 #[repr(C)]
@@ -79,7 +81,9 @@ pub struct GpuObject {
     pub model: [[f32; 4]; 4],
     pub normal_matrix: [[f32; 4]; 4],
     pub material: u32,
-    pub _pad: [u32; 3],
+    /// Layer of the base-colour texture array, or `NO_TEXTURE`.
+    pub texture: u32,
+    pub _pad: [u32; 2],
 }
 
 /// `struct GbufferPush` (push constants of the G-buffer pass, 80 bytes).
@@ -118,13 +122,16 @@ pub struct TonemapPush {
 }
 
 /// Vertex layout of every mesh: position, normal, tangent (xyz, w = handedness;
-/// all zero where a mesh has none), 40 bytes, tightly packed.
+/// all zero where a mesh has none), texture coordinates, linear RGBA colour; 64 bytes,
+/// tightly packed.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuVertex {
     pub position: [f32; 3],
     pub normal: [f32; 3],
     pub tangent: [f32; 4],
+    pub uv: [f32; 2],
+    pub color: [f32; 4],
 }
 
 const _: () = {
@@ -153,6 +160,7 @@ const _: () = {
     assert!(size_of::<GpuObject>() == 144);
     assert!(offset_of!(GpuObject, normal_matrix) == 64);
     assert!(offset_of!(GpuObject, material) == 128);
+    assert!(offset_of!(GpuObject, texture) == 132);
 
     assert!(size_of::<GbufferPush>() == 80);
     assert!(offset_of!(GbufferPush, object) == 64);
@@ -168,7 +176,9 @@ const _: () = {
     assert!(offset_of!(ShadePush, first_light) == 52);
 
     assert!(size_of::<TonemapPush>() == 16);
-    assert!(size_of::<GpuVertex>() == 40);
+    assert!(size_of::<GpuVertex>() == 64);
+    assert!(offset_of!(GpuVertex, uv) == 40);
+    assert!(offset_of!(GpuVertex, color) == 48);
     assert!(offset_of!(GpuVertex, normal) == 12);
     assert!(offset_of!(GpuVertex, tangent) == 24);
 };
@@ -248,7 +258,8 @@ mod layout_probe {
                 model: seq.m4(),
                 normal_matrix: seq.m4(),
                 material: seq.u(),
-                _pad: [u32::MAX; 3],
+                texture: seq.u(),
+                _pad: [u32::MAX; 2],
             })
             .collect();
         let gbuffer_push = GbufferPush {
@@ -303,6 +314,7 @@ mod layout_probe {
             put_f(&mut expected, o.model.as_flattened());
             put_f(&mut expected, o.normal_matrix.as_flattened());
             expected.push(o.material);
+            expected.push(o.texture);
         }
         put_f(&mut expected, gbuffer_push.view_proj.as_flattened());
         expected.push(gbuffer_push.object);
@@ -330,6 +342,7 @@ mod layout_probe {
             TONEMAP_CLAMP,
             TONEMAP_REINHARD,
             NO_MATERIAL,
+            NO_TEXTURE,
         ]);
 
         let mut options = ContextOptions::from_env().unwrap();

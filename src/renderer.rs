@@ -103,6 +103,8 @@ pub struct GBuffer {
     /// World-space tangent as interpolated (xyz, not normalised; zero where the mesh
     /// has none) and handedness (w).
     pub tangent: Vec<[f32; 4]>,
+    /// Linear RGBA multiplier of ρ_a and ρ_d: vertex colour × base-colour texture.
+    pub albedo: Vec<[f32; 4]>,
 }
 
 /// GPU time of each pass, in milliseconds, from timestamp queries.
@@ -147,12 +149,13 @@ const POSITION: usize = 0;
 const NORMAL: usize = 1;
 const MATERIAL: usize = 2;
 const TANGENT: usize = 3;
+const ALBEDO: usize = 4;
 
 struct Targets {
     width: u32,
     height: u32,
-    /// Position, normal, material, tangent: the colour attachments in order.
-    gbuffer: [Image; 4],
+    /// Position, normal, material, tangent, albedo: the colour attachments in order.
+    gbuffer: [Image; 5],
     depth: Image,
     hdr: Image,
     ldr: Image,
@@ -165,6 +168,8 @@ struct SceneBuffers {
     objects: Buffer,
     materials: Buffer,
     lights: Buffer,
+    /// Base-colour textures, one layer each (a white texel when the scene has none).
+    textures: Image,
     /// One past the last light of each kind in `lights` (sorted by kind).
     kind_end: [u32; 4],
     draws: Vec<Draw>,
@@ -173,7 +178,7 @@ struct SceneBuffers {
 struct Readback {
     hdr: Buffer,
     ldr: Buffer,
-    gbuffer: Option<[Buffer; 4]>,
+    gbuffer: Option<[Buffer; 5]>,
 }
 
 /// Renders scenes on one device. Create once; each [`Renderer::render`] uploads the
@@ -183,6 +188,7 @@ pub struct Renderer {
     shade: Option<ComputePass>,
     tonemap: Option<ComputePass>,
     timestamps: Option<Timestamps>,
+    sampler: vk::Sampler,
     targets: Option<Targets>,
     ctx: Context,
 }
@@ -198,6 +204,7 @@ impl Renderer {
             shade: None,
             tonemap: None,
             timestamps: None,
+            sampler: vk::Sampler::null(),
             targets: None,
             ctx,
         };
@@ -206,6 +213,7 @@ impl Renderer {
         r.shade = Some(shade::new(&r.ctx)?);
         r.tonemap = Some(tonemap::new(&r.ctx)?);
         r.timestamps = Timestamps::new(&r.ctx, STAMPS, "frame.timestamps")?;
+        r.sampler = r.ctx.create_linear_repeat_sampler("textures.sampler")?;
         Ok(r)
     }
 
@@ -261,37 +269,45 @@ impl Renderer {
         let storage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC;
         let attachment = storage | vk::ImageUsageFlags::COLOR_ATTACHMENT;
         let desc = |format| ImageDesc::new_2d(width, height, format);
-        let [position, normal, material, tangent, depth, hdr, ldr] = ctx.create_images([
-            (
-                "gbuffer.position",
-                desc(gbuffer::POSITION_FORMAT).usage(attachment),
-            ),
-            (
-                "gbuffer.normal",
-                desc(gbuffer::NORMAL_FORMAT).usage(attachment),
-            ),
-            (
-                "gbuffer.material",
-                desc(gbuffer::MATERIAL_FORMAT).usage(attachment),
-            ),
-            (
-                "gbuffer.tangent",
-                desc(gbuffer::TANGENT_FORMAT).usage(attachment),
-            ),
-            (
-                "gbuffer.depth",
-                desc(gbuffer::DEPTH_FORMAT).usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
-            ),
-            ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
-            ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
-        ])?;
+        let [position, normal, material, tangent, albedo, depth, hdr, ldr] =
+            ctx.create_images([
+                (
+                    "gbuffer.position",
+                    desc(gbuffer::POSITION_FORMAT).usage(attachment),
+                ),
+                (
+                    "gbuffer.normal",
+                    desc(gbuffer::NORMAL_FORMAT).usage(attachment),
+                ),
+                (
+                    "gbuffer.material",
+                    desc(gbuffer::MATERIAL_FORMAT).usage(attachment),
+                ),
+                (
+                    "gbuffer.tangent",
+                    desc(gbuffer::TANGENT_FORMAT).usage(attachment),
+                ),
+                (
+                    "gbuffer.albedo",
+                    desc(gbuffer::ALBEDO_FORMAT).usage(attachment),
+                ),
+                (
+                    "gbuffer.depth",
+                    desc(gbuffer::DEPTH_FORMAT)
+                        .usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
+                ),
+                ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
+                ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
+            ])?;
         let pass = self.gbuffer.as_ref().expect("built in new");
-        let framebuffer =
-            pass.create_framebuffer(ctx, [&position, &normal, &material, &tangent, &depth]);
+        let framebuffer = pass.create_framebuffer(
+            ctx,
+            [&position, &normal, &material, &tangent, &albedo, &depth],
+        );
         let targets = Targets {
             width,
             height,
-            gbuffer: [position, normal, material, tangent],
+            gbuffer: [position, normal, material, tangent, albedo],
             depth,
             hdr,
             ldr,
@@ -327,6 +343,8 @@ impl Renderer {
                 position: v.position.to_array(),
                 normal: v.normal.to_array(),
                 tangent: v.tangent.to_array(),
+                uv: v.uv.to_array(),
+                color: v.color.to_array(),
             }));
             indices.extend_from_slice(&mesh.indices);
         }
@@ -370,7 +388,23 @@ impl Renderer {
                 storage,
             ),
         ])?;
+        let (width, height, layers) = scene.texture_layers();
+        let layer_refs: Vec<&[u8]> = layers.iter().map(Vec::as_slice).collect();
+        let textures = match ctx.create_sampled_array(
+            ImageDesc::new_2d(width, height, gbuffer::TEXTURE_FORMAT),
+            &layer_refs,
+            "scene.textures",
+        ) {
+            Ok(t) => t,
+            Err(e) => {
+                for b in [vertices, indices, objects, materials, lights] {
+                    ctx.destroy_buffer(b);
+                }
+                return Err(e);
+            }
+        };
         Ok(SceneBuffers {
+            textures,
             vertices,
             indices,
             objects,
@@ -398,6 +432,7 @@ impl Renderer {
                 ("readback.normal", desc(16)),
                 ("readback.material", desc(4)),
                 ("readback.tangent", desc(16)),
+                ("readback.albedo", desc(16)),
             ]) {
                 Ok(b) => readback.gbuffer = Some(b),
                 Err(e) => {
@@ -426,7 +461,12 @@ impl Renderer {
         let (w, h) = (t.width, t.height);
         let aspect = w as f32 / h as f32;
 
-        gbuffer_pass.bind_objects(ctx, buffers.objects.raw);
+        gbuffer_pass.bind(
+            ctx,
+            buffers.objects.raw,
+            buffers.textures.view,
+            self.sampler,
+        );
         shade_pass.bind(
             ctx,
             &[
@@ -434,6 +474,7 @@ impl Renderer {
                 t.gbuffer[NORMAL].view,
                 t.gbuffer[MATERIAL].view,
                 t.gbuffer[TANGENT].view,
+                t.gbuffer[ALBEDO].view,
                 t.hdr.view,
             ],
             &[buffers.materials.raw, buffers.lights.raw],
@@ -641,6 +682,7 @@ impl Renderer {
             normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
             material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
             tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
+            albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
         });
         Ok(Frame {
             width: w,
@@ -656,6 +698,7 @@ impl Renderer {
         for buffer in [b.vertices, b.indices, b.objects, b.materials, b.lights] {
             self.ctx.destroy_buffer(buffer);
         }
+        self.ctx.destroy_image(b.textures);
     }
 
     fn destroy_readback(&self, r: Readback) {
@@ -686,6 +729,9 @@ impl Drop for Renderer {
         }
         if let Some(t) = self.timestamps.take() {
             t.destroy(&self.ctx);
+        }
+        if self.sampler != vk::Sampler::null() {
+            self.ctx.destroy_sampler(self.sampler);
         }
         if let Some(p) = self.tonemap.take() {
             p.destroy(&self.ctx);

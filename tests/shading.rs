@@ -315,9 +315,9 @@ fn resources_are_released() {
             )
             .unwrap();
         }
-        // Seven render targets persist (four G-buffer colour images, depth, HDR, LDR);
+        // Eight render targets persist (five G-buffer colour images, depth, HDR, LDR);
         // every buffer of a frame is freed.
-        assert_eq!(r.live_allocations(), before + 7);
+        assert_eq!(r.live_allocations(), before + 8);
     });
 }
 

@@ -1,6 +1,7 @@
 //! 2D images with one view, and their device memory.
 
-use super::Context;
+use super::barrier::{image_barrier, pipeline_barrier, Access};
+use super::{BufferDesc, Context};
 use crate::error::{Error, Result, VkResultExt};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
@@ -17,6 +18,10 @@ pub struct ImageDesc {
     pub format: vk::Format,
     /// Usage flags.
     pub usage: vk::ImageUsageFlags,
+    /// Array layers (1 for plain 2D images).
+    pub layers: u32,
+    /// Viewed as a 2D array (sampler2DArray) rather than a 2D image.
+    pub array: bool,
 }
 
 impl ImageDesc {
@@ -27,6 +32,17 @@ impl ImageDesc {
             height,
             format,
             usage: vk::ImageUsageFlags::empty(),
+            layers: 1,
+            array: false,
+        }
+    }
+
+    /// A 2D array image of `layers` layers, viewed as an array.
+    pub fn new_2d_array(width: u32, height: u32, layers: u32, format: vk::Format) -> Self {
+        Self {
+            layers,
+            array: true,
+            ..Self::new_2d(width, height, format)
         }
     }
 
@@ -79,7 +95,7 @@ impl Context {
                 depth: 1,
             })
             .mip_levels(1)
-            .array_layers(1)
+            .array_layers(desc.layers)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(desc.usage)
@@ -120,9 +136,13 @@ impl Context {
         }
         let view_info = vk::ImageViewCreateInfo::default()
             .image(raw)
-            .view_type(vk::ImageViewType::TYPE_2D)
+            .view_type(if desc.array {
+                vk::ImageViewType::TYPE_2D_ARRAY
+            } else {
+                vk::ImageViewType::TYPE_2D
+            })
             .format(desc.format)
-            .subresource_range(subresource_range(desc.aspect()));
+            .subresource_range(subresource_range(desc.aspect()).layer_count(desc.layers));
         match unsafe { self.device.create_image_view(&view_info, None) }.vk("vkCreateImageView") {
             Ok(v) => image.view = v,
             Err(e) => {
@@ -176,5 +196,127 @@ impl Context {
         Ok(made
             .try_into()
             .unwrap_or_else(|_| unreachable!("N images were made")))
+    }
+}
+
+impl Context {
+    /// A sampled 2D array image holding `layers` (tightly packed texels of
+    /// `desc.format`, one slice per layer), left in `SHADER_READ_ONLY_OPTIMAL` for
+    /// fragment shaders.
+    pub fn create_sampled_array(
+        &self,
+        desc: ImageDesc,
+        layers: &[&[u8]],
+        name: &str,
+    ) -> Result<Image> {
+        let layer_bytes = layers.first().map_or(0, |l| l.len());
+        if layers.is_empty() || layers.iter().any(|l| l.len() != layer_bytes) || layer_bytes == 0 {
+            return Err(Error::invalid(
+                name,
+                "every layer must hold the same, non-zero number of bytes",
+            ));
+        }
+        let desc = ImageDesc {
+            layers: layers.len() as u32,
+            array: true,
+            ..desc.usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
+        };
+        let image = self.create_image(desc, name)?;
+        let mut staging = match self.create_buffer(
+            BufferDesc::upload(
+                (layer_bytes * layers.len()) as u64,
+                vk::BufferUsageFlags::TRANSFER_SRC,
+            ),
+            &format!("{name}.staging"),
+        ) {
+            Ok(b) => b,
+            Err(e) => {
+                self.destroy_image(image);
+                return Err(e);
+            }
+        };
+        let mapped = staging.mapped_mut().expect("upload memory is mapped");
+        for (dst, src) in mapped.chunks_exact_mut(layer_bytes).zip(layers) {
+            dst.copy_from_slice(src);
+        }
+        let range = subresource_range(vk::ImageAspectFlags::COLOR).layer_count(desc.layers);
+        let barrier = |from: Access, to: Access| {
+            image_barrier(image.raw, vk::ImageAspectFlags::COLOR, from, to).subresource_range(range)
+        };
+        let shader_read = Access {
+            stage: vk::PipelineStageFlags::FRAGMENT_SHADER,
+            access: vk::AccessFlags::SHADER_READ,
+            layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        };
+        let regions: Vec<vk::BufferImageCopy> = (0..desc.layers)
+            .map(|layer| {
+                vk::BufferImageCopy::default()
+                    .buffer_offset(layer as u64 * layer_bytes as u64)
+                    .image_subresource(
+                        vk::ImageSubresourceLayers::default()
+                            .aspect_mask(vk::ImageAspectFlags::COLOR)
+                            .base_array_layer(layer)
+                            .layer_count(1),
+                    )
+                    .image_extent(vk::Extent3D {
+                        width: desc.width,
+                        height: desc.height,
+                        depth: 1,
+                    })
+            })
+            .collect();
+        let copied = self.submit_and_wait("texture upload", |cmd| {
+            pipeline_barrier(
+                &self.device,
+                cmd,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::PipelineStageFlags::TRANSFER,
+                &[],
+                &[barrier(Access::NONE, Access::TRANSFER_WRITE)],
+            );
+            unsafe {
+                self.device.cmd_copy_buffer_to_image(
+                    cmd,
+                    staging.raw,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &regions,
+                );
+            }
+            pipeline_barrier(
+                &self.device,
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                &[],
+                &[barrier(Access::TRANSFER_WRITE, shader_read)],
+            );
+        });
+        self.destroy_buffer(staging);
+        if let Err(e) = copied {
+            self.destroy_image(image);
+            return Err(e);
+        }
+        Ok(image)
+    }
+
+    /// A linear-filtering, repeating sampler.
+    pub fn create_linear_repeat_sampler(&self, name: &str) -> Result<vk::Sampler> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::LINEAR)
+            .min_filter(vk::Filter::LINEAR)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::REPEAT)
+            .address_mode_v(vk::SamplerAddressMode::REPEAT)
+            .address_mode_w(vk::SamplerAddressMode::REPEAT)
+            .max_lod(0.0);
+        let sampler = unsafe { self.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
+        self.set_name(sampler, name);
+        Ok(sampler)
+    }
+
+    /// Destroys a sampler.
+    pub fn destroy_sampler(&self, sampler: vk::Sampler) {
+        unsafe { self.device.destroy_sampler(sampler, None) };
     }
 }

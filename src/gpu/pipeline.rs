@@ -29,6 +29,11 @@ impl Binding {
         ty: vk::DescriptorType::STORAGE_BUFFER,
         stages: vk::ShaderStageFlags::VERTEX,
     };
+    /// A sampled image with its sampler, read by the fragment stage.
+    pub const FRAGMENT_SAMPLER: Binding = Binding {
+        ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        stages: vk::ShaderStageFlags::FRAGMENT,
+    };
 }
 
 /// A pipeline layout with one descriptor set, its pool and the set itself: what every
@@ -147,18 +152,19 @@ impl Context {
         Ok(out)
     }
 
-    /// Points the set's bindings at resources: `images[i]` / `buffers[i]` for binding i
-    /// (in the order the layout declared them; images first by convention is not
-    /// required, each binding takes the next resource of its kind).
+    /// Points the set's bindings at resources: each binding, in order, takes the next
+    /// storage image from `images`, the next sampled image and sampler from
+    /// `samplers`, or the next buffer from `buffers`, by its type.
     pub fn write_descriptors(
         &self,
         layout: &PipelineLayout,
         images: &[vk::ImageView],
         buffers: &[vk::Buffer],
+        samplers: &[(vk::ImageView, vk::Sampler)],
     ) {
         let mut image_infos = Vec::new();
         let mut buffer_infos = Vec::new();
-        let (mut next_image, mut next_buffer) = (0, 0);
+        let (mut next_image, mut next_buffer, mut next_sampler) = (0, 0, 0);
         let mut targets = Vec::new();
         for (i, b) in layout.bindings.iter().enumerate() {
             match b.ty {
@@ -168,6 +174,15 @@ impl Context {
                         .image_layout(vk::ImageLayout::GENERAL)]);
                     targets.push((i, true, image_infos.len() - 1));
                     next_image += 1;
+                }
+                vk::DescriptorType::COMBINED_IMAGE_SAMPLER => {
+                    let (view, sampler) = samplers[next_sampler];
+                    image_infos.push([vk::DescriptorImageInfo::default()
+                        .image_view(view)
+                        .sampler(sampler)
+                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]);
+                    targets.push((i, true, image_infos.len() - 1));
+                    next_sampler += 1;
                 }
                 _ => {
                     buffer_infos.push([vk::DescriptorBufferInfo::default()

@@ -42,7 +42,7 @@ impl ComputePass {
 
     /// Points the bindings at resources, storage images and buffers each in binding order.
     pub fn bind(&self, ctx: &Context, images: &[vk::ImageView], buffers: &[vk::Buffer]) {
-        ctx.write_descriptors(&self.layout, images, buffers);
+        ctx.write_descriptors(&self.layout, images, buffers, &[]);
     }
 
     /// Records a dispatch of `groups` workgroups with `push` as push constants.

@@ -1,5 +1,5 @@
 //! G-buffer pass: rasterises every object into world-space position, normal,
-//! material-index and tangent attachments plus depth.
+//! material-index, tangent and albedo attachments plus depth.
 //!
 //! Reads: vertex/index buffers, the object storage buffer. Writes: the G-buffer
 //! images, left in `GENERAL` layout for the compute passes.
@@ -17,6 +17,10 @@ pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 pub const NORMAL_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// World-space tangent (xyz, zero where the mesh has none) and handedness (w).
 pub const TANGENT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// Base-colour multiplier: vertex colour × texture (linear RGBA).
+pub const ALBEDO_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// Base-colour texture array: sRGB, so sampling returns linear values.
+pub const TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 /// Index into the material buffer, `NO_MATERIAL` where nothing is drawn.
 pub const MATERIAL_FORMAT: vk::Format = vk::Format::R32_UINT;
 /// Depth.
@@ -47,7 +51,7 @@ impl GbufferPass {
     pub fn new(ctx: &Context) -> Result<Self> {
         let render_pass = create_render_pass(ctx)?;
         let layout = match ctx.create_pipeline_layout(
-            &[Binding::VERTEX_STORAGE_BUFFER],
+            &[Binding::VERTEX_STORAGE_BUFFER, Binding::FRAGMENT_SAMPLER],
             size_of::<GbufferPush>() as u32,
             vk::ShaderStageFlags::VERTEX,
             "gbuffer",
@@ -74,11 +78,11 @@ impl GbufferPass {
     }
 
     /// A framebuffer over the attachments, in the order position, normal, material,
-    /// tangent, depth.
+    /// tangent, albedo, depth.
     pub fn create_framebuffer(
         &self,
         ctx: &Context,
-        attachments: [&Image; 5],
+        attachments: [&Image; 6],
     ) -> Result<vk::Framebuffer> {
         let views = attachments.map(|i| i.view);
         let info = vk::FramebufferCreateInfo::default()
@@ -92,9 +96,15 @@ impl GbufferPass {
         Ok(fb)
     }
 
-    /// Points the object binding at `objects`.
-    pub fn bind_objects(&self, ctx: &Context, objects: vk::Buffer) {
-        ctx.write_descriptors(&self.layout, &[], &[objects]);
+    /// Points the bindings at the object buffer and the base-colour texture array.
+    pub fn bind(
+        &self,
+        ctx: &Context,
+        objects: vk::Buffer,
+        textures: vk::ImageView,
+        sampler: vk::Sampler,
+    ) {
+        ctx.write_descriptors(&self.layout, &[], &[objects], &[(textures, sampler)]);
     }
 
     /// Records the pass.
@@ -122,6 +132,9 @@ impl GbufferPass {
                 color: vk::ClearColorValue {
                     uint32: [NO_MATERIAL; 4],
                 },
+            },
+            vk::ClearValue {
+                color: vk::ClearColorValue { float32: [0.0; 4] },
             },
             vk::ClearValue {
                 color: vk::ClearColorValue { float32: [0.0; 4] },
@@ -218,6 +231,7 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
         color(NORMAL_FORMAT),
         color(MATERIAL_FORMAT),
         color(TANGENT_FORMAT),
+        color(ALBEDO_FORMAT),
         vk::AttachmentDescription::default()
             .format(DEPTH_FORMAT)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -228,13 +242,13 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
             .initial_layout(vk::ImageLayout::UNDEFINED)
             .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
     ];
-    let color_refs = [0, 1, 2, 3].map(|i| {
+    let color_refs = [0, 1, 2, 3, 4].map(|i| {
         vk::AttachmentReference::default()
             .attachment(i)
             .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
     });
     let depth_ref = vk::AttachmentReference::default()
-        .attachment(4)
+        .attachment(5)
         .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
     let subpasses = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
@@ -322,6 +336,16 @@ fn create_pipeline(
             .binding(0)
             .format(vk::Format::R32G32B32A32_SFLOAT)
             .offset(offset_of!(GpuVertex, tangent) as u32),
+        vk::VertexInputAttributeDescription::default()
+            .location(3)
+            .binding(0)
+            .format(vk::Format::R32G32_SFLOAT)
+            .offset(offset_of!(GpuVertex, uv) as u32),
+        vk::VertexInputAttributeDescription::default()
+            .location(4)
+            .binding(0)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(offset_of!(GpuVertex, color) as u32),
     ];
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
@@ -344,7 +368,7 @@ fn create_pipeline(
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA); 4];
+        .color_write_mask(vk::ColorComponentFlags::RGBA); 5];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);

@@ -18,12 +18,13 @@ pub const LIGHTS_PER_DISPATCH: u32 = 32768;
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
 /// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
-/// 4 HDR (storage images), 5 materials, 6 lights (storage buffers).
+/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights (storage buffers).
 pub fn new(ctx: &Context) -> Result<ComputePass> {
     ComputePass::new(
         ctx,
         shaders::SHADE_COMP,
         &[
+            Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,

@@ -328,7 +328,20 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
             gbuffer.tangent[i],
             eye,
         );
-        let t = shade_point(scene, &scene.materials[mat as usize], &s);
+        // The G-buffer's albedo (vertex colour × texture) multiplies ρ_a and ρ_d.
+        let m = &scene.materials[mat as usize];
+        let albedo = gbuffer.albedo[i];
+        let t = if albedo[..3] == [1.0; 3] {
+            shade_point(scene, m, &s)
+        } else {
+            let a = glam::Vec3::new(albedo[0], albedo[1], albedo[2]);
+            let tinted = Material {
+                diffuse: m.diffuse * a,
+                ambient: m.ambient * a,
+                ..m.clone()
+            };
+            shade_point(scene, &tinted, &s)
+        };
         value.push(t.value.as_vec3().to_array());
         // The final f32 rounding of the stored value is one more ulp.
         tolerance.push((t.bound + t.value.abs() * EPS32).as_vec3().to_array());

@@ -122,6 +122,7 @@ impl Scene {
             camera: Camera::look_at(Vec3::new(0.0, 4.6, 7.0), Vec3::new(0.0, 0.2, 0.1)),
             ambient: Vec3::splat(0.04),
             background: Vec3::new(0.015, 0.02, 0.03),
+            textures: Vec::new(),
         }
     }
 
@@ -148,6 +149,7 @@ impl Scene {
             camera: Camera::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO),
             ambient: Vec3::splat(0.05),
             background: Vec3::ZERO,
+            textures: Vec::new(),
         }
     }
 }

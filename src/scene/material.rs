@@ -66,6 +66,9 @@ pub struct Material {
     pub roughness_y: f32,
     /// glTF: metallic in [0, 1].
     pub metallic: f32,
+    /// Index into [`crate::Scene::textures`] of a base-colour texture that multiplies
+    /// ρ_a and ρ_d (the glTF base colour, or an OBJ `map_Kd`).
+    pub texture: Option<usize>,
 }
 
 /// Linear-RGB reflectance at normal incidence (F0) of metals, from Real-Time
@@ -111,6 +114,7 @@ impl Material {
             roughness: 0.5,
             roughness_y: 0.5,
             metallic: 0.0,
+            texture: None,
         }
     }
 

@@ -1,6 +1,6 @@
 //! Indexed triangle meshes and the built-in primitives.
 
-use glam::{Vec3, Vec4};
+use glam::{Vec2, Vec3, Vec4};
 use std::f32::consts::{PI, TAU};
 
 /// A vertex: position and unit normal, in the mesh's object space.
@@ -13,6 +13,23 @@ pub struct Vertex {
     /// Object-space tangent (xyz, w = ±1 handedness of the bitangent n × t), the x
     /// axis of anisotropic materials; zero where the mesh has none.
     pub tangent: Vec4,
+    /// Texture coordinates (glTF convention: v down the image).
+    pub uv: Vec2,
+    /// Linear RGBA vertex colour, multiplying the base colour (white where none).
+    pub color: Vec4,
+}
+
+impl Vertex {
+    /// A vertex with no tangent, uv (0, 0) and white colour.
+    pub fn new(position: Vec3, normal: Vec3) -> Self {
+        Self {
+            position,
+            normal,
+            tangent: Vec4::ZERO,
+            uv: Vec2::ZERO,
+            color: Vec4::ONE,
+        }
+    }
 }
 
 /// An indexed triangle list; triangles are counter-clockwise seen from outside.
@@ -40,9 +57,9 @@ impl Mesh {
                 // ∂n/∂θ: along the parallels, in the direction of increasing θ.
                 let t = Vec3::new(-theta.sin(), 0.0, -theta.cos());
                 vertices.push(Vertex {
-                    position: n,
-                    normal: n,
                     tangent: t.extend(1.0),
+                    uv: Vec2::new(s as f32 / segments as f32, r as f32 / rings as f32),
+                    ..Vertex::new(n, n)
                 });
             }
         }
@@ -75,9 +92,9 @@ impl Mesh {
         let vertices = [(-h, h), (h, h), (h, -h), (-h, -h)]
             .into_iter()
             .map(|(x, z)| Vertex {
-                position: Vec3::new(x, 0.0, z),
-                normal: n,
                 tangent: Vec4::new(1.0, 0.0, 0.0, 1.0),
+                uv: Vec2::new(x / size + 0.5, z / size + 0.5),
+                ..Vertex::new(Vec3::new(x, 0.0, z), n)
             })
             .collect();
         Self {
@@ -104,9 +121,9 @@ impl Mesh {
                 for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                     let p = (n + u * a + v * b) * half;
                     vertices.push(Vertex {
-                        position: p,
-                        normal: n,
                         tangent: u.extend(1.0),
+                        uv: Vec2::new(0.5 + 0.5 * a, 0.5 - 0.5 * b),
+                        ..Vertex::new(p, n)
                     });
                 }
                 indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);

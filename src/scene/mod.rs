@@ -52,6 +52,24 @@ pub struct Scene {
     pub ambient: Vec3,
     /// Linear HDR colour of pixels no geometry covers.
     pub background: Vec3,
+    /// Base-colour textures referenced by materials.
+    pub textures: Vec<Texture>,
+}
+
+/// Largest texture edge in pixels.
+pub const MAX_TEXTURE_SIZE: u32 = 4096;
+
+/// An 8-bit sRGB RGBA texture, row 0 at the top (v = 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    /// For messages.
+    pub name: String,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// sRGB-encoded RGBA, row-major.
+    pub rgba: Vec<u8>,
 }
 
 fn check_finite(field: impl Fn() -> String, v: &[f32]) -> Result<()> {
@@ -179,8 +197,38 @@ impl Scene {
                 ));
             }
         }
+        for (i, t) in self.textures.iter().enumerate() {
+            let f = format!("textures[{i}] ({})", t.name);
+            if t.width == 0
+                || t.height == 0
+                || t.width > MAX_TEXTURE_SIZE
+                || t.height > MAX_TEXTURE_SIZE
+            {
+                return Err(Error::invalid(
+                    f,
+                    format!(
+                        "{}x{} is outside 1..={MAX_TEXTURE_SIZE} per side",
+                        t.width, t.height
+                    ),
+                ));
+            }
+            if t.rgba.len() != (t.width as usize) * (t.height as usize) * 4 {
+                return Err(Error::invalid(
+                    f,
+                    format!("{} bytes for {}x{} RGBA", t.rgba.len(), t.width, t.height),
+                ));
+            }
+        }
         for (i, m) in self.materials.iter().enumerate() {
             let f = |name: &str| format!("materials[{i}] ({}).{name}", m.name);
+            if let Some(t) = m.texture {
+                if t >= self.textures.len() {
+                    return Err(Error::invalid(
+                        f("texture"),
+                        format!("{t} is out of range for {} textures", self.textures.len()),
+                    ));
+                }
+            }
             check_range(|| f("ambient"), m.ambient, 0.0, 1.0)?;
             check_range(|| f("diffuse"), m.diffuse, 0.0, 1.0)?;
             check_range(|| f("specular"), m.specular, 0.0, 1.0)?;
@@ -357,6 +405,31 @@ impl Scene {
             .collect()
     }
 
+    /// The texture array as the G-buffer pass samples it: every texture resized (in
+    /// its sRGB encoding, with a triangle filter) to the largest width and height
+    /// among them; a single white texel when there are none.
+    pub fn texture_layers(&self) -> (u32, u32, Vec<Vec<u8>>) {
+        if self.textures.is_empty() {
+            return (1, 1, vec![vec![255; 4]]);
+        }
+        let w = self.textures.iter().map(|t| t.width).max().unwrap_or(1);
+        let h = self.textures.iter().map(|t| t.height).max().unwrap_or(1);
+        let layers = self
+            .textures
+            .iter()
+            .map(|t| {
+                if (t.width, t.height) == (w, h) {
+                    return t.rgba.clone();
+                }
+                let img = image::RgbaImage::from_raw(t.width, t.height, t.rgba.clone())
+                    .expect("validated texture size");
+                image::imageops::resize(&img, w, h, image::imageops::FilterType::Triangle)
+                    .into_raw()
+            })
+            .collect();
+        (w, h, layers)
+    }
+
     /// Objects as the vertex shader reads them.
     pub fn gpu_objects(&self) -> Vec<GpuObject> {
         self.objects
@@ -367,7 +440,10 @@ impl Scene {
                     model: o.transform.to_cols_array_2d(),
                     normal_matrix: normal.to_cols_array_2d(),
                     material: o.material as u32,
-                    _pad: [0; 3],
+                    texture: self.materials[o.material]
+                        .texture
+                        .map_or(NO_TEXTURE, |t| t as u32),
+                    _pad: [0; 2],
                 }
             })
             .collect()

@@ -202,6 +202,7 @@ pub fn stage(ground: Material, sphere: Material) -> Scene {
         camera: Camera::look_at(Vec3::new(0.0, 3.0, 5.0), Vec3::new(0.0, 0.6, 0.0)),
         ambient: Vec3::splat(0.05),
         background: Vec3::new(0.1, 0.2, 0.3),
+        textures: Vec::new(),
     }
 }
 
