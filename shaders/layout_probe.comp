@@ -23,7 +23,7 @@ void main() {
         Light l = lights[i];
         put(l.position); put(l.kind); put(l.direction); put(l.r_min);
         put(l.intensity); put(l.spot_exponent); put(l.cos_cutoff); put(l.a1); put(l.a2); put(l.a3);
-        put(l.cos_inner);
+        put(l.cos_inner); put(l.inv_range);
     }
     for (int i = 0; i < 2; ++i) {
         Material m = materials[i];
@@ -38,6 +38,7 @@ void main() {
     put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
     put(pc.background); put(pc.width); put(pc.height); put(pc.first_light);
     put(pc.kind_end.x); put(pc.kind_end.y); put(pc.kind_end.z); put(pc.kind_end.w);
+    put(pc.view_direction); put(pc.orthographic);
     // The shader's view of the enums, so a renumbering on one side is caught.
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
     put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);

@@ -8,7 +8,10 @@
 
 float attenuation(Light light, float d) {
     float r = max(d, light.r_min);
-    return 1.0 / (light.a1 + light.a2 * d + light.a3 * r * r);
+    float x = d * light.inv_range;
+    float x2 = x * x;
+    float window = clamp(1.0 - x2 * x2, 0.0, 1.0);
+    return window / (light.a1 + light.a2 * d + light.a3 * r * r);
 }
 
 // pow() is undefined for x <= 0 in GLSL; every caller has y >= 0.

@@ -77,7 +77,7 @@ void main() {
     m.ambient *= albedo;
     vec3 p = position.xyz;
     vec3 n = normalize(imageLoad(g_normal, px).xyz);
-    vec3 v = normalize(pc.camera_position - p);
+    vec3 v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
     vec3 x, y;
     shading_frame(n, imageLoad(g_tangent, px), x, y);
 

@@ -39,7 +39,7 @@ struct Light {
     float a2;
     float a3;
     float cos_inner;     // smooth spot: cos(inner angle)
-    float _pad0;
+    float inv_range;     // att *= clamp(1 - (d inv_range)^4, 0, 1); 0 where unbounded
     float _pad1;
     float _pad2;
 };
@@ -90,6 +90,8 @@ struct ShadePush {
     uint _pad0;
     uint _pad1;
     uvec4 kind_end;      // one past the last light of each kind
+    vec3 view_direction; // unit, camera to target
+    uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)
 };
 
 struct TonemapPush {

@@ -55,7 +55,9 @@ pub struct GpuLight {
     pub a2: f32,
     pub a3: f32,
     pub cos_inner: f32,
-    pub _pad: [f32; 3],
+    /// att *= clamp(1 − (d·inv_range)⁴, 0, 1); 0 where the light is unbounded.
+    pub inv_range: f32,
+    pub _pad: [f32; 2],
 }
 
 /// `struct Material` (std430, 80 bytes).
@@ -95,7 +97,7 @@ pub struct GbufferPush {
     pub _pad: [u32; 3],
 }
 
-/// `struct ShadePush` (push constants of the shade pass, 80 bytes).
+/// `struct ShadePush` (push constants of the shade pass, 96 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct ShadePush {
@@ -109,6 +111,8 @@ pub struct ShadePush {
     pub first_light: u32,
     pub _pad: [u32; 2],
     pub kind_end: [u32; 4],
+    pub view_direction: [f32; 3],
+    pub orthographic: u32,
 }
 
 /// `struct TonemapPush` (push constants of the tonemap pass, 16 bytes).
@@ -165,7 +169,9 @@ const _: () = {
     assert!(size_of::<GbufferPush>() == 80);
     assert!(offset_of!(GbufferPush, object) == 64);
 
-    assert!(size_of::<ShadePush>() == 80);
+    assert!(size_of::<ShadePush>() == 96);
+    assert!(offset_of!(ShadePush, view_direction) == 80);
+    assert!(offset_of!(ShadePush, orthographic) == 92);
     assert!(offset_of!(ShadePush, kind_end) == 64);
     assert!(offset_of!(ShadePush, light_count) == 12);
     assert!(offset_of!(ShadePush, ambient) == 16);
@@ -236,7 +242,8 @@ mod layout_probe {
                 a2: seq.f(),
                 a3: seq.f(),
                 cos_inner: seq.f(),
-                _pad: [-1.0; 3],
+                inv_range: seq.f(),
+                _pad: [-1.0; 2],
             })
             .collect();
         let materials: Vec<GpuMaterial> = (0..2)
@@ -284,6 +291,8 @@ mod layout_probe {
             first_light: seq.u(),
             _pad: [u32::MAX; 2],
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
+            view_direction: seq.v3(),
+            orthographic: seq.u(),
         };
 
         // What the shader must write: the same fields, in the same order.
@@ -297,7 +306,15 @@ mod layout_probe {
             put_f(&mut expected, &l.intensity);
             put_f(
                 &mut expected,
-                &[l.spot_exponent, l.cos_cutoff, l.a1, l.a2, l.a3, l.cos_inner],
+                &[
+                    l.spot_exponent,
+                    l.cos_cutoff,
+                    l.a1,
+                    l.a2,
+                    l.a3,
+                    l.cos_inner,
+                    l.inv_range,
+                ],
             );
         }
         for m in &materials {
@@ -327,6 +344,8 @@ mod layout_probe {
         put_f(&mut expected, &shade_push.background);
         expected.extend([shade_push.width, shade_push.height, shade_push.first_light]);
         expected.extend(shade_push.kind_end);
+        put_f(&mut expected, &shade_push.view_direction);
+        expected.push(shade_push.orthographic);
         expected.extend([
             LIGHT_POINT,
             LIGHT_DIRECTIONAL,

@@ -493,6 +493,10 @@ impl Renderer {
             first_light,
             _pad: [0; 2],
             kind_end: buffers.kind_end,
+            view_direction: (scene.camera.target - scene.camera.position)
+                .normalize()
+                .to_array(),
+            orthographic: u32::from(scene.camera.orthographic.is_some()),
         };
         let tonemap_push = TonemapPush {
             exposure: settings.tonemap.exposure,

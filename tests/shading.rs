@@ -33,6 +33,8 @@ fn point_lights_each_attenuation_form() {
                     a3: 0.2,
                 },
             ),
+            // KHR_lights_punctual's window: the light fades out within the view.
+            ("windowed", Attenuation::Windowed { r_min: 0.3, range: 4.0 }),
         ] {
             let mut scene = stage(ground(), plastic());
             let intensity = if attenuation == Attenuation::None {

@@ -60,13 +60,18 @@ pub struct Surface {
 
 impl Surface {
     /// A surface at `p` with normal `n` (made unit), tangent frame from `tangent`
-    /// (xyz; w the handedness) as the shade pass builds it, viewed from `eye`.
-    pub fn new(p: DVec3, n: DVec3, tangent: [f32; 4], eye: DVec3) -> Self {
+    /// (xyz; w the handedness) as the shade pass builds it, seen by `camera`.
+    pub fn new(p: DVec3, n: DVec3, tangent: [f32; 4], camera: &crate::scene::Camera) -> Self {
         let n = n.normalize();
+        let eye = camera.position.as_dvec3();
+        let v = match camera.orthographic {
+            Some(_) => (eye - camera.target.as_dvec3()).normalize(),
+            None => (eye - p).normalize(),
+        };
         Self {
             p,
             frame: shading_frame(n, tangent),
-            v: (eye - p).normalize(),
+            v,
         }
     }
 }
@@ -123,6 +128,10 @@ pub fn attenuation(a: &Attenuation, d: f64) -> f64 {
     match *a {
         Attenuation::None => 1.0,
         Attenuation::InverseSquare { r_min } => 1.0 / d.max(r_min as f64).powi(2),
+        Attenuation::Windowed { r_min, range } => {
+            let window = (1.0 - (d / range as f64).powi(4)).clamp(0.0, 1.0);
+            window / d.max(r_min as f64).powi(2)
+        }
         Attenuation::Polynomial { a1, a2, a3 } => {
             1.0 / (a1 as f64 + a2 as f64 * d + a3 as f64 * d * d)
         }
@@ -306,7 +315,6 @@ pub fn shade_point(scene: &Scene, m: &Material, s: &Surface) -> Term {
 
 /// Shades a G-buffer read back from the GPU with `scene`'s materials and lights.
 pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) -> ReferenceImage {
-    let eye = scene.camera.position.as_dvec3();
     let count = (width as usize) * (height as usize);
     let mut value = Vec::with_capacity(count);
     let mut tolerance = Vec::with_capacity(count);
@@ -326,7 +334,7 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
             dvec(gbuffer.position[i]),
             dvec(gbuffer.normal[i]),
             gbuffer.tangent[i],
-            eye,
+            &scene.camera,
         );
         // The G-buffer's albedo (vertex colour × texture) multiplies ρ_a and ρ_d.
         let m = &scene.materials[mat as usize];

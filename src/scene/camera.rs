@@ -17,6 +17,10 @@ pub struct Camera {
     pub near: f32,
     /// Far plane distance (> near).
     pub far: f32,
+    /// `Some(h)`: an orthographic camera whose view volume is 2h high (and 2h·aspect
+    /// wide); `fov_y_degrees` is then unused and the viewer direction is the same at
+    /// every pixel.
+    pub orthographic: Option<f32>,
 }
 
 impl Camera {
@@ -29,6 +33,7 @@ impl Camera {
             fov_y_degrees: 45.0,
             near: 0.05,
             far: 200.0,
+            orthographic: None,
         }
     }
 
@@ -36,8 +41,12 @@ impl Camera {
     /// so that image row 0 is the top of the picture.
     pub fn view_proj(&self, aspect: f32) -> Mat4 {
         let view = Mat4::look_at_rh(self.position, self.target, self.up);
-        let mut proj =
-            Mat4::perspective_rh(self.fov_y_degrees.to_radians(), aspect, self.near, self.far);
+        let mut proj = match self.orthographic {
+            Some(h) => Mat4::orthographic_rh(-h * aspect, h * aspect, -h, h, self.near, self.far),
+            None => {
+                Mat4::perspective_rh(self.fov_y_degrees.to_radians(), aspect, self.near, self.far)
+            }
+        };
         proj.y_axis.y = -proj.y_axis.y;
         proj * view
     }

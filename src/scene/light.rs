@@ -12,6 +12,14 @@ pub enum Attenuation {
         /// Distance below which the light stops getting brighter.
         r_min: f32,
     },
+    /// KHR_lights_punctual's recommended falloff:
+    /// att = clamp(1 − (r/range)⁴, 0, 1) / max(r, r_min)², reaching 0 at `range`.
+    Windowed {
+        /// Distance below which the light stops getting brighter (> 0).
+        r_min: f32,
+        /// Distance at which the light has faded out (> 0).
+        range: f32,
+    },
     /// att = 1 / (a1 + a2·r + a3·r²), with a1, a2, a3 ≥ 0 and a1 > 0.
     Polynomial {
         /// Constant term.

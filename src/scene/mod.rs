@@ -328,6 +328,16 @@ impl Scene {
                         ));
                     }
                 }
+                Attenuation::Windowed { r_min, range } => {
+                    for (name, v) in [("r_min", r_min), ("range", range)] {
+                        if !(v.is_finite() && v > 0.0) {
+                            return Err(Error::invalid(
+                                f(&format!("attenuation.{name}")),
+                                format!("{v} is not > 0"),
+                            ));
+                        }
+                    }
+                }
                 Attenuation::Polynomial { a1, a2, a3 } => {
                     check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
                     if a1 <= 0.0 {
@@ -354,6 +364,14 @@ impl Scene {
                 f("fov_y_degrees"),
                 format!("{} is not in (0, 180)", c.fov_y_degrees),
             ));
+        }
+        if let Some(h) = c.orthographic {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(Error::invalid(
+                    f("orthographic"),
+                    format!("half-height {h} is not > 0"),
+                ));
+            }
         }
         if !(c.near > 0.0 && c.far > c.near && c.far.is_finite()) {
             return Err(Error::invalid(
@@ -454,11 +472,18 @@ fn gpu_light(l: &Light) -> GpuLight {
     // att(d) = 1 / (a1 + a2·d + a3·max(d, r_min)²) holds every form.
     let (a1, a2, a3, r_min) = match l.attenuation {
         Attenuation::None => (1.0, 0.0, 0.0, 0.0),
-        Attenuation::InverseSquare { r_min } => (0.0, 0.0, 1.0, r_min),
+        Attenuation::InverseSquare { r_min } | Attenuation::Windowed { r_min, .. } => {
+            (0.0, 0.0, 1.0, r_min)
+        }
         Attenuation::Polynomial { a1, a2, a3 } => (a1, a2, a3, 0.0),
+    };
+    let inv_range = match l.attenuation {
+        Attenuation::Windowed { range, .. } => 1.0 / range,
+        _ => 0.0,
     };
     let mut g = GpuLight {
         intensity: l.intensity.to_array(),
+        inv_range,
         r_min,
         a1,
         a2,
