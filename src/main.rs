@@ -1,9 +1,11 @@
 //! The `lightsum` command line.
 
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::Vec3;
 use lightsum::gpu::{Context, ContextOptions, Validation};
 use lightsum::output::{write_frame, Format};
-use lightsum::scene::BUILTIN_SCENES;
+use lightsum::scene::loaders::{load_file, LoadOptions};
+use lightsum::scene::{Attenuation, Light, BUILTIN_SCENES};
 use lightsum::{Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -35,9 +37,12 @@ enum ToneArg {
 enum Command {
     /// Render a scene to a PNG (sRGB 8-bit) or EXR (linear HDR) file.
     Render {
-        /// A built-in scene name (`lightsum scenes` lists them).
+        /// A scene file (.gltf, .glb, .obj, .toml) or a built-in scene name
+        /// (`lightsum scenes` lists them).
         #[arg(default_value = "default")]
         scene: String,
+        #[command(flatten)]
+        edit: SceneEdit,
         /// Output file; the extension picks the format (.png or .exr).
         #[arg(short, long, default_value = "lightsum.png")]
         output: PathBuf,
@@ -71,6 +76,113 @@ enum Command {
     Info,
     /// List the built-in scenes.
     Scenes,
+}
+
+/// Changes to any scene, from the command line.
+#[derive(clap::Args)]
+struct SceneEdit {
+    /// Add N random point lights inside the scene's bounds (see the README).
+    #[arg(long, value_name = "N")]
+    lights: Option<usize>,
+    /// Seed of the random lights.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Use the file's camera N (glTF; counted in node order from 0).
+    #[arg(long, value_name = "N")]
+    camera: Option<usize>,
+    /// Camera position, overriding the scene's.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    look_from: Option<Vec3>,
+    /// Point the camera looks at.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    look_at: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    #[arg(long, value_name = "DEG")]
+    fov: Option<f32>,
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("`{s}` is not X,Y,Z"));
+    }
+    let mut v = [0.0f32; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse()
+            .map_err(|_| format!("`{p}` in `{s}` is not a number"))?;
+        if !slot.is_finite() {
+            return Err(format!("`{p}` in `{s}` is not finite"));
+        }
+    }
+    Ok(Vec3::from(v))
+}
+
+impl SceneEdit {
+    fn apply(&self, mut scene: Scene) -> Result<Scene, Error> {
+        if let Some(p) = self.look_from {
+            scene.camera.position = p;
+        }
+        if let Some(t) = self.look_at {
+            scene.camera.target = t;
+        }
+        if self.look_from.is_some() || self.look_at.is_some() {
+            scene.camera.up = glam::Vec3::Y;
+            scene.camera.orthographic = None;
+            scene.camera.near = 0.01;
+            scene.camera.far = 1000.0;
+        }
+        if let Some(f) = self.fov {
+            if !(f > 0.0 && f < 180.0) {
+                return Err(Error::invalid("--fov", format!("{f} is not in (0, 180)")));
+            }
+            scene.camera.fov_y_degrees = f;
+            scene.camera.orthographic = None;
+        }
+        if let Some(n) = self.lights {
+            scene.add_random_lights(n, self.seed)?;
+        }
+        if scene.lights.is_empty() {
+            // A scene with no lights shows only emission and ambient: light it from the eye.
+            eprintln!("lightsum: the scene has no lights; adding a headlight at the camera (or use --lights N)");
+            let c = scene.camera;
+            let d = (c.target - c.position).length().max(1e-3);
+            let intensity = if scene
+                .materials
+                .iter()
+                .any(|m| m.model.is_physically_based())
+            {
+                std::f32::consts::PI
+            } else {
+                1.0
+            };
+            scene.lights.push(Light::point(
+                c.position,
+                Vec3::splat(0.8 * intensity * d * d),
+                Attenuation::InverseSquare { r_min: d * 1e-3 },
+            ));
+        }
+        Ok(scene)
+    }
+}
+
+/// A built-in scene by name, or a scene file.
+fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
+    if let Some(s) = Scene::builtin(name) {
+        return Ok(s);
+    }
+    let path = std::path::Path::new(name);
+    if path.extension().is_none() && !path.exists() {
+        let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.0).collect();
+        return Err(Error::invalid(
+            "SCENE",
+            format!(
+                "`{name}` is neither a built-in scene ({}) nor a file",
+                names.join(", ")
+            ),
+        ));
+    }
+    load_file(path, &LoadOptions { camera })
 }
 
 fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
@@ -155,18 +267,10 @@ fn run(cli: &Cli) -> Result<(), Error> {
             exposure,
             tonemap,
             frames,
+            edit,
         } => {
             Format::from_path(output)?;
-            let scene_value = Scene::builtin(scene).ok_or_else(|| {
-                let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.0).collect();
-                Error::invalid(
-                    "SCENE",
-                    format!(
-                        "`{scene}` is not a built-in scene (built in: {})",
-                        names.join(", ")
-                    ),
-                )
-            })?;
+            let scene_value = edit.apply(load_scene(scene, edit.camera)?)?;
             let settings = RenderSettings {
                 tonemap: Tonemap {
                     operator: match tonemap {

@@ -34,7 +34,13 @@ fn point_lights_each_attenuation_form() {
                 },
             ),
             // KHR_lights_punctual's window: the light fades out within the view.
-            ("windowed", Attenuation::Windowed { r_min: 0.3, range: 4.0 }),
+            (
+                "windowed",
+                Attenuation::Windowed {
+                    r_min: 0.3,
+                    range: 4.0,
+                },
+            ),
         ] {
             let mut scene = stage(ground(), plastic());
             let intensity = if attenuation == Attenuation::None {

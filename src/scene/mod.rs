@@ -2,6 +2,7 @@
 
 mod camera;
 mod light;
+pub mod loaders;
 mod material;
 mod mesh;
 
@@ -33,6 +34,27 @@ pub mod limits {
     pub const MAX_MATERIALS: usize = 1 << 20;
     /// Most triangles over all meshes.
     pub const MAX_TRIANGLES: usize = 1 << 26;
+}
+
+/// The sizes [`Scene::validate_with`] accepts; the defaults are [`limits`]'s.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Most lights.
+    pub max_lights: usize,
+    /// Most materials.
+    pub max_materials: usize,
+    /// Most triangles over all meshes.
+    pub max_triangles: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_lights: limits::MAX_LIGHTS,
+            max_materials: limits::MAX_MATERIALS,
+            max_triangles: limits::MAX_TRIANGLES,
+        }
+    }
 }
 
 /// A complete scene.
@@ -103,33 +125,38 @@ impl Scene {
     /// Checks every value against the ranges the lighting model gives it meaning in,
     /// naming the first offending field.
     pub fn validate(&self) -> Result<()> {
-        if self.lights.len() > limits::MAX_LIGHTS {
+        self.validate_with(&Limits::default())
+    }
+
+    /// [`Scene::validate`] with other size limits.
+    pub fn validate_with(&self, limits: &Limits) -> Result<()> {
+        if self.lights.len() > limits.max_lights {
             return Err(Error::invalid(
                 "lights",
                 format!(
                     "{} lights exceed the limit of {}",
                     self.lights.len(),
-                    limits::MAX_LIGHTS
+                    limits.max_lights
                 ),
             ));
         }
-        if self.materials.is_empty() || self.materials.len() > limits::MAX_MATERIALS {
+        if self.materials.is_empty() || self.materials.len() > limits.max_materials {
             return Err(Error::invalid(
                 "materials",
                 format!(
                     "need 1..={} materials, got {}",
-                    limits::MAX_MATERIALS,
+                    limits.max_materials,
                     self.materials.len()
                 ),
             ));
         }
         let triangles: usize = self.meshes.iter().map(Mesh::triangle_count).sum();
-        if triangles > limits::MAX_TRIANGLES {
+        if triangles > limits.max_triangles {
             return Err(Error::invalid(
                 "meshes",
                 format!(
                     "{triangles} triangles exceed the limit of {}",
-                    limits::MAX_TRIANGLES
+                    limits.max_triangles
                 ),
             ));
         }

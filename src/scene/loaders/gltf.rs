@@ -1,0 +1,471 @@
+//! glTF 2.0 (`.gltf` with embedded or external buffers, `.glb`) through the `gltf` crate.
+//!
+//! Nodes with their transforms, triangle meshes (positions, normals — flat ones where
+//! a primitive has none —, tangents, texture coordinates, vertex colours, indices),
+//! `pbrMetallicRoughness` factors and base-colour textures mapped onto the glTF BRDF,
+//! emission (with `KHR_materials_emissive_strength`), cameras, and
+//! `KHR_lights_punctual` lights (point and spot in candela, directional in lux, with
+//! range and cone angles).
+
+use super::{bad, LoadOptions};
+use crate::error::Result;
+use crate::scene::*;
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Where glTF puts a light's distance floor: 1/d² is singular at d = 0.
+const GLTF_R_MIN: f32 = 1e-3;
+
+pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
+    let (doc, buffers, images) = gltf::import(path).map_err(|e| bad(path, "file", describe(&e)))?;
+    let mut loader = Loader {
+        path,
+        buffers: &buffers,
+        images: &images,
+        scene: Scene {
+            meshes: Vec::new(),
+            objects: Vec::new(),
+            materials: Vec::new(),
+            lights: Vec::new(),
+            camera: Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO),
+            ambient: Vec3::splat(0.03),
+            background: Vec3::ZERO,
+            textures: Vec::new(),
+        },
+        materials: HashMap::new(),
+        textures: HashMap::new(),
+        cameras: Vec::new(),
+    };
+    let scene = doc.default_scene().or_else(|| doc.scenes().next());
+    if let Some(s) = scene {
+        for node in s.nodes() {
+            loader.visit(&node, Mat4::IDENTITY, 0)?;
+        }
+    }
+    if loader.scene.objects.is_empty() {
+        return Err(bad(path, "scenes", "no scene holds a mesh to render"));
+    }
+    let mut out = loader.scene;
+    match options.camera {
+        Some(i) => {
+            let count = loader.cameras.len();
+            out.camera = *loader.cameras.get(i).ok_or_else(|| {
+                bad(
+                    path,
+                    "cameras",
+                    format!("--camera {i} is out of range: the file places {count} camera(s)"),
+                )
+            })?;
+        }
+        None => match loader.cameras.first() {
+            Some(c) => out.camera = *c,
+            None => out.frame_camera(),
+        },
+    }
+    Ok(out)
+}
+
+fn describe(e: &gltf::Error) -> String {
+    match e {
+        gltf::Error::Io(e) => format!("cannot read: {e}"),
+        gltf::Error::Deserialize(e) => format!("not valid glTF JSON: {e}"),
+        gltf::Error::Validation(list) => {
+            let items: Vec<String> = list
+                .iter()
+                .take(5)
+                .map(|(p, e)| format!("{}: {e}", p.as_str()))
+                .collect();
+            format!("invalid glTF: {}", items.join("; "))
+        }
+        gltf::Error::Binary(e) => format!("corrupt or truncated GLB: {e:?}"),
+        gltf::Error::BufferLength {
+            buffer,
+            expected,
+            actual,
+        } => {
+            format!(
+                "buffers[{buffer}] holds {actual} bytes, the file declares {expected} (truncated?)"
+            )
+        }
+        other => other.to_string(),
+    }
+}
+
+struct Loader<'a> {
+    path: &'a Path,
+    buffers: &'a [gltf::buffer::Data],
+    images: &'a [gltf::image::Data],
+    scene: Scene,
+    /// glTF material index (None = the default material) → scene material.
+    materials: HashMap<Option<usize>, usize>,
+    /// glTF image index → scene texture.
+    textures: HashMap<usize, usize>,
+    cameras: Vec<Camera>,
+}
+
+impl Loader<'_> {
+    fn visit(&mut self, node: &gltf::Node, parent: Mat4, depth: usize) -> Result<()> {
+        if depth > 256 {
+            return Err(bad(
+                self.path,
+                format!("nodes[{}]", node.index()),
+                "the node hierarchy is deeper than 256 (a cycle?)",
+            ));
+        }
+        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !world.is_finite() {
+            return Err(bad(
+                self.path,
+                format!("nodes[{}].matrix", node.index()),
+                "the transform is not finite",
+            ));
+        }
+        if let Some(mesh) = node.mesh() {
+            for prim in mesh.primitives() {
+                self.primitive(&mesh, &prim, world)?;
+            }
+        }
+        if let Some(camera) = node.camera() {
+            self.cameras.push(self.camera(&camera, world)?);
+        }
+        if let Some(light) = node.light() {
+            self.light(&light, world)?;
+        }
+        for child in node.children() {
+            self.visit(&child, world, depth + 1)?;
+        }
+        Ok(())
+    }
+
+    fn primitive(
+        &mut self,
+        mesh: &gltf::Mesh,
+        prim: &gltf::Primitive,
+        transform: Mat4,
+    ) -> Result<()> {
+        let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
+        let path = self.path;
+        use gltf::mesh::Mode;
+        let mode = prim.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            return Err(bad(
+                path,
+                format!("{at}.mode"),
+                format!("{mode:?} primitives are not triangles; lightsum renders triangles only"),
+            ));
+        }
+        let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+        let positions: Vec<Vec3> = reader
+            .read_positions()
+            .ok_or_else(|| bad(path, format!("{at}.attributes.POSITION"), "missing"))?
+            .map(Vec3::from)
+            .collect();
+        let n = positions.len();
+        let check_len = |name: &str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(bad(
+                    path,
+                    format!("{at}.attributes.{name}"),
+                    format!("{len} values for {n} positions"),
+                ))
+            }
+        };
+        let normals: Option<Vec<Vec3>> =
+            reader.read_normals().map(|it| it.map(Vec3::from).collect());
+        let tangents: Option<Vec<Vec4>> = reader
+            .read_tangents()
+            .map(|it| it.map(Vec4::from).collect());
+        let uvs: Option<Vec<Vec2>> = reader
+            .read_tex_coords(0)
+            .map(|it| it.into_f32().map(Vec2::from).collect());
+        let colors: Option<Vec<Vec4>> = reader
+            .read_colors(0)
+            .map(|it| it.into_rgba_f32().map(Vec4::from).collect());
+        for (name, len) in [
+            ("NORMAL", normals.as_ref().map(Vec::len)),
+            ("TANGENT", tangents.as_ref().map(Vec::len)),
+            ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+            ("COLOR_0", colors.as_ref().map(Vec::len)),
+        ] {
+            if let Some(len) = len {
+                check_len(name, len)?;
+            }
+        }
+        let raw: Vec<u32> = match reader.read_indices() {
+            Some(it) => it.into_u32().collect(),
+            None => (0..n as u32).collect(),
+        };
+        if let Some((i, &bad_index)) = raw.iter().enumerate().find(|(_, &ix)| ix as usize >= n) {
+            return Err(bad(
+                path,
+                format!("{at}.indices[{i}]"),
+                format!("index {bad_index} is out of range for {n} vertices"),
+            ));
+        }
+        let indices = match mode {
+            Mode::Triangles => {
+                if raw.len() % 3 != 0 {
+                    return Err(bad(
+                        path,
+                        format!("{at}.indices"),
+                        format!("{} indices is not a multiple of 3", raw.len()),
+                    ));
+                }
+                raw
+            }
+            Mode::TriangleStrip => (2..raw.len())
+                .flat_map(|i| {
+                    if i % 2 == 0 {
+                        [raw[i - 2], raw[i - 1], raw[i]]
+                    } else {
+                        [raw[i - 1], raw[i - 2], raw[i]]
+                    }
+                })
+                .collect(),
+            _ => (2..raw.len())
+                .flat_map(|i| [raw[0], raw[i - 1], raw[i]])
+                .collect(),
+        };
+        for (i, p) in positions.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(bad(
+                    path,
+                    format!("{at}.attributes.POSITION[{i}]"),
+                    format!("{p} is not finite"),
+                ));
+            }
+        }
+
+        let vertex = |i: usize, normal: Vec3| Vertex {
+            position: positions[i],
+            normal,
+            tangent: tangents.as_ref().map_or(Vec4::ZERO, |t| t[i]),
+            uv: uvs.as_ref().map_or(Vec2::ZERO, |t| t[i]),
+            color: colors.as_ref().map_or(Vec4::ONE, |t| t[i]),
+        };
+        let mesh_out = match &normals {
+            Some(normals) => {
+                let mut vertices = Vec::with_capacity(n);
+                for (i, nrm) in normals.iter().enumerate() {
+                    let len = nrm.length();
+                    if !(len.is_finite() && len > 1e-6) {
+                        return Err(bad(
+                            path,
+                            format!("{at}.attributes.NORMAL[{i}]"),
+                            format!("{nrm} is not a direction"),
+                        ));
+                    }
+                    vertices.push(vertex(i, *nrm / len));
+                }
+                Mesh {
+                    name: format!("{}#{}", mesh.name().unwrap_or("mesh"), prim.index()),
+                    vertices,
+                    indices,
+                }
+            }
+            None => {
+                // No normals: flat shading, one face normal per triangle (glTF 2.0, 3.7.2.1).
+                let mut vertices = Vec::with_capacity(indices.len());
+                for tri in indices.chunks_exact(3) {
+                    let [a, b, c] = [0, 1, 2].map(|k| positions[tri[k] as usize]);
+                    let face = (b - a).cross(c - a).normalize_or(Vec3::Y);
+                    for &ix in tri {
+                        vertices.push(vertex(ix as usize, face));
+                    }
+                }
+                let indices = (0..vertices.len() as u32).collect();
+                Mesh {
+                    name: format!("{}#{}", mesh.name().unwrap_or("mesh"), prim.index()),
+                    vertices,
+                    indices,
+                }
+            }
+        };
+        let material = self.material(&prim.material())?;
+        self.scene.meshes.push(mesh_out);
+        self.scene.objects.push(Object {
+            mesh: self.scene.meshes.len() - 1,
+            transform,
+            material,
+        });
+        Ok(())
+    }
+
+    fn material(&mut self, m: &gltf::Material) -> Result<usize> {
+        if let Some(&i) = self.materials.get(&m.index()) {
+            return Ok(i);
+        }
+        let at = match m.index() {
+            Some(i) => format!("materials[{i}]"),
+            None => "default material".to_string(),
+        };
+        let pbr = m.pbr_metallic_roughness();
+        let [r, g, b, _] = pbr.base_color_factor();
+        let mut out = Material::gltf(
+            m.name().unwrap_or("glTF material"),
+            Vec3::new(r, g, b),
+            pbr.metallic_factor(),
+            pbr.roughness_factor(),
+        );
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        out.emission = Vec3::from(m.emissive_factor()) * strength;
+        if let Some(info) = pbr.base_color_texture() {
+            let image = info.texture().source().index();
+            out.texture = Some(self.texture(
+                image,
+                &format!("{at}.pbrMetallicRoughness.baseColorTexture"),
+            )?);
+        }
+        for (name, v) in [
+            ("baseColorFactor", out.diffuse.to_array().to_vec()),
+            ("emissiveFactor", out.emission.to_array().to_vec()),
+        ] {
+            if v.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                return Err(bad(
+                    self.path,
+                    format!("{at}.{name}"),
+                    format!("{v:?} has a negative or non-finite value"),
+                ));
+            }
+        }
+        self.scene.materials.push(out);
+        let index = self.scene.materials.len() - 1;
+        self.materials.insert(m.index(), index);
+        Ok(index)
+    }
+
+    fn texture(&mut self, image: usize, at: &str) -> Result<usize> {
+        if let Some(&t) = self.textures.get(&image) {
+            return Ok(t);
+        }
+        let data = self
+            .images
+            .get(image)
+            .ok_or_else(|| bad(self.path, at, format!("image {image} is missing")))?;
+        use gltf::image::Format;
+        let (w, h) = (data.width, data.height);
+        if w == 0 || h == 0 || w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
+            return Err(bad(
+                self.path,
+                format!("images[{image}]"),
+                format!("{w}x{h} is outside 1..={MAX_TEXTURE_SIZE} per side"),
+            ));
+        }
+        let px = &data.pixels;
+        let rgba: Vec<u8> = match data.format {
+            Format::R8G8B8A8 => px.clone(),
+            Format::R8G8B8 => px
+                .chunks_exact(3)
+                .flat_map(|c| [c[0], c[1], c[2], 255])
+                .collect(),
+            Format::R8G8 => px
+                .chunks_exact(2)
+                .flat_map(|c| [c[0], c[0], c[0], c[1]])
+                .collect(),
+            Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
+            other => {
+                return Err(bad(
+                    self.path,
+                    format!("images[{image}]"),
+                    format!("{other:?} base-colour textures are not supported (8-bit only)"),
+                ))
+            }
+        };
+        self.scene.textures.push(Texture {
+            name: format!("images[{image}]"),
+            width: w,
+            height: h,
+            rgba,
+        });
+        let t = self.scene.textures.len() - 1;
+        self.textures.insert(image, t);
+        Ok(t)
+    }
+
+    fn camera(&self, camera: &gltf::Camera, world: Mat4) -> Result<Camera> {
+        let at = format!("cameras[{}]", camera.index());
+        let position = world.transform_point3(Vec3::ZERO);
+        let forward = world.transform_vector3(-Vec3::Z).normalize_or_zero();
+        let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+        if forward == Vec3::ZERO || up == Vec3::ZERO {
+            return Err(bad(
+                self.path,
+                at,
+                "the node transform collapses the camera's axes",
+            ));
+        }
+        let mut c = Camera {
+            up,
+            ..Camera::look_at(position, position + forward)
+        };
+        match camera.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                c.fov_y_degrees = p.yfov().to_degrees();
+                c.near = p.znear();
+                c.far = p.zfar().unwrap_or(c.near * 1e5);
+            }
+            gltf::camera::Projection::Orthographic(o) => {
+                c.orthographic = Some(o.ymag());
+                c.near = o.znear().max(1e-4);
+                c.far = o.zfar();
+            }
+        }
+        Ok(c)
+    }
+
+    fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world: Mat4) -> Result<()> {
+        use gltf::khr_lights_punctual::Kind;
+        let at = format!("KHR_lights_punctual.lights[{}]", light.index());
+        let intensity = Vec3::from(light.color()) * light.intensity();
+        if !intensity.is_finite() || intensity.min_element() < 0.0 {
+            return Err(bad(
+                self.path,
+                format!("{at}.intensity"),
+                format!("{intensity} is negative or not finite"),
+            ));
+        }
+        let position = world.transform_point3(Vec3::ZERO);
+        let direction = world.transform_vector3(-Vec3::Z);
+        let attenuation = match light.range() {
+            Some(range) if !(range.is_finite() && range > 0.0) => {
+                return Err(bad(
+                    self.path,
+                    format!("{at}.range"),
+                    format!("{range} is not > 0"),
+                ));
+            }
+            Some(range) => Attenuation::Windowed {
+                r_min: GLTF_R_MIN,
+                range,
+            },
+            None => Attenuation::InverseSquare { r_min: GLTF_R_MIN },
+        };
+        self.scene.lights.push(match light.kind() {
+            Kind::Directional => Light::directional(direction, intensity),
+            Kind::Point => Light::point(position, intensity, attenuation),
+            Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => {
+                let (inner, outer) = (inner_cone_angle.to_degrees(), outer_cone_angle.to_degrees());
+                if !((0.0..90.0).contains(&inner) && outer > inner && outer <= 90.0) {
+                    return Err(bad(
+                        self.path,
+                        format!("{at}.spot"),
+                        format!(
+                            "cone angles {inner}°..{outer}° must satisfy 0 ≤ inner < outer ≤ 90°"
+                        ),
+                    ));
+                }
+                Light::spot_smooth(position, direction, inner, outer, intensity, attenuation)
+            }
+        });
+        Ok(())
+    }
+}

@@ -1,0 +1,216 @@
+//! Scenes from files: glTF 2.0 (`.gltf`, `.glb`), Wavefront OBJ + MTL (`.obj`), and
+//! lightsum's own TOML format (`.toml`).
+//!
+//! Bad input is an [`Error::InvalidInput`] whose field names the file and the place
+//! in it (JSON path, object, line and column), never a panic.
+
+mod gltf;
+mod native;
+mod obj;
+
+use crate::error::{Error, Result};
+use crate::scene::{Attenuation, Camera, Light, Scene, SplitMix64};
+use glam::{Mat3, Mat4, Vec3};
+use std::path::Path;
+
+/// Choices the file formats leave open.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// Which of the file's cameras to use (glTF); the first by default.
+    pub camera: Option<usize>,
+}
+
+pub(crate) fn bad(
+    path: &Path,
+    location: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> Error {
+    Error::invalid(format!("{}: {location}", path.display()), reason)
+}
+
+pub(crate) fn warn(path: &Path, location: &str, message: &str) {
+    eprintln!(
+        "lightsum: warning: {}: {location}: {message}",
+        path.display()
+    );
+}
+
+/// Largest scene file lightsum reads, in bytes.
+pub const MAX_FILE_BYTES: u64 = 1 << 31;
+
+/// Loads a scene file; the extension picks the format.
+pub fn load_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
+    let meta =
+        std::fs::metadata(path).map_err(|e| bad(path, "file", format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(bad(path, "file", "not a regular file"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(bad(
+            path,
+            "file",
+            format!("{} bytes exceed the limit of {MAX_FILE_BYTES}", meta.len()),
+        ));
+    }
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    // The parsers are third-party code: a panic on malformed input becomes an error.
+    let result = std::panic::catch_unwind(|| match ext.as_deref() {
+        Some("gltf") | Some("glb") => gltf::load(path, options),
+        Some("obj") => obj::load(path),
+        Some("toml") => native::load(path, options),
+        other => Err(bad(
+            path,
+            "extension",
+            format!(
+                "{} is not a scene format; use .gltf, .glb, .obj or .toml",
+                other.map_or("no extension".to_string(), |e| format!(".{e}"))
+            ),
+        )),
+    });
+    let scene = result.unwrap_or_else(|p| {
+        let what = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        Err(bad(
+            path,
+            "file",
+            format!("malformed file (the parser failed: {what})"),
+        ))
+    })?;
+    scene.validate().map_err(|e| match e {
+        Error::InvalidInput { field, reason } => bad(path, field, reason),
+        other => other,
+    })?;
+    Ok(scene)
+}
+
+impl Scene {
+    /// World-space bounds of every object's vertices, `None` without objects.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for o in &self.objects {
+            for v in &self.meshes[o.mesh].vertices {
+                let p = o.transform.transform_point3(v.position);
+                min = min.min(p);
+                max = max.max(p);
+            }
+        }
+        (min.cmple(max).all()).then_some((min, max))
+    }
+
+    /// Points the camera at the scene's bounds from the front and a little above, far
+    /// enough that the bounding sphere fits the vertical field of view.
+    pub fn frame_camera(&mut self) {
+        let Some((min, max)) = self.bounds() else {
+            return;
+        };
+        let center = (min + max) * 0.5;
+        let radius = ((max - min).length() * 0.5).max(1e-3);
+        let fov = 45.0f32;
+        let distance = radius / (fov.to_radians() * 0.5).sin() * 1.05;
+        let dir = Vec3::new(0.0, 0.35, 1.0).normalize();
+        self.camera = Camera {
+            fov_y_degrees: fov,
+            near: (distance - radius).max(distance * 1e-3),
+            far: distance + radius * 2.0,
+            ..Camera::look_at(center + dir * distance, center)
+        };
+    }
+
+    /// Adds the objects, materials, textures and lights of `other`, placed by
+    /// `transform`.
+    pub fn append(&mut self, other: Scene, transform: Mat4) {
+        let (m0, t0, g0) = (self.meshes.len(), self.materials.len(), self.textures.len());
+        self.meshes.extend(other.meshes);
+        self.textures.extend(other.textures);
+        self.materials
+            .extend(other.materials.into_iter().map(|mut m| {
+                m.texture = m.texture.map(|t| t + g0);
+                m
+            }));
+        self.objects
+            .extend(other.objects.into_iter().map(|o| crate::scene::Object {
+                mesh: o.mesh + m0,
+                transform: transform * o.transform,
+                material: o.material + t0,
+            }));
+        let rotate = Mat3::from_mat4(transform);
+        self.lights.extend(other.lights.into_iter().map(|mut l| {
+            use crate::scene::LightKind::*;
+            match &mut l.kind {
+                Point { position } => *position = transform.transform_point3(*position),
+                Directional { direction } => *direction = rotate * *direction,
+                Spot {
+                    position,
+                    direction,
+                    ..
+                }
+                | SpotSmooth {
+                    position,
+                    direction,
+                    ..
+                } => {
+                    *position = transform.transform_point3(*position);
+                    *direction = rotate * *direction;
+                }
+            }
+            l
+        }));
+    }
+
+    /// Adds `count` point lights at random in the scene's bounds (grown by half),
+    /// from `seed`, sized so that a point sees about 16 of them: each fades out at a
+    /// range r with 16·(4/3)πr³ = the box's volume / count (KHR's windowed falloff),
+    /// and is bright enough that such an overlap lights a white surface to about 1.
+    pub fn add_random_lights(&mut self, count: usize, seed: u64) -> Result<()> {
+        if self.lights.len() + count > crate::scene::limits::MAX_LIGHTS {
+            return Err(Error::invalid(
+                "--lights",
+                format!(
+                    "{count} more lights exceed the limit of {}",
+                    crate::scene::limits::MAX_LIGHTS
+                ),
+            ));
+        }
+        let (min, max) = self
+            .bounds()
+            .unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+        // Grown by half its size on every side, so lights also surround closed objects.
+        let pad = (max - min).max(Vec3::splat(1e-3)) * 0.5;
+        let (min, max) = (min - pad, max + pad);
+        let volume = (max - min).x * (max - min).y.max(1e-3 * (max - min).x) * (max - min).z;
+        let range =
+            (16.0 * 3.0 * volume / (4.0 * std::f32::consts::PI * count.max(1) as f32)).cbrt();
+        let physical = self.materials.iter().any(|m| m.model.is_physically_based());
+        // Half the range away, the window is ~0.94 and att ≈ 3.8/r²: 16 such lights ≈ 1.
+        let mut intensity = range * range / 60.0;
+        if physical {
+            intensity *= std::f32::consts::PI;
+        }
+        let mut rng = SplitMix64::new(seed);
+        self.lights.reserve(count);
+        for _ in 0..count {
+            let p = Vec3::new(
+                rng.range(min.x, max.x),
+                rng.range(min.y, max.y),
+                rng.range(min.z, max.z),
+            );
+            let c = crate::scene::hue(rng.next_f32()).lerp(Vec3::ONE, 0.3);
+            self.lights.push(Light::point(
+                p,
+                c * intensity,
+                Attenuation::Windowed {
+                    r_min: range * 0.05,
+                    range,
+                },
+            ));
+        }
+        Ok(())
+    }
+}

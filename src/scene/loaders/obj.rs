@@ -1,0 +1,244 @@
+//! Wavefront OBJ + MTL through `tobj`, onto the seed's Phong model: Ka → ρ_a,
+//! Kd → ρ_d, Ks → ρ_s, Ns → k, Ke → I_e; `illum 0` and `1` have no specular term,
+//! `illum 2` (and anything else) has. `map_Kd` textures are used where the file
+//! exists and skipped with a warning where it does not.
+
+use super::{bad, warn};
+use crate::error::Result;
+use crate::scene::*;
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use std::path::Path;
+
+pub(super) fn load(path: &Path) -> Result<Scene> {
+    // Which fields LoadOptions has depends on tobj's features; keep the defaults for the rest.
+    #[allow(clippy::needless_update)]
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, mtl) = tobj::load_obj(path, &options)
+        .map_err(|e| bad(path, "file", format!("cannot parse OBJ: {e}")))?;
+    let mtl = mtl.map_err(|e| {
+        let names = mtllib_names(path);
+        bad(
+            path,
+            "mtllib",
+            format!("cannot load the material library {}: {e}", names.join(", ")),
+        )
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+
+    let mut scene = Scene {
+        meshes: Vec::new(),
+        objects: Vec::new(),
+        materials: Vec::new(),
+        lights: Vec::new(),
+        camera: Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO),
+        ambient: Vec3::splat(0.1),
+        background: Vec3::ZERO,
+        textures: Vec::new(),
+    };
+    for (i, m) in mtl.iter().enumerate() {
+        scene
+            .materials
+            .push(material(path, dir, i, m, &mut scene.textures)?);
+    }
+    let mut default_material = None;
+    for model in &models {
+        let mesh = &model.mesh;
+        let at = |what: &str| format!("object `{}`: {what}", model.name);
+        let n = mesh.positions.len() / 3;
+        if n == 0 || mesh.indices.is_empty() {
+            continue; // e.g. an object whose faces are all commented out
+        }
+        let positions: Vec<Vec3> = mesh
+            .positions
+            .chunks_exact(3)
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
+            .collect();
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(bad(
+                path,
+                at(&format!("vertex {i}")),
+                format!("{} is not finite", positions[i]),
+            ));
+        }
+        if let Some(&ix) = mesh.indices.iter().find(|&&ix| ix as usize >= n) {
+            return Err(bad(
+                path,
+                at("faces"),
+                format!("index {ix} is out of range for {n} vertices"),
+            ));
+        }
+        let normals: Vec<Vec3> = mesh
+            .normals
+            .chunks_exact(3)
+            .map(|p| Vec3::new(p[0], p[1], p[2]))
+            .collect();
+        let uvs: Vec<Vec2> = mesh
+            .texcoords
+            .chunks_exact(2)
+            .map(|t| Vec2::new(t[0], 1.0 - t[1]))
+            .collect();
+        let colors: Vec<Vec4> = mesh
+            .vertex_color
+            .chunks_exact(3)
+            .map(|c| Vec4::new(c[0], c[1], c[2], 1.0))
+            .collect();
+        let vertex = |i: usize, normal: Vec3| Vertex {
+            position: positions[i],
+            normal,
+            tangent: Vec4::ZERO,
+            uv: uvs.get(i).copied().unwrap_or(Vec2::ZERO),
+            color: colors.get(i).copied().unwrap_or(Vec4::ONE),
+        };
+        let good_normals =
+            normals.len() == n && normals.iter().all(|v| v.is_finite() && v.length() > 1e-6);
+        let (vertices, indices) = if good_normals {
+            (
+                (0..n)
+                    .map(|i| vertex(i, normals[i].normalize()))
+                    .collect::<Vec<_>>(),
+                mesh.indices.clone(),
+            )
+        } else {
+            // No usable `vn`: flat normals, one per face.
+            let mut vertices = Vec::with_capacity(mesh.indices.len());
+            for tri in mesh.indices.chunks_exact(3) {
+                let [a, b, c] = [0, 1, 2].map(|k| positions[tri[k] as usize]);
+                let face = (b - a).cross(c - a).normalize_or(Vec3::Y);
+                vertices.extend(tri.iter().map(|&ix| vertex(ix as usize, face)));
+            }
+            let count = vertices.len() as u32;
+            (vertices, (0..count).collect())
+        };
+        let material = match mesh.material_id {
+            Some(id) if id < scene.materials.len() => id,
+            other => {
+                if let Some(id) = other {
+                    warn(
+                        path,
+                        &at("usemtl"),
+                        &format!("material {id} is not in the MTL; using a grey default"),
+                    );
+                } else if !mtl.is_empty() {
+                    warn(
+                        path,
+                        &at("usemtl"),
+                        "no (or an undefined) material; using a grey default",
+                    );
+                }
+                *default_material.get_or_insert_with(|| {
+                    scene
+                        .materials
+                        .push(Material::plastic("default", Vec3::splat(0.7), 0.2, 16.0));
+                    scene.materials.len() - 1
+                })
+            }
+        };
+        scene.meshes.push(Mesh {
+            name: model.name.clone(),
+            vertices,
+            indices,
+        });
+        scene.objects.push(Object {
+            mesh: scene.meshes.len() - 1,
+            transform: Mat4::IDENTITY,
+            material,
+        });
+    }
+    if scene.objects.is_empty() {
+        return Err(bad(path, "faces", "the file has no faces to render"));
+    }
+    scene.frame_camera();
+    Ok(scene)
+}
+
+/// The `mtllib` names the OBJ asks for (for the error message when one is missing).
+fn mtllib_names(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| l.trim().strip_prefix("mtllib"))
+        .map(|rest| rest.trim().to_string())
+        .collect()
+}
+
+fn material(
+    path: &Path,
+    dir: &Path,
+    i: usize,
+    m: &tobj::Material,
+    textures: &mut Vec<Texture>,
+) -> Result<Material> {
+    let at = |field: &str| format!("material `{}` ({i}).{field}", m.name);
+    let color = |field: &str, v: Option<[f32; 3]>, max: f32| -> Result<Vec3> {
+        let v = Vec3::from(v.unwrap_or([0.0; 3]));
+        if !v.is_finite() || v.min_element() < 0.0 {
+            return Err(bad(
+                path,
+                at(field),
+                format!("{v} is negative or not finite"),
+            ));
+        }
+        if v.max_element() > max {
+            // Files in the wild put light colours in Ka or Kd; the model's ρ is ≤ 1.
+            warn(
+                path,
+                &at(field),
+                &format!("{v} clamped to [0, {max}]: a reflectance cannot exceed 1"),
+            );
+        }
+        Ok(v.min(Vec3::splat(max)))
+    };
+    let diffuse = color("Kd", m.diffuse.or(Some([0.8; 3])), 1.0)?;
+    let mut out = Material::base(&m.name);
+    out.diffuse = diffuse;
+    out.ambient = color("Ka", m.ambient, 1.0)?;
+    out.emission = color("Ke", m.emissive, f32::MAX)?;
+    let illum = m.illumination_model.unwrap_or(2);
+    out.specular = if illum >= 2 {
+        color("Ks", m.specular, 1.0)?
+    } else {
+        Vec3::ZERO
+    };
+    let ns = m.shininess.unwrap_or(1.0);
+    if !ns.is_finite() || ns < 0.0 {
+        return Err(bad(path, at("Ns"), format!("{ns} is not ≥ 0")));
+    }
+    out.shininess = ns.max(1.0);
+    if let Some(name) = &m.diffuse_texture {
+        let file = dir.join(name.trim());
+        match image::open(&file) {
+            Ok(img) => {
+                let img = img.to_rgba8();
+                let (w, h) = img.dimensions();
+                if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
+                    return Err(bad(
+                        path,
+                        at("map_Kd"),
+                        format!(
+                            "{} is {w}x{h}, over {MAX_TEXTURE_SIZE} per side",
+                            file.display()
+                        ),
+                    ));
+                }
+                textures.push(Texture {
+                    name: name.clone(),
+                    width: w,
+                    height: h,
+                    rgba: img.into_raw(),
+                });
+                out.texture = Some(textures.len() - 1);
+            }
+            Err(e) => warn(
+                path,
+                &at("map_Kd"),
+                &format!("texture {} skipped: {e}", file.display()),
+            ),
+        }
+    }
+    Ok(out)
+}
