@@ -620,3 +620,51 @@ fn base64_encode(b: &[u8]) -> String {
     }
     s
 }
+
+/// The same scene as embedded `.gltf`, as `.gltf` with an external `.bin`, and as
+/// `.glb` loads to the same geometry and lights.
+#[test]
+fn gltf_external_buffers_and_glb() {
+    let embedded = load_file(&data("punctual.gltf"), &LoadOptions::default()).unwrap();
+    let mut doc = punctual();
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let bin = base64_decode(uri.split(',').nth(1).unwrap());
+    scratch("external.bin", &bin);
+    doc["buffers"][0]["uri"] = "external.bin".into();
+    let external = load_file(
+        &scratch("external.gltf", doc.to_string().as_bytes()),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+
+    doc["buffers"][0].as_object_mut().unwrap().remove("uri");
+    let mut json = doc.to_string().into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut chunk = bin.clone();
+    while chunk.len() % 4 != 0 {
+        chunk.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + chunk.len();
+    let mut glb = Vec::new();
+    glb.extend_from_slice(b"glTF");
+    glb.extend_from_slice(&2u32.to_le_bytes());
+    glb.extend_from_slice(&(total as u32).to_le_bytes());
+    glb.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"JSON");
+    glb.extend_from_slice(&json);
+    glb.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
+    glb.extend_from_slice(b"BIN\0");
+    glb.extend_from_slice(&chunk);
+    let binary = load_file(&scratch("binary.glb", &glb), &LoadOptions::default()).unwrap();
+    for other in [&external, &binary] {
+        assert_eq!(other.meshes, embedded.meshes);
+        assert_eq!(other.lights, embedded.lights);
+        assert_eq!(other.camera, embedded.camera);
+    }
+    // A GLB cut short is an error naming the file, not a panic.
+    let cut = scratch("cut.glb", &glb[..glb.len() - 10]);
+    let e = load_file(&cut, &LoadOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("cut.glb"), "{e}");
+}
