@@ -2,13 +2,14 @@
 // Test-only: writes back, field by field in declaration order, what it reads of each
 // GPU struct, so tests/struct_layout.rs can prove host and shader offsets agree.
 #include "types.glsl"
+#include "cull.glsl"
 
 layout(local_size_x = 1) in;
 
 layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
 layout(std430, set = 0, binding = 1) readonly buffer Materials { Material materials[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Objects { Object objects[]; };
-layout(std430, set = 0, binding = 3) readonly buffer Pushes { GbufferPush gbuffer_push; TonemapPush tonemap_push; };
+layout(std430, set = 0, binding = 3) readonly buffer Pushes { GbufferPush gbuffer_push; TonemapPush tonemap_push; CullFrame cull; };
 layout(std430, set = 0, binding = 4) writeonly buffer Out { uint words[]; };
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -35,13 +36,17 @@ void main() {
     }
     put(gbuffer_push.view_proj); put(gbuffer_push.object);
     put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
-    put(pc.camera_position); put(pc.light_count); put(pc.ambient); put(pc.material_count);
-    put(pc.background); put(pc.width); put(pc.height); put(pc.first_light);
+    put(pc.camera_position); put(pc.chunk_end); put(pc.ambient); put(pc.material_count);
+    put(pc.background); put(pc.width); put(pc.height); put(pc.chunk_begin);
     put(pc.kind_end.x); put(pc.kind_end.y); put(pc.kind_end.z); put(pc.kind_end.w);
     put(pc.view_direction); put(pc.orthographic);
+    put(cull.view_proj); put(cull.eye); put(cull.width); put(cull.forward); put(cull.height);
+    put(cull.tiles_x); put(cull.tiles_y); put(cull.slices); put(cull.mode); put(cull.culled_begin); put(cull.slots);
+    put(cull.culled_end.x); put(cull.culled_end.y); put(cull.culled_end.z); put(cull.culled_end.w);
     // The shader's view of the enums, so a renumbering on one side is caught.
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
     put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);
     put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
     put(NO_MATERIAL); put(NO_TEXTURE);
+    put(CULL_NONE); put(CULL_TILED); put(CULL_CLUSTERED); put(TILE_SIZE);
 }

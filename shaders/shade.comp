@@ -1,13 +1,19 @@
 #version 460
-// Brute force: every pixel sums lights [first_light, light_count) of the storage
-// buffer. The host splits long light lists into several dispatches (llvmpipe ends a
-// shader's loops after 65535 iterations in all); the first writes
-// I_e + rho_a I_a + its sum, later ones add to the image.
+// The lighting sum. Every pixel sums the lights before culled_begin (all of them in
+// naive mode: sorted by kind, [0, kind_end.x) points, then directional, spot, smooth
+// spot) and, when culling, the lights of its cell's list, whose segments hold the
+// culled point, spot and smooth-spot lights.
 //
-// Lights come sorted by kind, and each (model, kind) pair has a loop of its own in
-// which both are constants: no branch on either is left inside a loop.
+// Each (model, kind) pair has a loop of its own in which both are constants, so no
+// branch on either is left inside a loop (llvmpipe runs both sides of a branch).
+// A dispatch handles positions [chunk_begin, chunk_end) of every loop: the host
+// splits long loops over several dispatches, since llvmpipe ends a shader's loops
+// after 65535 iterations in all. The first writes I_e + rho_a I_a + its sum, later
+// ones add to the image; the first also stores the number of lights the pixel sums
+// in the HDR image's alpha.
 #include "types.glsl"
 #include "lighting.glsl"
+#include "cull.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
@@ -19,6 +25,11 @@ layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(std430, set = 0, binding = 6) readonly buffer Materials { Material materials[]; };
 layout(std430, set = 0, binding = 7) readonly buffer Lights { Light lights[]; };
+layout(std430, set = 0, binding = 8) readonly buffer List { uint list[]; };
+layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; };
+layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
+layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
+layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -39,22 +50,40 @@ void shading_frame(vec3 n, vec4 tangent, out vec3 x, out vec3 y) {
     }
 }
 
+// Lights [begin + chunk_begin, begin + chunk_end) ∩ [begin, end) of one kind.
 vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 s = vec3(0.0);
-    for (uint i = begin; i < end; ++i) {
+    uint last = min(end, begin + pc.chunk_end);
+    for (uint i = begin + pc.chunk_begin; i < last; ++i) {
         s += light_term(lights[i], kind, model, m, p, n, x, y, v);
     }
     return s;
 }
 
-vec3 sum_lights(uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    uint first = pc.first_light;
-    uint last = pc.light_count;
+// Positions [chunk_begin, chunk_end) of one segment of a cell's light list.
+vec3 sum_list(uint kind, uint model, uint slot, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 s = vec3(0.0);
+    uint base = offsets[slot];
+    uint last = min(counts[slot], pc.chunk_end);
+    for (uint j = pc.chunk_begin; j < last; ++j) {
+        s += light_term(lights[list[base + j]], kind, model, m, p, n, x, y, v);
+    }
+    return s;
+}
+
+vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     uvec4 e = pc.kind_end;
-    return sum_range(LIGHT_POINT, model, first, min(last, e.x), m, p, n, x, y, v)
-        + sum_range(LIGHT_DIRECTIONAL, model, max(first, e.x), min(last, e.y), m, p, n, x, y, v)
-        + sum_range(LIGHT_SPOT, model, max(first, e.y), min(last, e.z), m, p, n, x, y, v)
-        + sum_range(LIGHT_SPOT_SMOOTH, model, max(first, e.z), min(last, e.w), m, p, n, x, y, v);
+    vec3 s = sum_range(LIGHT_POINT, model, 0u, e.x, m, p, n, x, y, v)
+        + sum_range(LIGHT_DIRECTIONAL, model, e.x, e.y, m, p, n, x, y, v)
+        + sum_range(LIGHT_SPOT, model, e.y, e.z, m, p, n, x, y, v)
+        + sum_range(LIGHT_SPOT_SMOOTH, model, e.z, e.w, m, p, n, x, y, v);
+    if (frame.mode != CULL_NONE) {
+        uint slot = cell * CULLED_KINDS;
+        s += sum_list(LIGHT_POINT, model, slot, m, p, n, x, y, v)
+            + sum_list(LIGHT_SPOT, model, slot + 1u, m, p, n, x, y, v)
+            + sum_list(LIGHT_SPOT_SMOOTH, model, slot + 2u, m, p, n, x, y, v);
+    }
+    return s;
 }
 
 void main() {
@@ -65,8 +94,8 @@ void main() {
     vec4 position = imageLoad(g_position, px);
     uint material_index = imageLoad(g_material, px).r;
     if (position.w == 0.0 || material_index >= pc.material_count) {
-        if (pc.first_light == 0u) {
-            imageStore(hdr, px, vec4(pc.background, 1.0));
+        if (pc.chunk_begin == 0u) {
+            imageStore(hdr, px, vec4(pc.background, 0.0));
         }
         return;
     }
@@ -81,15 +110,25 @@ void main() {
     vec3 x, y;
     shading_frame(n, imageLoad(g_tangent, px), x, y);
 
-    vec3 sum = pc.first_light == 0u ? m.emission + m.ambient * pc.ambient : imageLoad(hdr, px).rgb;
-    switch (m.model) {
-    case MODEL_PHONG: sum += sum_lights(MODEL_PHONG, m, p, n, x, y, v); break;
-    case MODEL_BLINN_PHONG: sum += sum_lights(MODEL_BLINN_PHONG, m, p, n, x, y, v); break;
-    case MODEL_LAMBERT: sum += sum_lights(MODEL_LAMBERT, m, p, n, x, y, v); break;
-    case MODEL_COOK_TORRANCE_GGX: sum += sum_lights(MODEL_COOK_TORRANCE_GGX, m, p, n, x, y, v); break;
-    case MODEL_COOK_TORRANCE_BECKMANN: sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, m, p, n, x, y, v); break;
-    case MODEL_WARD: sum += sum_lights(MODEL_WARD, m, p, n, x, y, v); break;
-    case MODEL_GLTF: sum += sum_lights(MODEL_GLTF, m, p, n, x, y, v); break;
+    uint cell = 0u;
+    float evaluated = float(pc.kind_end.w);
+    if (frame.mode != CULL_NONE) {
+        uint tile = (uint(px.y) / TILE_SIZE) * frame.tiles_x + uint(px.x) / TILE_SIZE;
+        float z = max(dot(p - frame.eye, frame.forward), 1e-6);
+        uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
+        cell = slice * frame.tiles_x * frame.tiles_y + tile;
+        evaluated += float(counts[cell * CULLED_KINDS] + counts[cell * CULLED_KINDS + 1u] + counts[cell * CULLED_KINDS + 2u]);
     }
-    imageStore(hdr, px, vec4(sum, 1.0));
+    vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, evaluated) : imageLoad(hdr, px);
+    vec3 sum = previous.rgb;
+    switch (m.model) {
+    case MODEL_PHONG: sum += sum_lights(MODEL_PHONG, cell, m, p, n, x, y, v); break;
+    case MODEL_BLINN_PHONG: sum += sum_lights(MODEL_BLINN_PHONG, cell, m, p, n, x, y, v); break;
+    case MODEL_LAMBERT: sum += sum_lights(MODEL_LAMBERT, cell, m, p, n, x, y, v); break;
+    case MODEL_COOK_TORRANCE_GGX: sum += sum_lights(MODEL_COOK_TORRANCE_GGX, cell, m, p, n, x, y, v); break;
+    case MODEL_COOK_TORRANCE_BECKMANN: sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, cell, m, p, n, x, y, v); break;
+    case MODEL_WARD: sum += sum_lights(MODEL_WARD, cell, m, p, n, x, y, v); break;
+    case MODEL_GLTF: sum += sum_lights(MODEL_GLTF, cell, m, p, n, x, y, v); break;
+    }
+    imageStore(hdr, px, vec4(sum, previous.a));
 }

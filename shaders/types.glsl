@@ -40,7 +40,7 @@ struct Light {
     float a3;
     float cos_inner;     // smooth spot: cos(inner angle)
     float inv_range;     // att *= clamp(1 - (d inv_range)^4, 0, 1); 0 where unbounded
-    float _pad1;
+    float range;         // culling bound: beyond it, I spot att < epsilon (inf: never culled)
     float _pad2;
 };
 
@@ -80,18 +80,36 @@ struct GbufferPush {
 // [kind_end.x, kind_end.y) directional, then spot, then smooth spot.
 struct ShadePush {
     vec3 camera_position;
-    uint light_count;    // one past the last light of this dispatch
+    uint chunk_end;      // this dispatch handles positions [chunk_begin, chunk_end) of every loop
     vec3 ambient;        // I_a
     uint material_count;
     vec3 background;
     uint width;
     uint height;
-    uint first_light;    // first light of this dispatch; 0 also writes I_e + rho_a I_a
+    uint chunk_begin;    // 0 also writes I_e + rho_a I_a (later dispatches add to it)
     uint _pad0;
     uint _pad1;
     uvec4 kind_end;      // one past the last light of each kind
     vec3 view_direction; // unit, camera to target
     uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)
+};
+
+// Per-frame parameters of the culling passes and of the shade pass's list lookup.
+struct CullFrame {
+    mat4 view_proj;
+    vec3 eye;
+    uint width;
+    vec3 forward;        // unit view direction: view depth = dot(p - eye, forward)
+    uint height;
+    uint tiles_x;
+    uint tiles_y;
+    uint slices;         // depth slices (1 for tiled)
+    uint mode;           // CULL_NONE, CULL_TILED, CULL_CLUSTERED
+    uint culled_begin;   // first culled light (lights before it are summed everywhere)
+    uint slots;          // cells * 3: one (offset, count) per cell and culled kind
+    uint _pad0;
+    uint _pad1;
+    uvec4 culled_end;    // one past the last culled point, spot, smooth spot light
 };
 
 struct TonemapPush {

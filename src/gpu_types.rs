@@ -57,7 +57,9 @@ pub struct GpuLight {
     pub cos_inner: f32,
     /// att *= clamp(1 − (d·inv_range)⁴, 0, 1); 0 where the light is unbounded.
     pub inv_range: f32,
-    pub _pad: [f32; 2],
+    /// Culling bound: beyond it I·spot·att < ε (infinite: never culled).
+    pub range: f32,
+    pub _pad: f32,
 }
 
 /// `struct Material` (std430, 80 bytes).
@@ -102,18 +104,56 @@ pub struct GbufferPush {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct ShadePush {
     pub camera_position: [f32; 3],
-    pub light_count: u32,
+    pub chunk_end: u32,
     pub ambient: [f32; 3],
     pub material_count: u32,
     pub background: [f32; 3],
     pub width: u32,
     pub height: u32,
-    pub first_light: u32,
+    pub chunk_begin: u32,
     pub _pad: [u32; 2],
     pub kind_end: [u32; 4],
     pub view_direction: [f32; 3],
     pub orthographic: u32,
 }
+
+/// `struct CullFrame` (std430, 144 bytes): per-frame culling parameters.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCullFrame {
+    pub view_proj: [[f32; 4]; 4],
+    pub eye: [f32; 3],
+    pub width: u32,
+    pub forward: [f32; 3],
+    pub height: u32,
+    pub tiles_x: u32,
+    pub tiles_y: u32,
+    pub slices: u32,
+    pub mode: u32,
+    pub culled_begin: u32,
+    pub slots: u32,
+    pub _pad: [u32; 2],
+    pub culled_end: [u32; 4],
+}
+
+/// `struct CullStats` (std430, 16 bytes), written by the culling passes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCullStats {
+    pub depth_min: u32,
+    pub depth_max: u32,
+    pub total: u32,
+    pub max_count: u32,
+}
+
+/// `CULL_*` in `cull.glsl`.
+pub const CULL_NONE: u32 = 0;
+/// Screen tiles with depth bounds.
+pub const CULL_TILED: u32 = 1;
+/// Tiles × exponential depth slices.
+pub const CULL_CLUSTERED: u32 = 2;
+/// `TILE_SIZE` in `cull.glsl`.
+pub const TILE_SIZE: u32 = 16;
 
 /// `struct TonemapPush` (push constants of the tonemap pass, 16 bytes).
 #[repr(C)]
@@ -173,15 +213,24 @@ const _: () = {
     assert!(offset_of!(ShadePush, view_direction) == 80);
     assert!(offset_of!(ShadePush, orthographic) == 92);
     assert!(offset_of!(ShadePush, kind_end) == 64);
-    assert!(offset_of!(ShadePush, light_count) == 12);
+    assert!(offset_of!(ShadePush, chunk_end) == 12);
     assert!(offset_of!(ShadePush, ambient) == 16);
     assert!(offset_of!(ShadePush, material_count) == 28);
     assert!(offset_of!(ShadePush, background) == 32);
     assert!(offset_of!(ShadePush, width) == 44);
     assert!(offset_of!(ShadePush, height) == 48);
-    assert!(offset_of!(ShadePush, first_light) == 52);
+    assert!(offset_of!(ShadePush, chunk_begin) == 52);
 
     assert!(size_of::<TonemapPush>() == 16);
+    assert!(size_of::<GpuCullFrame>() == 144);
+    assert!(offset_of!(GpuCullFrame, eye) == 64);
+    assert!(offset_of!(GpuCullFrame, width) == 76);
+    assert!(offset_of!(GpuCullFrame, forward) == 80);
+    assert!(offset_of!(GpuCullFrame, tiles_x) == 96);
+    assert!(offset_of!(GpuCullFrame, culled_begin) == 112);
+    assert!(offset_of!(GpuCullFrame, culled_end) == 128);
+    assert!(size_of::<GpuCullStats>() == 16);
+    assert!(offset_of!(GpuLight, range) == 72);
     assert!(size_of::<GpuVertex>() == 64);
     assert!(offset_of!(GpuVertex, uv) == 40);
     assert!(offset_of!(GpuVertex, color) == 48);
@@ -243,7 +292,8 @@ mod layout_probe {
                 a3: seq.f(),
                 cos_inner: seq.f(),
                 inv_range: seq.f(),
-                _pad: [-1.0; 2],
+                range: seq.f(),
+                _pad: -1.0,
             })
             .collect();
         let materials: Vec<GpuMaterial> = (0..2)
@@ -282,17 +332,33 @@ mod layout_probe {
         };
         let shade_push = ShadePush {
             camera_position: seq.v3(),
-            light_count: seq.u(),
+            chunk_end: seq.u(),
             ambient: seq.v3(),
             material_count: seq.u(),
             background: seq.v3(),
             width: seq.u(),
             height: seq.u(),
-            first_light: seq.u(),
+            chunk_begin: seq.u(),
             _pad: [u32::MAX; 2],
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
             view_direction: seq.v3(),
             orthographic: seq.u(),
+        };
+
+        let cull = GpuCullFrame {
+            view_proj: seq.m4(),
+            eye: seq.v3(),
+            width: seq.u(),
+            forward: seq.v3(),
+            height: seq.u(),
+            tiles_x: seq.u(),
+            tiles_y: seq.u(),
+            slices: seq.u(),
+            mode: seq.u(),
+            culled_begin: seq.u(),
+            slots: seq.u(),
+            _pad: [u32::MAX; 2],
+            culled_end: [seq.u(), seq.u(), seq.u(), seq.u()],
         };
 
         // What the shader must write: the same fields, in the same order.
@@ -338,14 +404,28 @@ mod layout_probe {
         put_f(&mut expected, &[tonemap_push.exposure]);
         expected.extend([tonemap_push.mode, tonemap_push.width, tonemap_push.height]);
         put_f(&mut expected, &shade_push.camera_position);
-        expected.push(shade_push.light_count);
+        expected.push(shade_push.chunk_end);
         put_f(&mut expected, &shade_push.ambient);
         expected.push(shade_push.material_count);
         put_f(&mut expected, &shade_push.background);
-        expected.extend([shade_push.width, shade_push.height, shade_push.first_light]);
+        expected.extend([shade_push.width, shade_push.height, shade_push.chunk_begin]);
         expected.extend(shade_push.kind_end);
         put_f(&mut expected, &shade_push.view_direction);
         expected.push(shade_push.orthographic);
+        put_f(&mut expected, cull.view_proj.as_flattened());
+        put_f(&mut expected, &cull.eye);
+        expected.push(cull.width);
+        put_f(&mut expected, &cull.forward);
+        expected.push(cull.height);
+        expected.extend([
+            cull.tiles_x,
+            cull.tiles_y,
+            cull.slices,
+            cull.mode,
+            cull.culled_begin,
+            cull.slots,
+        ]);
+        expected.extend(cull.culled_end);
         expected.extend([
             LIGHT_POINT,
             LIGHT_DIRECTIONAL,
@@ -362,6 +442,10 @@ mod layout_probe {
             TONEMAP_REINHARD,
             NO_MATERIAL,
             NO_TEXTURE,
+            CULL_NONE,
+            CULL_TILED,
+            CULL_CLUSTERED,
+            TILE_SIZE,
         ]);
 
         let mut options = ContextOptions::from_env().unwrap();
@@ -371,6 +455,7 @@ mod layout_probe {
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let mut pushes = bytemuck::bytes_of(&gbuffer_push).to_vec();
         pushes.extend_from_slice(bytemuck::bytes_of(&tonemap_push));
+        pushes.extend_from_slice(bytemuck::bytes_of(&cull));
         let inputs = [
             ctx.create_buffer_with_data(bytemuck::cast_slice(&lights), storage, "probe.lights")
                 .unwrap(),

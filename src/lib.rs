@@ -25,5 +25,7 @@ pub mod renderer;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub use renderer::{Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap};
+pub use renderer::{
+    CullMode, Culling, Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap,
+};
 pub use scene::Scene;

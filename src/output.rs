@@ -1,5 +1,5 @@
 //! Writing frames to files. The format follows the extension: `.png` is the
-//! tonemapped sRGB 8-bit image, `.exr` the linear HDR one (32-bit float RGBA).
+//! tonemapped sRGB 8-bit image, `.exr` the linear HDR one (32-bit float RGB, alpha 1).
 //! Files are written to a temporary name beside the target and renamed, so a failed
 //! write never leaves a partial file.
 
@@ -86,10 +86,15 @@ pub fn write_frame(frame: &Frame, path: &Path) -> Result<()> {
         .ok_or_else(size_error)?
         .save_with_format(tmp, image::ImageFormat::Png)
         .map_err(|e| e.to_string()),
+        // The HDR image's alpha carries lights per pixel; files get alpha 1.
         Format::Exr => image::Rgba32FImage::from_raw(
             frame.width,
             frame.height,
-            bytemuck::cast_slice(&frame.hdr).to_vec(),
+            frame
+                .hdr
+                .iter()
+                .flat_map(|p| [p[0], p[1], p[2], 1.0])
+                .collect(),
         )
         .ok_or_else(size_error)?
         .save_with_format(tmp, image::ImageFormat::OpenExr)

@@ -10,8 +10,12 @@ use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{
     Buffer, BufferDesc, Context, ContextOptions, DeviceInfo, Image, ImageDesc, ValidationLog,
 };
-use crate::gpu_types::{GpuVertex, ShadePush, TonemapPush, TONEMAP_CLAMP, TONEMAP_REINHARD};
+use crate::gpu_types::{
+    GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, CULL_CLUSTERED, CULL_NONE,
+    CULL_TILED, TONEMAP_CLAMP, TONEMAP_REINHARD,
+};
 use crate::passes::compute::ComputePass;
+use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
 use crate::passes::gbuffer::{self, Draw, GbufferPass};
 use crate::passes::{shade, tonemap};
 use crate::scene::Scene;
@@ -46,6 +50,48 @@ impl Default for Tonemap {
     }
 }
 
+/// How the shade pass finds the lights of a pixel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum CullMode {
+    /// Every pixel sums every light (the reference).
+    #[default]
+    Naive,
+    /// Screen tiles of 16×16 pixels with per-tile depth bounds.
+    Tiled,
+    /// Tiles × 24 exponential depth slices, binned only where there is geometry.
+    Clustered,
+}
+
+impl CullMode {
+    /// The mode's name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            CullMode::Naive => "naive",
+            CullMode::Tiled => "tiled",
+            CullMode::Clustered => "clustered",
+        }
+    }
+}
+
+/// Culling settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Culling {
+    /// The mode.
+    pub mode: CullMode,
+    /// The cut-off ε: a light is dropped where its incident radiance I·spot·att is
+    /// below ε in every channel (see [`crate::scene::Light::cull_range`]).
+    pub epsilon: f32,
+}
+
+impl Default for Culling {
+    fn default() -> Self {
+        Self {
+            mode: CullMode::Naive,
+            epsilon: 1e-3,
+        }
+    }
+}
+
 /// What to render.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -57,6 +103,8 @@ pub struct RenderSettings {
     pub tonemap: Tonemap,
     /// Also read the G-buffer back (for the CPU reference and G-buffer views).
     pub read_gbuffer: bool,
+    /// Light culling.
+    pub culling: Culling,
 }
 
 impl RenderSettings {
@@ -67,6 +115,7 @@ impl RenderSettings {
             height,
             tonemap: Tonemap::default(),
             read_gbuffer: false,
+            culling: Culling::default(),
         }
     }
 
@@ -79,6 +128,13 @@ impl RenderSettings {
                     format!("{v} is not in 1..={max} (the device's largest image)"),
                 ));
             }
+        }
+        let eps = self.culling.epsilon;
+        if !(eps.is_finite() && eps > 0.0) {
+            return Err(Error::invalid(
+                "epsilon",
+                format!("{eps} is not a finite number > 0"),
+            ));
         }
         let e = self.tonemap.exposure;
         if !(e.is_finite() && e > 0.0) {
@@ -112,6 +168,8 @@ pub struct GBuffer {
 pub struct PassTimings {
     /// Raster G-buffer pass.
     pub gbuffer_ms: f64,
+    /// Light culling (depth bounds, binning, prefix sum, fill; 0 when naive).
+    pub cull_ms: f64,
     /// Lighting compute pass.
     pub shade_ms: f64,
     /// Tonemap compute pass.
@@ -123,7 +181,7 @@ pub struct PassTimings {
 impl PassTimings {
     /// Sum of all passes: the GPU time of the frame.
     pub fn total_ms(&self) -> f64 {
-        self.gbuffer_ms + self.shade_ms + self.tonemap_ms + self.readback_ms
+        self.gbuffer_ms + self.cull_ms + self.shade_ms + self.tonemap_ms + self.readback_ms
     }
 }
 
@@ -142,6 +200,17 @@ pub struct Frame {
     pub gbuffer: Option<GBuffer>,
     /// Per-pass GPU times, where the device has timestamps.
     pub timings: Option<PassTimings>,
+    /// Entries in all the cells' light lists (0 when naive).
+    pub list_entries: u64,
+}
+
+impl Frame {
+    /// Lights the shade pass summed at each pixel (0 where no geometry), row-major:
+    /// every light when naive, the global lights plus the pixel's cell list when
+    /// culling.
+    pub fn lights_per_pixel(&self) -> impl Iterator<Item = u32> + '_ {
+        self.hdr.iter().map(|p| p[3] as u32)
+    }
 }
 
 /// Index of each G-buffer colour attachment in [`Targets::gbuffer`].
@@ -160,6 +229,7 @@ struct Targets {
     hdr: Image,
     ldr: Image,
     framebuffer: vk::Framebuffer,
+    cull: Option<CullBuffers>,
 }
 
 struct SceneBuffers {
@@ -170,8 +240,10 @@ struct SceneBuffers {
     lights: Buffer,
     /// Base-colour textures, one layer each (a white texel when the scene has none).
     textures: Image,
-    /// One past the last light of each kind in `lights` (sorted by kind).
+    /// One past the last global light of each kind in `lights` (sorted by kind).
     kind_end: [u32; 4],
+    /// One past the last culled point, spot and smooth-spot light.
+    culled_end: [u32; 3],
     draws: Vec<Draw>,
 }
 
@@ -187,13 +259,14 @@ pub struct Renderer {
     gbuffer: Option<GbufferPass>,
     shade: Option<ComputePass>,
     tonemap: Option<ComputePass>,
+    cull: Option<CullPasses>,
     timestamps: Option<Timestamps>,
     sampler: vk::Sampler,
     targets: Option<Targets>,
     ctx: Context,
 }
 
-const STAMPS: u32 = 5;
+const STAMPS: u32 = 8;
 
 impl Renderer {
     /// Opens a device (see [`ContextOptions`]) and builds every pipeline.
@@ -203,6 +276,7 @@ impl Renderer {
             gbuffer: None,
             shade: None,
             tonemap: None,
+            cull: None,
             timestamps: None,
             sampler: vk::Sampler::null(),
             targets: None,
@@ -212,6 +286,7 @@ impl Renderer {
         r.gbuffer = Some(GbufferPass::new(&r.ctx)?);
         r.shade = Some(shade::new(&r.ctx)?);
         r.tonemap = Some(tonemap::new(&r.ctx)?);
+        r.cull = Some(CullPasses::new(&r.ctx)?);
         r.timestamps = Timestamps::new(&r.ctx, STAMPS, "frame.timestamps")?;
         r.sampler = r.ctx.create_linear_repeat_sampler("textures.sampler")?;
         Ok(r)
@@ -246,7 +321,7 @@ impl Renderer {
             )));
         }
         self.ensure_targets(settings.width, settings.height)?;
-        let buffers = self.upload(scene)?;
+        let buffers = self.upload(scene, &settings.culling)?;
         let result = self.create_readback(settings).and_then(|readback| {
             let frame = self.run_frame(scene, settings, &buffers, &readback);
             self.destroy_readback(readback);
@@ -312,11 +387,23 @@ impl Renderer {
             hdr,
             ldr,
             framebuffer: vk::Framebuffer::null(),
+            cull: None,
         };
-        match framebuffer {
-            Ok(f) => {
+        let framebuffer = match framebuffer {
+            Ok(f) => f,
+            Err(e) => {
+                self.destroy_targets(targets);
+                return Err(e);
+            }
+        };
+        let targets = Targets {
+            framebuffer,
+            ..targets
+        };
+        match CullBuffers::new(ctx, width, height) {
+            Ok(c) => {
                 self.targets = Some(Targets {
-                    framebuffer: f,
+                    cull: Some(c),
                     ..targets
                 });
                 Ok(())
@@ -328,7 +415,7 @@ impl Renderer {
         }
     }
 
-    fn upload(&self, scene: &Scene) -> Result<SceneBuffers> {
+    fn upload(&self, scene: &Scene, culling: &Culling) -> Result<SceneBuffers> {
         let ctx = &self.ctx;
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
@@ -367,7 +454,7 @@ impl Renderer {
         let (objects, materials, gpu_lights) = (
             scene.gpu_objects(),
             scene.gpu_materials(),
-            scene.gpu_lights(),
+            scene.gpu_lights(culling.mode != CullMode::Naive, culling.epsilon),
         );
         let [vertices, indices, objects, materials, lights] = ctx.create_buffers_with_data([
             (
@@ -411,6 +498,7 @@ impl Renderer {
             materials,
             lights,
             kind_end: gpu_lights.kind_end,
+            culled_end: gpu_lights.culled_end,
             draws,
         })
     }
@@ -445,21 +533,60 @@ impl Renderer {
     }
 
     fn run_frame(
-        &self,
+        &mut self,
         scene: &Scene,
         settings: &RenderSettings,
         buffers: &SceneBuffers,
         readback: &Readback,
     ) -> Result<Frame> {
         let ctx = &self.ctx;
-        let t = self.targets.as_ref().expect("ensured");
-        let (gbuffer_pass, shade_pass, tonemap_pass) = (
+        let t = self.targets.as_mut().expect("ensured");
+        let (gbuffer_pass, shade_pass, tonemap_pass, cull_passes) = (
             self.gbuffer.as_ref().expect("built"),
             self.shade.as_ref().expect("built"),
             self.tonemap.as_ref().expect("built"),
+            self.cull.as_ref().expect("built"),
         );
+        let cb = t.cull.as_mut().expect("made with the targets");
         let (w, h) = (t.width, t.height);
         let aspect = w as f32 / h as f32;
+        let camera = &scene.camera;
+        let forward = (camera.target - camera.position).normalize();
+        let mode = settings.culling.mode;
+        let culling = mode != CullMode::Naive;
+        let slices = if mode == CullMode::Clustered {
+            cull_pass::CLUSTER_SLICES
+        } else {
+            1
+        };
+        let tiles = cb.tiles[0] * cb.tiles[1];
+        let slots = tiles * slices * cull_pass::CULLED_KINDS;
+        let culled_begin = buffers.kind_end[3];
+        let culled_count = buffers.culled_end[2] - culled_begin;
+        cb.write_frame(&GpuCullFrame {
+            view_proj: camera.view_proj(aspect).to_cols_array_2d(),
+            eye: camera.position.to_array(),
+            width: w,
+            forward: forward.to_array(),
+            height: h,
+            tiles_x: cb.tiles[0],
+            tiles_y: cb.tiles[1],
+            slices,
+            mode: match mode {
+                CullMode::Naive => CULL_NONE,
+                CullMode::Tiled => CULL_TILED,
+                CullMode::Clustered => CULL_CLUSTERED,
+            },
+            culled_begin,
+            slots,
+            _pad: [0; 2],
+            culled_end: [
+                buffers.culled_end[0],
+                buffers.culled_end[1],
+                buffers.culled_end[2],
+                0,
+            ],
+        });
 
         gbuffer_pass.bind(
             ctx,
@@ -467,65 +594,100 @@ impl Renderer {
             buffers.textures.view,
             self.sampler,
         );
-        shade_pass.bind(
+        let position = t.gbuffer[POSITION].view;
+        cull_passes.tile_bounds.bind(
             ctx,
-            &[
-                t.gbuffer[POSITION].view,
-                t.gbuffer[NORMAL].view,
-                t.gbuffer[MATERIAL].view,
-                t.gbuffer[TANGENT].view,
-                t.gbuffer[ALBEDO].view,
-                t.hdr.view,
-            ],
-            &[buffers.materials.raw, buffers.lights.raw],
+            &[position],
+            &[cb.tile_bounds.raw, cb.stats.raw, cb.frame.raw],
         );
-        tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);
-
-        let light_count = scene.lights.len() as u32;
-        let shade_push = |first_light: u32| ShadePush {
-            camera_position: scene.camera.position.to_array(),
-            light_count: light_count.min(first_light.saturating_add(shade::LIGHTS_PER_DISPATCH)),
-            ambient: scene.ambient.to_array(),
-            material_count: scene.materials.len() as u32,
-            background: scene.background.to_array(),
-            width: w,
-            height: h,
-            first_light,
-            _pad: [0; 2],
-            kind_end: buffers.kind_end,
-            view_direction: (scene.camera.target - scene.camera.position)
-                .normalize()
-                .to_array(),
-            orthographic: u32::from(scene.camera.orthographic.is_some()),
+        cull_passes.occupancy.bind(
+            ctx,
+            &[position],
+            &[cb.occupied.raw, cb.stats.raw, cb.frame.raw],
+        );
+        cull_passes.scan.bind(
+            ctx,
+            &[],
+            &[cb.counts.raw, cb.offsets.raw, cb.stats.raw, cb.frame.raw],
+        );
+        let bind_bin = |cb: &CullBuffers| {
+            cull_passes.bin.bind(
+                ctx,
+                &[],
+                &[
+                    buffers.lights.raw,
+                    cb.tile_bounds.raw,
+                    cb.occupied.raw,
+                    cb.counts.raw,
+                    cb.offsets.raw,
+                    cb.list.raw,
+                    cb.stats.raw,
+                    cb.frame.raw,
+                ],
+            )
         };
-        let tonemap_push = TonemapPush {
-            exposure: settings.tonemap.exposure,
-            mode: match settings.tonemap.operator {
-                ToneOperator::Clamp => TONEMAP_CLAMP,
-                ToneOperator::Reinhard => TONEMAP_REINHARD,
-            },
-            width: w,
-            height: h,
-        };
+        bind_bin(cb);
 
         let stamps = self.timestamps.as_ref();
         let d = &ctx.device;
         let color = vk::ImageAspectFlags::COLOR;
-        // The previous frame's copies and compute reads of these images come first.
-        let previous = Access {
-            stage: vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
-            ..Access::NONE
+        let compute = vk::PipelineStageFlags::COMPUTE_SHADER;
+        let transfer = vk::PipelineStageFlags::TRANSFER;
+        let stamp = |cmd, stage, i| {
+            if let Some(s) = stamps {
+                s.write(ctx, cmd, stage, i);
+            }
         };
-        ctx.submit_and_wait("frame", |cmd| {
-            let stamp = |stage, i| {
-                if let Some(s) = stamps {
-                    s.write(ctx, cmd, stage, i);
-                }
+        // Compute writes → compute reads and writes, and transfers → compute.
+        let rw = vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE;
+        let after_compute = |cmd| {
+            let b = vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(rw);
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    compute,
+                    compute,
+                    vk::DependencyFlags::empty(),
+                    &[b],
+                    &[],
+                    &[],
+                )
             };
+        };
+        let after_fill = |cmd| {
+            let b = vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(rw);
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    transfer,
+                    compute,
+                    vk::DependencyFlags::empty(),
+                    &[b],
+                    &[],
+                    &[],
+                )
+            };
+        };
+        let bin_groups = |cells: u32| {
+            [
+                culled_count.div_ceil(64).max(1),
+                cells.div_ceil(cull_pass::CELLS_PER_INVOCATION).max(1),
+                1,
+            ]
+        };
+        // A light's cells are at most all of them.
+        let bin_y = tiles * slices;
+
+        // Submission 1: G-buffer, then counting the lists.
+        ctx.submit_and_wait("frame.gbuffer_and_count", |cmd| {
             if let Some(s) = stamps {
                 s.reset(ctx, cmd);
             }
-            stamp(vk::PipelineStageFlags::TOP_OF_PIPE, 0);
+            stamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, 0);
             gbuffer_pass.record(
                 ctx,
                 cmd,
@@ -537,52 +699,178 @@ impl Renderer {
                 buffers.vertices.raw,
                 buffers.indices.raw,
                 &buffers.draws,
-                scene.camera.view_proj(aspect),
+                camera.view_proj(aspect),
             );
-            stamp(vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
+            if culling {
+                unsafe {
+                    // Previous frames' reads of these buffers come first (fences order
+                    // whole submissions; the fills need no more).
+                    // depth_min = +inf, depth_max = total = max_count = 0.
+                    let reset = GpuCullStats {
+                        depth_min: 0x7f80_0000,
+                        ..Default::default()
+                    };
+                    d.cmd_update_buffer(cmd, cb.stats.raw, 0, bytemuck::bytes_of(&reset));
+                    d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0);
+                    d.cmd_fill_buffer(cmd, cb.occupied.raw, 0, u64::from(tiles * slices) * 4, 0);
+                }
+                after_fill(cmd);
+                cull_passes
+                    .tile_bounds
+                    .dispatch(ctx, cmd, &[], [cb.tiles[0], cb.tiles[1], 1]);
+                after_compute(cmd);
+                if mode == CullMode::Clustered {
+                    cull_passes.occupancy.dispatch_image(ctx, cmd, &[], w, h);
+                    after_compute(cmd);
+                }
+                cull_passes
+                    .bin
+                    .dispatch(ctx, cmd, bytemuck::bytes_of(&0u32), bin_groups(bin_y));
+                after_compute(cmd);
+                cull_passes.scan.dispatch(ctx, cmd, &[], [1, 1, 1]);
+                let b = vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::HOST_READ);
+                unsafe {
+                    d.cmd_pipeline_barrier(
+                        cmd,
+                        compute,
+                        vk::PipelineStageFlags::HOST,
+                        vk::DependencyFlags::empty(),
+                        &[b],
+                        &[],
+                        &[],
+                    )
+                };
+            }
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 2);
+        })?;
 
-            // The render pass's external dependency already orders the G-buffer writes
-            // before compute; the HDR and LDR images need their layout.
+        let stats = if culling {
+            cb.read_stats()
+        } else {
+            GpuCullStats::default()
+        };
+        if culling {
+            let before = cb.list.raw;
+            cb.ensure_list(ctx, u64::from(stats.total))?;
+            if cb.list.raw != before {
+                bind_bin(cb);
+            }
+        }
+        shade_pass.bind(
+            ctx,
+            &[
+                t.gbuffer[POSITION].view,
+                t.gbuffer[NORMAL].view,
+                t.gbuffer[MATERIAL].view,
+                t.gbuffer[TANGENT].view,
+                t.gbuffer[ALBEDO].view,
+                t.hdr.view,
+            ],
+            &[
+                buffers.materials.raw,
+                buffers.lights.raw,
+                cb.list.raw,
+                cb.offsets.raw,
+                cb.counts.raw,
+                cb.stats.raw,
+                cb.frame.raw,
+            ],
+        );
+        tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);
+
+        // The longest of the shade pass's loops decides how many dispatches it takes.
+        let e = buffers.kind_end;
+        let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
+            .into_iter()
+            .max()
+            .unwrap_or(0);
+        let longest = longest_global.max(stats.max_count);
+        let dispatches = longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1);
+        let shade_push = |k: u32| ShadePush {
+            camera_position: camera.position.to_array(),
+            chunk_end: (k + 1) * shade::LIGHTS_PER_DISPATCH,
+            ambient: scene.ambient.to_array(),
+            material_count: scene.materials.len() as u32,
+            background: scene.background.to_array(),
+            width: w,
+            height: h,
+            chunk_begin: k * shade::LIGHTS_PER_DISPATCH,
+            _pad: [0; 2],
+            kind_end: buffers.kind_end,
+            view_direction: forward.to_array(),
+            orthographic: u32::from(camera.orthographic.is_some()),
+        };
+        let tonemap_push = TonemapPush {
+            exposure: settings.tonemap.exposure,
+            mode: match settings.tonemap.operator {
+                ToneOperator::Clamp => TONEMAP_CLAMP,
+                ToneOperator::Reinhard => TONEMAP_REINHARD,
+            },
+            width: w,
+            height: h,
+        };
+        // The previous frame's copies and compute reads of these images come first.
+        let previous = Access {
+            stage: transfer | compute,
+            ..Access::NONE
+        };
+
+        // Submission 2: filling the lists, shading, tonemapping, readback.
+        ctx.submit_and_wait("frame.shade", |cmd| {
+            stamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, 3);
+            if culling {
+                unsafe { d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0) };
+                after_fill(cmd);
+                cull_passes
+                    .bin
+                    .dispatch(ctx, cmd, bytemuck::bytes_of(&1u32), bin_groups(bin_y));
+                after_compute(cmd);
+            }
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 4);
             pipeline_barrier(
                 d,
                 cmd,
                 previous.stage,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
+                compute,
                 &[],
                 &[
                     image_barrier(t.hdr.raw, color, previous, Access::COMPUTE_WRITE),
                     image_barrier(t.ldr.raw, color, previous, Access::COMPUTE_WRITE),
                 ],
             );
-            let mut first = 0;
-            loop {
-                let push = shade_push(first);
-                shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&push), w, h);
-                if push.light_count >= light_count {
-                    break;
+            for k in 0..dispatches {
+                if k > 0 {
+                    // The next dispatch reads and adds to what this one wrote.
+                    let rw_access = Access {
+                        access: rw,
+                        ..Access::COMPUTE_WRITE
+                    };
+                    pipeline_barrier(
+                        d,
+                        cmd,
+                        compute,
+                        compute,
+                        &[],
+                        &[image_barrier(
+                            t.hdr.raw,
+                            color,
+                            Access::COMPUTE_WRITE,
+                            rw_access,
+                        )],
+                    );
                 }
-                first = push.light_count;
-                // The next dispatch reads and adds to what this one wrote.
-                let rw = Access {
-                    access: vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-                    ..Access::COMPUTE_WRITE
-                };
-                pipeline_barrier(
-                    d,
-                    cmd,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    &[],
-                    &[image_barrier(t.hdr.raw, color, Access::COMPUTE_WRITE, rw)],
-                );
+                shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&shade_push(k)), w, h);
             }
-            stamp(vk::PipelineStageFlags::BOTTOM_OF_PIPE, 2);
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 5);
 
             pipeline_barrier(
                 d,
                 cmd,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
+                compute,
+                compute,
                 &[],
                 &[image_barrier(
                     t.hdr.raw,
@@ -592,7 +880,7 @@ impl Renderer {
                 )],
             );
             tonemap_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&tonemap_push), w, h);
-            stamp(vk::PipelineStageFlags::BOTTOM_OF_PIPE, 3);
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 6);
 
             // The G-buffer was last read by the shade pass (its writes are ordered
             // before transfers by the render pass dependency).
@@ -620,14 +908,7 @@ impl Renderer {
                     ));
                 }
             }
-            pipeline_barrier(
-                d,
-                cmd,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::PipelineStageFlags::TRANSFER,
-                &[],
-                &to_copy,
-            );
+            pipeline_barrier(d, cmd, compute, transfer, &[], &to_copy);
             let region = vk::BufferImageCopy::default()
                 .image_subresource(
                     vk::ImageSubresourceLayers::default()
@@ -658,12 +939,12 @@ impl Renderer {
             pipeline_barrier(
                 d,
                 cmd,
-                vk::PipelineStageFlags::TRANSFER,
+                transfer,
                 vk::PipelineStageFlags::HOST,
                 &[memory_barrier(Access::TRANSFER_WRITE, Access::HOST_READ)],
                 &[],
             );
-            stamp(vk::PipelineStageFlags::BOTTOM_OF_PIPE, 4);
+            stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 7);
         })?;
 
         let timings = match stamps {
@@ -671,9 +952,10 @@ impl Renderer {
                 let ms = s.read_intervals_ms(ctx)?;
                 Some(PassTimings {
                     gbuffer_ms: ms[0],
-                    shade_ms: ms[1],
-                    tonemap_ms: ms[2],
-                    readback_ms: ms[3],
+                    cull_ms: ms[1] + ms[3],
+                    shade_ms: ms[4],
+                    tonemap_ms: ms[5],
+                    readback_ms: ms[6],
                 })
             }
             None => None,
@@ -695,6 +977,7 @@ impl Renderer {
             ldr: bytemuck::pod_collect_to_vec(read(&readback.ldr)),
             gbuffer,
             timings,
+            list_entries: u64::from(stats.total),
         })
     }
 
@@ -720,6 +1003,9 @@ impl Renderer {
         for i in t.gbuffer.into_iter().chain([t.depth, t.hdr, t.ldr]) {
             self.ctx.destroy_image(i);
         }
+        if let Some(c) = t.cull {
+            c.destroy(&self.ctx);
+        }
     }
 }
 
@@ -738,6 +1024,9 @@ impl Drop for Renderer {
             self.ctx.destroy_sampler(self.sampler);
         }
         if let Some(p) = self.tonemap.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.cull.take() {
             p.destroy(&self.ctx);
         }
         if let Some(p) = self.shade.take() {

@@ -12,6 +12,14 @@ pub const GBUFFER_VERT: &[u8] = spirv!("gbuffer.vert");
 pub const GBUFFER_FRAG: &[u8] = spirv!("gbuffer.frag");
 /// Brute-force lighting sum.
 pub const SHADE_COMP: &[u8] = spirv!("shade.comp");
+/// Culling: tile depth bounds.
+pub const TILE_BOUNDS_COMP: &[u8] = spirv!("tile_bounds.comp");
+/// Culling: cluster occupancy.
+pub const OCCUPANCY_COMP: &[u8] = spirv!("occupancy.comp");
+/// Culling: count and fill.
+pub const BIN_COMP: &[u8] = spirv!("bin.comp");
+/// Culling: prefix sum.
+pub const SCAN_COMP: &[u8] = spirv!("scan.comp");
 /// HDR to sRGB 8-bit.
 pub const TONEMAP_COMP: &[u8] = spirv!("tonemap.comp");
 /// Test-only struct layout probe.

@@ -9,16 +9,19 @@ use crate::gpu::pipeline::Binding;
 use crate::gpu::{shaders, Context};
 use crate::gpu_types::ShadePush;
 
-/// Lights one dispatch sums at most. llvmpipe stops every shader after 65535 loop
-/// iterations in total (`LP_MAX_TGSI_LOOP_ITERATIONS`), silently dropping the rest,
-/// so longer light lists are split into dispatches that each add to the HDR image.
-pub const LIGHTS_PER_DISPATCH: u32 = 32768;
+/// Positions of each of the shade pass's seven light loops (four global kinds, three
+/// list segments) that one dispatch covers. llvmpipe stops every shader after 65535
+/// loop iterations in total (`LP_MAX_TGSI_LOOP_ITERATIONS`), silently dropping the
+/// rest, so longer loops are split into dispatches that each add to the HDR image:
+/// 7 × 8192 < 65535.
+pub const LIGHTS_PER_DISPATCH: u32 = 8192;
 
 /// HDR output format.
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
 /// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
-/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights (storage buffers).
+/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights, 8 list, 9 offsets,
+/// 10 counts, 11 cull statistics, 12 cull frame (storage buffers).
 pub fn new(ctx: &Context) -> Result<ComputePass> {
     ComputePass::new(
         ctx,
@@ -30,6 +33,11 @@ pub fn new(ctx: &Context) -> Result<ComputePass> {
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
         ],

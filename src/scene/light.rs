@@ -83,6 +83,43 @@ pub struct Light {
 }
 
 impl Light {
+    /// The distance beyond which this light's incident radiance I·spot·att is below
+    /// `epsilon` in every channel (spot ≤ 1), so culling may drop it there; infinite
+    /// for directional lights and for attenuation that never falls below ε.
+    pub fn cull_range(&self, epsilon: f32) -> f32 {
+        if matches!(self.kind, LightKind::Directional { .. }) {
+            return f32::INFINITY;
+        }
+        let i = self.intensity.max_element() as f64;
+        let e = epsilon as f64;
+        if i <= 0.0 {
+            return 0.0;
+        }
+        // Smallest d with att(d) ≤ ε / I, i.e. the attenuation's denominator ≥ I / ε.
+        let need = i / e;
+        let range = match self.attenuation {
+            Attenuation::None => f64::INFINITY,
+            Attenuation::InverseSquare { r_min } => need.sqrt().max(r_min as f64),
+            Attenuation::Windowed { r_min, range } => {
+                need.sqrt().max(r_min as f64).min(range as f64)
+            }
+            Attenuation::Polynomial { a1, a2, a3 } => {
+                let (a1, a2, a3) = (a1 as f64, a2 as f64, a3 as f64);
+                if a1 >= need {
+                    0.0
+                } else if a3 > 0.0 {
+                    (-a2 + (a2 * a2 + 4.0 * a3 * (need - a1)).sqrt()) / (2.0 * a3)
+                } else if a2 > 0.0 {
+                    (need - a1) / a2
+                } else {
+                    f64::INFINITY
+                }
+            }
+        };
+        // Round up: the bound must never be short of the true distance.
+        (range * (1.0 + 1e-6)) as f32
+    }
+
     /// A spot light with the smooth cone of KHR_lights_punctual.
     pub fn spot_smooth(
         position: Vec3,

@@ -411,16 +411,40 @@ impl Scene {
         Ok(())
     }
 
-    /// Lights as the shader reads them: unit directions, cos θ_L.
-    pub fn gpu_lights(&self) -> GpuLights {
-        let mut lights: Vec<GpuLight> = self.lights.iter().map(gpu_light).collect();
-        // Stable: lights of one kind keep their order.
-        lights.sort_by_key(|l| l.kind);
+    /// Lights as the shader reads them (unit directions, cos θ_L, culling ranges for
+    /// cut-off ε). Without culling, all lights are "global" and sorted by kind. With
+    /// culling, the global lights (directional, and those whose range is infinite) come
+    /// first, sorted by kind, then the culled point, spot and smooth-spot lights.
+    pub fn gpu_lights(&self, cull: bool, epsilon: f32) -> GpuLights {
+        let mut lights: Vec<GpuLight> = self
+            .lights
+            .iter()
+            .map(|l| GpuLight {
+                range: l.cull_range(epsilon),
+                ..gpu_light(l)
+            })
+            .collect();
+        let culled = |l: &GpuLight| cull && l.kind != LIGHT_DIRECTIONAL && l.range.is_finite();
+        // Stable: lights of one kind keep their order. Culled kinds are 0 (point),
+        // 2 (spot), 3 (smooth spot): their order matches the list segments.
+        lights.sort_by_key(|l| (culled(l), l.kind));
+        let global = lights.partition_point(|l| !culled(l));
+        let (head, tail) = lights.split_at(global);
         let mut kind_end = [0u32; 4];
         for (k, end) in kind_end.iter_mut().enumerate() {
-            *end = lights.partition_point(|l| l.kind <= k as u32) as u32;
+            *end = head.partition_point(|l| l.kind <= k as u32) as u32;
         }
-        GpuLights { lights, kind_end }
+        let g = global as u32;
+        let culled_end = [
+            g + tail.partition_point(|l| l.kind == LIGHT_POINT) as u32,
+            g + tail.partition_point(|l| l.kind <= LIGHT_SPOT) as u32,
+            g + tail.len() as u32,
+        ];
+        GpuLights {
+            lights,
+            kind_end,
+            culled_end,
+        }
     }
 
     /// Materials as the shader reads them.
@@ -560,8 +584,10 @@ fn gpu_light(l: &Light) -> GpuLight {
 pub struct GpuLights {
     /// Lights sorted by kind.
     pub lights: Vec<GpuLight>,
-    /// One past the last light of each kind.
+    /// One past the last global light of each kind (`kind_end[3]`: first culled light).
     pub kind_end: [u32; 4],
+    /// One past the last culled point, spot and smooth-spot light.
+    pub culled_end: [u32; 3],
 }
 
 /// A small, fixed pseudo-random sequence (SplitMix64), so that a seed gives the

@@ -1,0 +1,211 @@
+//! Light culling, all on the device: per-tile depth bounds, cluster occupancy, then
+//! binning each culled light into the cells its bounding sphere touches — count,
+//! prefix-sum, fill — so building the lists costs O(lights + cells + entries) and no
+//! list has a fixed capacity.
+//!
+//! Reads: the G-buffer position image, the light buffer. Writes: per-(cell, kind)
+//! counts and offsets, the light-index list, and the frame's statistics (depth
+//! range, total entries, longest segment), which the host reads to size the list.
+
+use super::compute::ComputePass;
+use crate::error::Result;
+use crate::gpu::pipeline::Binding;
+use crate::gpu::{shaders, Buffer, BufferDesc, Context};
+use crate::gpu_types::{GpuCullFrame, GpuCullStats, TILE_SIZE};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+/// Exponential depth slices of clustered culling.
+pub const CLUSTER_SLICES: u32 = 24;
+/// Cells of one light that one binning invocation visits (`CELLS_PER_INVOCATION`).
+pub const CELLS_PER_INVOCATION: u32 = 32768;
+/// Culled kinds per cell (point, spot, smooth spot).
+pub const CULLED_KINDS: u32 = 3;
+
+/// The culling pipelines.
+pub struct CullPasses {
+    /// Tile depth bounds.
+    pub tile_bounds: ComputePass,
+    /// Cluster occupancy.
+    pub occupancy: ComputePass,
+    /// Count and fill.
+    pub bin: ComputePass,
+    /// Prefix sum.
+    pub scan: ComputePass,
+}
+
+impl CullPasses {
+    /// Builds the four pipelines.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        let sb = Binding::COMPUTE_STORAGE_BUFFER;
+        let img = Binding::COMPUTE_STORAGE_IMAGE;
+        let tile_bounds = ComputePass::new(
+            ctx,
+            shaders::TILE_BOUNDS_COMP,
+            &[img, sb, sb, sb],
+            0,
+            "cull.tile_bounds",
+        )?;
+        let occupancy = match ComputePass::new(
+            ctx,
+            shaders::OCCUPANCY_COMP,
+            &[img, sb, sb, sb],
+            0,
+            "cull.occupancy",
+        ) {
+            Ok(p) => p,
+            Err(e) => {
+                tile_bounds.destroy(ctx);
+                return Err(e);
+            }
+        };
+        let bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 4, "cull.bin") {
+            Ok(p) => p,
+            Err(e) => {
+                tile_bounds.destroy(ctx);
+                occupancy.destroy(ctx);
+                return Err(e);
+            }
+        };
+        let scan = match ComputePass::new(ctx, shaders::SCAN_COMP, &[sb; 4], 0, "cull.scan") {
+            Ok(p) => p,
+            Err(e) => {
+                tile_bounds.destroy(ctx);
+                occupancy.destroy(ctx);
+                bin.destroy(ctx);
+                return Err(e);
+            }
+        };
+        Ok(Self {
+            tile_bounds,
+            occupancy,
+            bin,
+            scan,
+        })
+    }
+
+    /// Destroys the pipelines.
+    pub fn destroy(self, ctx: &Context) {
+        for p in [self.tile_bounds, self.occupancy, self.bin, self.scan] {
+            p.destroy(ctx);
+        }
+    }
+}
+
+/// The per-resolution culling buffers.
+pub struct CullBuffers {
+    /// Tiles across and down.
+    pub tiles: [u32; 2],
+    /// Per tile: view-depth bounds (uvec2).
+    pub tile_bounds: Buffer,
+    /// Per cluster: occupied flag.
+    pub occupied: Buffer,
+    /// Per (cell, kind): count.
+    pub counts: Buffer,
+    /// Per (cell, kind): offset into `list`.
+    pub offsets: Buffer,
+    /// Light indices; grown when a frame needs more.
+    pub list: Buffer,
+    /// [`GpuCullStats`], read back by the host.
+    pub stats: Buffer,
+    /// [`GpuCullFrame`], written by the host each frame.
+    pub frame: Buffer,
+    /// Cells × kinds at the most slices (clustered).
+    pub max_slots: u32,
+}
+
+impl CullBuffers {
+    /// Buffers for a `width`×`height` image.
+    pub fn new(ctx: &Context, width: u32, height: u32) -> Result<Self> {
+        let tiles = [width.div_ceil(TILE_SIZE), height.div_ceil(TILE_SIZE)];
+        let tile_count = u64::from(tiles[0]) * u64::from(tiles[1]);
+        let clusters = tile_count * u64::from(CLUSTER_SLICES);
+        let slots = clusters * u64::from(CULLED_KINDS);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let [tile_bounds, occupied, counts, offsets, list] = ctx.create_buffers([
+            (
+                "cull.tile_bounds",
+                BufferDesc::gpu_only(tile_count * 8, storage),
+            ),
+            ("cull.occupied", BufferDesc::gpu_only(clusters * 4, storage)),
+            ("cull.counts", BufferDesc::gpu_only(slots * 4, storage)),
+            ("cull.offsets", BufferDesc::gpu_only(slots * 4, storage)),
+            ("cull.list", BufferDesc::gpu_only(4096, storage)),
+        ])?;
+        let extra = ctx.create_buffers([
+            (
+                "cull.stats",
+                BufferDesc {
+                    size: std::mem::size_of::<GpuCullStats>() as u64,
+                    usage: storage,
+                    location: MemoryLocation::GpuToCpu,
+                },
+            ),
+            (
+                "cull.frame",
+                BufferDesc::upload(std::mem::size_of::<GpuCullFrame>() as u64, storage),
+            ),
+        ]);
+        let [stats, frame] = match extra {
+            Ok(b) => b,
+            Err(e) => {
+                for b in [tile_bounds, occupied, counts, offsets, list] {
+                    ctx.destroy_buffer(b);
+                }
+                return Err(e);
+            }
+        };
+        Ok(Self {
+            tiles,
+            tile_bounds,
+            occupied,
+            counts,
+            offsets,
+            list,
+            stats,
+            frame,
+            max_slots: slots as u32,
+        })
+    }
+
+    /// Makes `list` hold at least `entries` indices (contents are not kept).
+    pub fn ensure_list(&mut self, ctx: &Context, entries: u64) -> Result<()> {
+        let bytes = (entries * 4).max(4096);
+        if self.list.desc.size >= bytes {
+            return Ok(());
+        }
+        // Grow by half again, so frames that slowly need more do not reallocate each time.
+        let desc = BufferDesc::gpu_only(bytes + bytes / 2, self.list.desc.usage);
+        let list = ctx.create_buffer(desc, "cull.list")?;
+        let old = std::mem::replace(&mut self.list, list);
+        ctx.destroy_buffer(old);
+        Ok(())
+    }
+
+    /// The statistics the last culling passes wrote.
+    pub fn read_stats(&self) -> GpuCullStats {
+        bytemuck::pod_read_unaligned(&self.stats.mapped().expect("readback memory is mapped")[..16])
+    }
+
+    /// Writes this frame's parameters.
+    pub fn write_frame(&mut self, frame: &GpuCullFrame) {
+        self.frame.mapped_mut().expect("upload memory is mapped")
+            [..std::mem::size_of::<GpuCullFrame>()]
+            .copy_from_slice(bytemuck::bytes_of(frame));
+    }
+
+    /// Destroys the buffers.
+    pub fn destroy(self, ctx: &Context) {
+        for b in [
+            self.tile_bounds,
+            self.occupied,
+            self.counts,
+            self.offsets,
+            self.list,
+            self.stats,
+            self.frame,
+        ] {
+            ctx.destroy_buffer(b);
+        }
+    }
+}
