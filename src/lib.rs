@@ -13,6 +13,7 @@
 //! # Ok::<(), lightsum::Error>(())
 //! ```
 
+pub mod bench;
 pub mod error;
 pub mod gallery;
 pub mod gpu;
@@ -23,6 +24,7 @@ pub mod passes;
 pub mod reference;
 pub mod renderer;
 pub mod scene;
+pub mod views;
 
 pub use error::{Error, Result};
 pub use renderer::{

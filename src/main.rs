@@ -6,7 +6,8 @@ use lightsum::gpu::{Context, ContextOptions, Validation};
 use lightsum::output::{write_frame, Format};
 use lightsum::scene::loaders::{load_file, LoadOptions};
 use lightsum::scene::{Attenuation, Light, BUILTIN_SCENES};
-use lightsum::{Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
+use lightsum::views::{render_view, View};
+use lightsum::{CullMode, Culling, Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -25,6 +26,97 @@ struct Cli {
     validation: bool,
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum CullArg {
+    Naive,
+    Tiled,
+    Clustered,
+}
+
+impl From<CullArg> for CullMode {
+    fn from(c: CullArg) -> Self {
+        match c {
+            CullArg::Naive => CullMode::Naive,
+            CullArg::Tiled => CullMode::Tiled,
+            CullArg::Clustered => CullMode::Clustered,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum ViewArg {
+    Final,
+    LightCount,
+    Position,
+    Normal,
+    Material,
+    Depth,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum DistArg {
+    Uniform,
+    Clustered,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Light counts to sweep.
+    #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 10000, 100000])]
+    lights: Vec<usize>,
+    /// Resolutions to sweep, WxH.
+    #[arg(long, value_delimiter = ',', value_parser = parse_resolution, default_values = ["960x540"])]
+    resolution: Vec<(u32, u32)>,
+    /// Culling modes to sweep.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["naive", "tiled", "clustered"])]
+    culling: Vec<CullArg>,
+    /// Built-in scene or scene file whose lights are replaced by the sweep's.
+    #[arg(long, default_value = "default")]
+    scene: String,
+    /// Light placements to sweep.
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["uniform"])]
+    distribution: Vec<DistArg>,
+    /// Timed frames per configuration.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    frames: u32,
+    /// Untimed frames first.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(0..=1000))]
+    warmup: u32,
+    /// Seed of the lights.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Culling cut-off ε.
+    #[arg(long, default_value_t = 1e-3)]
+    epsilon: f32,
+    /// Skip naive configurations above this many light-pixel pairs (they take minutes
+    /// on a CPU device).
+    #[arg(long, default_value_t = 5e9)]
+    max_naive_pairs: f64,
+    /// Write the report as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write one CSV line per configuration.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Plot frame time against light count (SVG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not WxH"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n > 0)
+            .ok_or_else(|| format!("`{v}` in `{s}` is not a size > 0"))
+    };
+    Ok((parse(w)?, parse(h)?))
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -62,7 +154,18 @@ enum Command {
         /// compiler and caches) and report the GPU time of the last.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
         frames: u32,
+        /// Light culling.
+        #[arg(long, value_enum, default_value = "naive")]
+        culling: CullArg,
+        /// Culling cut-off: lights are dropped where I·spot·att < EPSILON.
+        #[arg(long, default_value_t = 1e-3)]
+        epsilon: f32,
+        /// What to write: the shaded image, or a debug view (PNG only).
+        #[arg(long, value_enum, default_value = "final")]
+        view: ViewArg,
     },
+    /// The headless deferred-shading benchmark (see the README).
+    Bench(BenchArgs),
     /// Render the lecture's figures (PNG each) and a labelled contact sheet.
     Gallery {
         /// Output folder (created if missing).
@@ -216,6 +319,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
             })?;
             Ok(())
         }
+        Command::Bench(args) => bench(cli, args),
         Command::Info => {
             let ctx = Context::new(&context_options(cli)?)?;
             let i = ctx.info();
@@ -268,6 +372,9 @@ fn run(cli: &Cli) -> Result<(), Error> {
             tonemap,
             frames,
             edit,
+            culling,
+            epsilon,
+            view,
         } => {
             Format::from_path(output)?;
             let scene_value = edit.apply(load_scene(scene, edit.camera)?)?;
@@ -281,6 +388,28 @@ fn run(cli: &Cli) -> Result<(), Error> {
                 },
                 ..RenderSettings::new(*width, *height)
             };
+            let view = match view {
+                ViewArg::Final => None,
+                ViewArg::LightCount => Some(View::LightCount),
+                ViewArg::Position => Some(View::Position),
+                ViewArg::Normal => Some(View::Normal),
+                ViewArg::Material => Some(View::Material),
+                ViewArg::Depth => Some(View::Depth),
+            };
+            if view.is_some() && Format::from_path(output)? != Format::Png {
+                return Err(Error::invalid(
+                    "--view",
+                    "debug views are written as PNG: use a .png output",
+                ));
+            }
+            let settings = RenderSettings {
+                culling: Culling {
+                    mode: (*culling).into(),
+                    epsilon: *epsilon,
+                },
+                read_gbuffer: view.is_some_and(|v| v != View::LightCount),
+                ..settings
+            };
             let mut renderer = Renderer::new(&context_options(cli)?)?;
             eprintln!(
                 "lightsum: rendering `{scene}` ({} lights, {} objects) at {width}x{height} on {}",
@@ -292,12 +421,19 @@ fn run(cli: &Cli) -> Result<(), Error> {
             for _ in 1..*frames {
                 frame = renderer.render(&scene_value, &settings)?;
             }
-            write_frame(&frame, output)?;
+            match view {
+                None => write_frame(&frame, output)?,
+                Some(v) => lightsum::output::write_png(
+                    &render_view(&frame, &scene_value.camera, v),
+                    output,
+                )?,
+            }
             if let Some(t) = frame.timings {
                 eprintln!(
-                    "lightsum: GPU time {:.2} ms: gbuffer {:.2}, shade {:.2}, tonemap {:.2}, readback {:.2}",
+                    "lightsum: GPU time {:.2} ms: gbuffer {:.2}, cull {:.2}, shade {:.2}, tonemap {:.2}, readback {:.2}",
                     t.total_ms(),
                     t.gbuffer_ms,
+                    t.cull_ms,
                     t.shade_ms,
                     t.tonemap_ms,
                     t.readback_ms
@@ -307,6 +443,165 @@ fn run(cli: &Cli) -> Result<(), Error> {
             Ok(())
         }
     }
+}
+
+fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
+    use lightsum::bench::*;
+    use std::io::IsTerminal;
+    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
+        return Err(Error::invalid(
+            "--epsilon",
+            format!("{} is not > 0", args.epsilon),
+        ));
+    }
+    for &n in &args.lights {
+        if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
+            return Err(Error::invalid(
+                "--lights",
+                format!("{n} is not in 1..={}", lightsum::scene::limits::MAX_LIGHTS),
+            ));
+        }
+    }
+    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
+        if path
+            .parent()
+            .is_some_and(|p| !p.as_os_str().is_empty() && !p.is_dir())
+        {
+            return Err(Error::invalid(
+                format!("output {}", path.display()),
+                "its folder does not exist",
+            ));
+        }
+    }
+    let base = load_scene(&args.scene, None)?;
+    let mut renderer = Renderer::new(&context_options(cli)?)?;
+    let info = renderer.device_info().clone();
+    eprintln!("lightsum: bench on {} ({})", info.name, info.driver);
+    let roofline = renderer.measure_roofline(3)?;
+    eprintln!("lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s");
+    let mut configs = Vec::new();
+    for &dist in &args.distribution {
+        for &(width, height) in &args.resolution {
+            for &lights in &args.lights {
+                for &culling in &args.culling {
+                    configs.push(Config {
+                        lights,
+                        width,
+                        height,
+                        culling: culling.into(),
+                        distribution: match dist {
+                            DistArg::Uniform => Distribution::Uniform,
+                            DistArg::Clustered => Distribution::Clustered,
+                        },
+                    });
+                }
+            }
+        }
+    }
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(configs.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut report = Report {
+        device: info.name.clone(),
+        driver: info.driver.clone(),
+        vulkan: info.api_version.clone(),
+        build: format!(
+            "lightsum {} ({})",
+            env!("CARGO_PKG_VERSION"),
+            if cfg!(debug_assertions) {
+                "debug"
+            } else {
+                "release"
+            }
+        ),
+        roofline_gflops: roofline,
+        flops_per_pair: FLOPS_PER_PAIR,
+        epsilon: args.epsilon,
+        records: Vec::new(),
+        skipped: Vec::new(),
+    };
+    let mut scenes = std::collections::HashMap::new();
+    for c in &configs {
+        let label = format!(
+            "{} lights {}x{} {} {}",
+            c.lights,
+            c.width,
+            c.height,
+            c.culling.name(),
+            c.distribution.name()
+        );
+        bar.set_message(label.clone());
+        let key = (c.lights, c.distribution.name());
+        let scene = match scenes.entry(key) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(scene_with_lights(
+                &base,
+                c.lights,
+                c.distribution,
+                args.seed,
+            )?),
+        };
+        let scene = &*scene;
+        let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
+        if c.culling == CullMode::Naive && pairs > args.max_naive_pairs {
+            let why = format!(
+                "{label}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
+                args.max_naive_pairs
+            );
+            bar.println(&why);
+            report.skipped.push(why);
+            bar.inc(1);
+            continue;
+        }
+        let run = RunOptions {
+            epsilon: args.epsilon,
+            warmup: args.warmup,
+            frames: args.frames,
+            roofline_gflops: roofline,
+        };
+        let r = run_config(&mut renderer, scene, &args.scene, c, &run)?;
+        bar.println(format!(
+            "{label}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.2e} pairs/s, {:.1} lights/pixel (max {}), {:.0} % of roofline",
+            r.frame_ms.median,
+            r.shade_ms.median,
+            r.cull_ms.median,
+            r.pairs_per_second,
+            r.mean_lights_per_pixel,
+            r.max_lights_per_pixel,
+            100.0 * r.roofline_efficiency
+        ));
+        report.records.push(r);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let write = |path: &PathBuf, text: String| {
+        std::fs::write(path, text).map_err(|e| Error::Output {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    };
+    if let Some(p) = &args.json {
+        write(
+            p,
+            serde_json::to_string_pretty(&report).expect("plain data serialises"),
+        )?;
+    }
+    if let Some(p) = &args.csv {
+        write(p, to_csv(&report))?;
+    }
+    if let Some(p) = &args.plot {
+        write_plot(&report, p)?;
+    }
+    for r in &report.records {
+        println!(
+            "{:>8} lights {:>4}x{:<4} {:<9} {:<9} frame {:>9.2} ms  shade {:>9.2} ms  cull {:>7.2} ms  {:>9.3e} pairs/s  {:>6.1} lights/px  {:>5.1} % roofline",
+            r.lights, r.width, r.height, r.culling, r.distribution, r.frame_ms.median, r.shade_ms.median, r.cull_ms.median,
+            r.pairs_per_second, r.mean_lights_per_pixel, 100.0 * r.roofline_efficiency
+        );
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {

@@ -1042,3 +1042,59 @@ impl Drop for Renderer {
         // self.ctx drops last (field order would drop it after the Options anyway).
     }
 }
+
+impl Renderer {
+    /// The roofline reference: GFLOP/s of an FMA-bound compute kernel on this device,
+    /// from GPU timestamps (fastest of `repeats` runs).
+    pub fn measure_roofline(&self, repeats: u32) -> Result<f64> {
+        const GROUPS: u32 = 1024;
+        const ITERATIONS: u32 = 2048;
+        let ctx = &self.ctx;
+        let invocations = u64::from(GROUPS) * 64;
+        let sink = ctx.create_buffer(
+            BufferDesc::gpu_only(invocations * 16, vk::BufferUsageFlags::STORAGE_BUFFER),
+            "roofline.sink",
+        )?;
+        let pass = match ComputePass::new(
+            ctx,
+            crate::gpu::shaders::ROOFLINE_COMP,
+            &[crate::gpu::pipeline::Binding::COMPUTE_STORAGE_BUFFER],
+            8,
+            "roofline",
+        ) {
+            Ok(p) => p,
+            Err(e) => {
+                ctx.destroy_buffer(sink);
+                return Err(e);
+            }
+        };
+        let stamps = Timestamps::new(ctx, 2, "roofline.timestamps");
+        let result = (|| {
+            let stamps =
+                stamps?.ok_or_else(|| Error::Unsupported("the queue has no timestamps".into()))?;
+            pass.bind(ctx, &[], &[sink.raw]);
+            let mut best = f64::INFINITY;
+            let mut outcome = Ok(());
+            for _ in 0..repeats.max(1) {
+                let push = [ITERATIONS.to_ne_bytes(), 1.0f32.to_ne_bytes()].concat();
+                outcome = ctx.submit_and_wait("roofline", |cmd| {
+                    stamps.reset(ctx, cmd);
+                    stamps.write(ctx, cmd, vk::PipelineStageFlags::TOP_OF_PIPE, 0);
+                    pass.dispatch(ctx, cmd, &push, [GROUPS, 1, 1]);
+                    stamps.write(ctx, cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
+                });
+                if outcome.is_err() {
+                    break;
+                }
+                best = best.min(stamps.read_intervals_ms(ctx)?[0]);
+            }
+            stamps.destroy(ctx);
+            outcome?;
+            let flops = invocations as f64 * f64::from(ITERATIONS) * 64.0;
+            Ok(flops / (best * 1e-3) * 1e-9)
+        })();
+        pass.destroy(ctx);
+        ctx.destroy_buffer(sink);
+        result
+    }
+}

@@ -20,6 +20,8 @@ pub const OCCUPANCY_COMP: &[u8] = spirv!("occupancy.comp");
 pub const BIN_COMP: &[u8] = spirv!("bin.comp");
 /// Culling: prefix sum.
 pub const SCAN_COMP: &[u8] = spirv!("scan.comp");
+/// Roofline reference: an FMA-bound kernel.
+pub const ROOFLINE_COMP: &[u8] = spirv!("roofline.comp");
 /// HDR to sRGB 8-bit.
 pub const TONEMAP_COMP: &[u8] = spirv!("tonemap.comp");
 /// Test-only struct layout probe.
