@@ -323,9 +323,10 @@ fn resources_are_released() {
             )
             .unwrap();
         }
-        // Eight render targets persist (five G-buffer colour images, depth, HDR, LDR);
-        // every buffer of a frame is freed.
-        assert_eq!(r.live_allocations(), before + 8);
+        // Eight render targets persist (five G-buffer colour images, depth, HDR, LDR),
+        // and the seven culling buffers made with them (tile bounds, occupancy,
+        // counts, offsets, list, statistics, frame); every buffer of a frame is freed.
+        assert_eq!(r.live_allocations(), before + 8 + 7);
     });
 }
 

@@ -173,25 +173,39 @@ impl Context {
     }
 }
 
+/// Makes one resource per item with `make`; if one fails, destroys those already made
+/// with `destroy` and returns the error. All or nothing.
+pub(crate) fn make_all<T, R, const N: usize>(
+    items: [T; N],
+    mut make: impl FnMut(T) -> Result<R>,
+    mut destroy: impl FnMut(R),
+) -> Result<[R; N]> {
+    let mut made = Vec::with_capacity(N);
+    for item in items {
+        match make(item) {
+            Ok(r) => made.push(r),
+            Err(e) => {
+                made.into_iter().for_each(&mut destroy);
+                return Err(e);
+            }
+        }
+    }
+    Ok(made
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("N resources were made")))
+}
+
 impl Context {
     /// Creates several buffers; on failure destroys the ones already made.
     pub fn create_buffers<const N: usize>(
         &self,
         descs: [(&str, BufferDesc); N],
     ) -> Result<[Buffer; N]> {
-        let mut made = Vec::with_capacity(N);
-        for (name, desc) in descs {
-            match self.create_buffer(desc, name) {
-                Ok(b) => made.push(b),
-                Err(e) => {
-                    made.into_iter().for_each(|b| self.destroy_buffer(b));
-                    return Err(e);
-                }
-            }
-        }
-        Ok(made
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("N buffers were made")))
+        make_all(
+            descs,
+            |(name, desc)| self.create_buffer(desc, name),
+            |b| self.destroy_buffer(b),
+        )
     }
 
     /// Creates several buffers holding data (see [`Context::create_buffer_with_data`]);
@@ -200,18 +214,10 @@ impl Context {
         &self,
         uploads: [(&str, &[u8], vk::BufferUsageFlags); N],
     ) -> Result<[Buffer; N]> {
-        let mut made = Vec::with_capacity(N);
-        for (name, data, usage) in uploads {
-            match self.create_buffer_with_data(data, usage, name) {
-                Ok(b) => made.push(b),
-                Err(e) => {
-                    made.into_iter().for_each(|b| self.destroy_buffer(b));
-                    return Err(e);
-                }
-            }
-        }
-        Ok(made
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("N buffers were made")))
+        make_all(
+            uploads,
+            |(name, data, usage)| self.create_buffer_with_data(data, usage, name),
+            |b| self.destroy_buffer(b),
+        )
     }
 }

@@ -183,19 +183,11 @@ impl Context {
         &self,
         descs: [(&str, ImageDesc); N],
     ) -> Result<[Image; N]> {
-        let mut made = Vec::with_capacity(N);
-        for (name, desc) in descs {
-            match self.create_image(desc, name) {
-                Ok(i) => made.push(i),
-                Err(e) => {
-                    made.into_iter().for_each(|i| self.destroy_image(i));
-                    return Err(e);
-                }
-            }
-        }
-        Ok(made
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("N images were made")))
+        super::buffer::make_all(
+            descs,
+            |(name, desc)| self.create_image(desc, name),
+            |i| self.destroy_image(i),
+        )
     }
 }
 
