@@ -89,12 +89,33 @@ void main() {
     uint first = gl_GlobalInvocationID.y * CELLS_PER_INVOCATION;
     uint last = min(cells, first + CELLS_PER_INVOCATION);
     uint tiles = pc.tiles_x * pc.tiles_y;
+    // Rows of view_proj: clip.x = row0·P, clip.y = row1·P, clip.w = row3·P.
+    mat4 m = pc.view_proj;
+    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
+    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
+    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 sphere = vec4(c, 1.0);
+    vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
     for (uint j = first; j < last; ++j) {
         uint tx = tx0 + j % w;
         uint ty = ty0 + (j / w) % h;
         uint slice = s0 + j / (w * h);
         uint tile = ty * pc.tiles_x + tx;
         uint cell = slice * tiles + tile;
+        // The sphere against the tile frustum's four side planes (x >= x0 w, ...): a
+        // half-space test, so conservative also for spheres reaching behind the eye.
+        vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;
+        vec2 n1 = vec2(float(min((tx + 1u) * TILE_SIZE, pc.width)), float(min((ty + 1u) * TILE_SIZE, pc.height))) * to_ndc - 1.0;
+        // Written out rather than looped: llvmpipe counts every loop iteration
+        // against its limit of 65535 per invocation.
+        vec4 left = row0 - n0.x * row3;
+        vec4 right = n1.x * row3 - row0;
+        vec4 top = row1 - n0.y * row3;
+        vec4 bottom = n1.y * row3 - row1;
+        if (dot(left, sphere) < -r * length(left.xyz) || dot(right, sphere) < -r * length(right.xyz)
+            || dot(top, sphere) < -r * length(top.xyz) || dot(bottom, sphere) < -r * length(bottom.xyz)) {
+            continue;
+        }
         if (pc.mode == CULL_CLUSTERED) {
             if (occupied[cell] == 0u) {
                 continue;

@@ -298,3 +298,51 @@ fn cells_hold_every_light_in_range() {
         }
     });
 }
+
+/// A light whose bound covers more cells than one binning invocation visits (and than
+/// llvmpipe lets one invocation loop over) is still listed in every cell.
+#[test]
+fn lights_covering_more_cells_than_one_invocation_visits() {
+    with_renderer(|r| {
+        let mut scene = matte_stage();
+        scene.lights = vec![
+            Light::point(
+                Vec3::new(0.0, 3.0, 1.0),
+                Vec3::splat(1.0),
+                Attenuation::Windowed {
+                    r_min: 0.1,
+                    range: 100.0,
+                },
+            ),
+            Light::spot(
+                Vec3::new(0.0, 5.0, 0.0),
+                -Vec3::Y,
+                80.0,
+                1.0,
+                Vec3::splat(1.0),
+                Attenuation::Windowed {
+                    r_min: 0.1,
+                    range: 100.0,
+                },
+            ),
+        ];
+        // 1024×640: 64 × 40 tiles × 24 slices = 61,440 clusters, 2 lights each.
+        for mode in [CullMode::Tiled, CullMode::Clustered] {
+            let settings = RenderSettings {
+                culling: Culling {
+                    mode,
+                    epsilon: 1e-9,
+                },
+                ..RenderSettings::new(1024, 640)
+            };
+            let frame = r.render(&scene, &settings).unwrap();
+            let covered: Vec<u32> = frame.lights_per_pixel().filter(|&c| c > 0).collect();
+            assert!(covered.len() > 300_000);
+            assert!(
+                covered.iter().all(|&c| c == 2),
+                "{}: some pixel lost a light",
+                mode.name()
+            );
+        }
+    });
+}
