@@ -1077,17 +1077,20 @@ impl Renderer {
             let mut outcome = Ok(());
             for _ in 0..repeats.max(1) {
                 let push = [ITERATIONS.to_ne_bytes(), 1.0f32.to_ne_bytes()].concat();
-                outcome = ctx.submit_and_wait("roofline", |cmd| {
-                    stamps.reset(ctx, cmd);
-                    stamps.write(ctx, cmd, vk::PipelineStageFlags::TOP_OF_PIPE, 0);
-                    pass.dispatch(ctx, cmd, &push, [GROUPS, 1, 1]);
-                    stamps.write(ctx, cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
-                });
+                outcome = ctx
+                    .submit_and_wait("roofline", |cmd| {
+                        stamps.reset(ctx, cmd);
+                        stamps.write(ctx, cmd, vk::PipelineStageFlags::TOP_OF_PIPE, 0);
+                        pass.dispatch(ctx, cmd, &push, [GROUPS, 1, 1]);
+                        stamps.write(ctx, cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
+                    })
+                    .and_then(|()| stamps.read_intervals_ms(ctx))
+                    .map(|ms| best = best.min(ms[0]));
                 if outcome.is_err() {
                     break;
                 }
-                best = best.min(stamps.read_intervals_ms(ctx)?[0]);
             }
+            // Destroyed whatever happened above.
             stamps.destroy(ctx);
             outcome?;
             let flops = invocations as f64 * f64::from(ITERATIONS) * 64.0;
