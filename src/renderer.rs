@@ -841,44 +841,24 @@ impl Renderer {
                     image_barrier(t.ldr.raw, color, previous, Access::COMPUTE_WRITE),
                 ],
             );
+            // The HDR image after a shade dispatch, for the next compute pass.
+            let hdr_after_shade = |to: Access| {
+                let b = image_barrier(t.hdr.raw, color, Access::COMPUTE_WRITE, to);
+                pipeline_barrier(d, cmd, compute, compute, &[], &[b]);
+            };
             for k in 0..dispatches {
                 if k > 0 {
                     // The next dispatch reads and adds to what this one wrote.
-                    let rw_access = Access {
+                    hdr_after_shade(Access {
                         access: rw,
                         ..Access::COMPUTE_WRITE
-                    };
-                    pipeline_barrier(
-                        d,
-                        cmd,
-                        compute,
-                        compute,
-                        &[],
-                        &[image_barrier(
-                            t.hdr.raw,
-                            color,
-                            Access::COMPUTE_WRITE,
-                            rw_access,
-                        )],
-                    );
+                    });
                 }
                 shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&shade_push(k)), w, h);
             }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 5);
 
-            pipeline_barrier(
-                d,
-                cmd,
-                compute,
-                compute,
-                &[],
-                &[image_barrier(
-                    t.hdr.raw,
-                    color,
-                    Access::COMPUTE_WRITE,
-                    Access::COMPUTE_READ,
-                )],
-            );
+            hdr_after_shade(Access::COMPUTE_READ);
             tonemap_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&tonemap_push), w, h);
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 6);
 

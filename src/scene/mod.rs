@@ -113,6 +113,30 @@ fn check_range(field: impl Fn() -> String, v: Vec3, lo: f32, hi: f32) -> Result<
     Ok(())
 }
 
+/// `value` of `name` satisfies `ok`, else an error saying it is not in `range`.
+fn check_in(
+    field: &impl Fn(&str) -> String,
+    name: &str,
+    value: f32,
+    ok: bool,
+    range: &str,
+) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field(name),
+            format!("{value} is not in {range}"),
+        ))
+    }
+}
+
+/// A spot light's position and axis.
+fn check_cone(field: &impl Fn(&str) -> String, position: Vec3, direction: Vec3) -> Result<()> {
+    check_finite(|| field("position"), &position.to_array())?;
+    check_direction(|| field("direction"), direction)
+}
+
 fn check_direction(field: impl Fn() -> String, v: Vec3) -> Result<()> {
     check_finite(&field, &v.to_array())?;
     if v.length_squared() < 1e-12 {
@@ -306,20 +330,21 @@ impl Scene {
                     cutoff_degrees,
                     exponent,
                 } => {
-                    check_finite(|| f("position"), &position.to_array())?;
-                    check_direction(|| f("direction"), direction)?;
-                    if !(cutoff_degrees > 0.0 && cutoff_degrees <= 90.0) {
-                        return Err(Error::invalid(
-                            f("cutoff_degrees"),
-                            format!("{cutoff_degrees} is not in (0, 90]"),
-                        ));
-                    }
-                    if !(exponent.is_finite() && exponent >= 0.0) {
-                        return Err(Error::invalid(
-                            f("exponent"),
-                            format!("{exponent} is not ≥ 0"),
-                        ));
-                    }
+                    check_cone(&f, position, direction)?;
+                    check_in(
+                        &f,
+                        "cutoff_degrees",
+                        cutoff_degrees,
+                        cutoff_degrees > 0.0 && cutoff_degrees <= 90.0,
+                        "(0, 90]",
+                    )?;
+                    check_in(
+                        &f,
+                        "exponent",
+                        exponent,
+                        exponent.is_finite() && exponent >= 0.0,
+                        "[0, ∞)",
+                    )?;
                 }
                 LightKind::SpotSmooth {
                     position,
@@ -327,22 +352,22 @@ impl Scene {
                     inner_degrees,
                     outer_degrees,
                 } => {
-                    check_finite(|| f("position"), &position.to_array())?;
-                    check_direction(|| f("direction"), direction)?;
-                    if !(outer_degrees > 0.0 && outer_degrees <= 90.0) {
-                        return Err(Error::invalid(
-                            f("outer_degrees"),
-                            format!("{outer_degrees} is not in (0, 90]"),
-                        ));
-                    }
-                    if !(inner_degrees >= 0.0 && inner_degrees < outer_degrees) {
-                        return Err(Error::invalid(
-                            f("inner_degrees"),
-                            format!(
-                                "{inner_degrees} is not in [0, outer_degrees = {outer_degrees})"
-                            ),
-                        ));
-                    }
+                    check_cone(&f, position, direction)?;
+                    check_in(
+                        &f,
+                        "outer_degrees",
+                        outer_degrees,
+                        outer_degrees > 0.0 && outer_degrees <= 90.0,
+                        "(0, 90]",
+                    )?;
+                    let inner_ok = inner_degrees >= 0.0 && inner_degrees < outer_degrees;
+                    check_in(
+                        &f,
+                        "inner_degrees",
+                        inner_degrees,
+                        inner_ok,
+                        &format!("[0, outer_degrees = {outer_degrees})"),
+                    )?;
                 }
             }
             match l.attenuation {
