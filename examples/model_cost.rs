@@ -5,8 +5,8 @@
 //! cargo run --release --example model_cost -- [LIGHTS] [SIZE] [FRAMES]
 
 use glam::{Mat4, Vec3};
-use lightsum::gpu::ContextOptions;
 use lightsum::scene::*;
+use lightsum::ContextOptions;
 use lightsum::{RenderSettings, Renderer, Scene};
 
 fn main() -> Result<(), lightsum::Error> {

@@ -26,25 +26,29 @@ pub enum Error {
     #[error("unsupported: {0}")]
     Unsupported(String),
     /// A Vulkan call failed.
-    #[error("Vulkan {call} failed: {result}")]
+    #[error("Vulkan {call} failed: {}", vk_result_name(*code))]
     Vulkan {
         /// The Vulkan function that failed.
         call: &'static str,
-        /// Its result code.
-        result: vk::Result,
+        /// Its `VkResult` code (negative for errors).
+        code: i32,
     },
-    /// The device was lost (driver crash, reset, hang).
+    /// The device was lost (driver crash, reset, hang). The renderer that saw it
+    /// refuses further work; drop it and create a new one.
     #[error("the Vulkan device was lost during {0}")]
     DeviceLost(&'static str),
-    /// A device memory allocation failed.
-    #[error("GPU memory allocation for {name} ({bytes} bytes) failed: {source}")]
+    /// Device or host memory ran out, or a request would not fit in the device's memory.
+    #[error("out of memory: {0}")]
+    OutOfMemory(String),
+    /// The memory allocator failed for another reason.
+    #[error("GPU memory allocation for {name} ({bytes} bytes) failed: {reason}")]
     Allocation {
         /// The resource's name.
         name: String,
         /// Requested size.
         bytes: u64,
         /// The allocator's reason.
-        source: gpu_allocator::AllocationError,
+        reason: String,
     },
     /// The GPU did not finish in time.
     #[error("the GPU did not finish {what} within {seconds} s (hung or too slow device?)")]
@@ -88,6 +92,11 @@ impl Error {
     pub fn is_input_error(&self) -> bool {
         matches!(self, Error::InvalidInput { .. })
     }
+
+    /// True when the device is unusable: lost, or hung past the fence timeout.
+    pub fn is_device_lost(&self) -> bool {
+        matches!(self, Error::DeviceLost(_) | Error::Timeout { .. })
+    }
 }
 
 /// Attaches the name of the Vulkan call to a `vk::Result`.
@@ -97,9 +106,45 @@ pub(crate) trait VkResultExt<T> {
 
 impl<T> VkResultExt<T> for std::result::Result<T, vk::Result> {
     fn vk(self, call: &'static str) -> Result<T> {
-        self.map_err(|result| match result {
-            vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(call),
-            result => Error::Vulkan { call, result },
-        })
+        self.map_err(|result| Error::from_vk(call, result))
     }
+}
+
+impl Error {
+    /// The error for `result` returned by `call`.
+    pub(crate) fn from_vk(call: &'static str, result: vk::Result) -> Self {
+        match result {
+            vk::Result::ERROR_DEVICE_LOST => Error::DeviceLost(call),
+            vk::Result::ERROR_OUT_OF_DEVICE_MEMORY | vk::Result::ERROR_OUT_OF_HOST_MEMORY => {
+                Error::OutOfMemory(format!("{call} returned {result:?}"))
+            }
+            result => Error::Vulkan {
+                call,
+                code: result.as_raw(),
+            },
+        }
+    }
+
+    /// The error for a failed allocation of `bytes` for `name`.
+    pub(crate) fn from_allocation(
+        name: &str,
+        bytes: u64,
+        e: gpu_allocator::AllocationError,
+    ) -> Self {
+        match e {
+            gpu_allocator::AllocationError::OutOfMemory => {
+                Error::OutOfMemory(format!("no device memory left for {name} ({bytes} bytes)"))
+            }
+            e => Error::Allocation {
+                name: name.into(),
+                bytes,
+                reason: e.to_string(),
+            },
+        }
+    }
+}
+
+/// `VK_ERROR_…`-style name of a raw `VkResult`.
+fn vk_result_name(code: i32) -> String {
+    format!("{:?} ({code})", vk::Result::from_raw(code))
 }

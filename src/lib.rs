@@ -16,17 +16,19 @@
 pub mod bench;
 pub mod error;
 pub mod gallery;
-pub mod gpu;
+pub(crate) mod gpu;
 pub mod gpu_types;
+pub mod interop;
 pub mod label;
 pub mod output;
-pub mod passes;
+pub(crate) mod passes;
 pub mod reference;
 pub mod renderer;
 pub mod scene;
 pub mod views;
 
 pub use error::{Error, Result};
+pub use gpu::{ContextOptions, DeviceInfo, Fault, FaultInjection, Validation, ValidationLog};
 pub use renderer::{
     CullMode, Culling, Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap,
 };

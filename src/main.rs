@@ -2,11 +2,11 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use glam::Vec3;
-use lightsum::gpu::{Context, ContextOptions, Validation};
 use lightsum::output::{write_frame, Format};
 use lightsum::scene::loaders::{load_file, LoadOptions};
 use lightsum::scene::{Attenuation, Light, BUILTIN_SCENES};
 use lightsum::views::{render_view, View};
+use lightsum::{ContextOptions, DeviceInfo, Validation};
 use lightsum::{CullMode, Culling, Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -321,8 +321,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
         }
         Command::Bench(args) => bench(cli, args),
         Command::Info => {
-            let ctx = Context::new(&context_options(cli)?)?;
-            let i = ctx.info();
+            let i = &DeviceInfo::query(&context_options(cli)?)?;
             println!("device:            {} ({})", i.name, i.device_type);
             println!("driver:            {}", i.driver);
             println!("vulkan:            {}", i.api_version);
@@ -338,7 +337,8 @@ fn run(cli: &Cli) -> Result<(), Error> {
             println!(
                 "max storage range: {} bytes ({} lights)",
                 i.max_storage_buffer_range,
-                i.max_storage_buffer_range / 64
+                i.max_storage_buffer_range as usize
+                    / std::mem::size_of::<lightsum::gpu_types::GpuLight>()
             );
             println!("max workgroups:    {:?}", i.max_compute_work_group_count);
             println!(

@@ -6,6 +6,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::barrier::{image_barrier, memory_barrier, pipeline_barrier, Access};
+use crate::gpu::buffer::DynamicBuffer;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{
     Buffer, BufferDesc, Context, ContextOptions, DeviceInfo, Image, ImageDesc, ValidationLog,
@@ -18,7 +19,7 @@ use crate::passes::compute::ComputePass;
 use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
 use crate::passes::gbuffer::{self, Draw, GbufferPass};
 use crate::passes::{shade, tonemap};
-use crate::scene::Scene;
+use crate::scene::{Camera, Light, Material, Scene};
 use ash::vk;
 use std::sync::Arc;
 
@@ -120,15 +121,7 @@ impl RenderSettings {
     }
 
     fn validate(&self, info: &DeviceInfo) -> Result<()> {
-        let max = info.max_image_dimension_2d;
-        for (name, v) in [("width", self.width), ("height", self.height)] {
-            if v == 0 || v > max {
-                return Err(Error::invalid(
-                    name,
-                    format!("{v} is not in 1..={max} (the device's largest image)"),
-                ));
-            }
-        }
+        check_size(info, self.width, self.height, self.read_gbuffer)?;
         let eps = self.culling.epsilon;
         if !(eps.is_finite() && eps > 0.0) {
             return Err(Error::invalid(
@@ -145,6 +138,43 @@ impl RenderSettings {
         }
         Ok(())
     }
+}
+
+/// Bytes of device memory per pixel: the G-buffer's five colour attachments
+/// (4 × RGBA32F + R32UI), depth (D32), HDR (RGBA32F), LDR (RGBA8) and the HDR + LDR
+/// readback buffers.
+const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 4 + 16 + 4 + 16 + 4;
+/// More bytes per pixel when the G-buffer is read back too.
+const GBUFFER_READBACK_BYTES_PER_PIXEL: u64 = 4 * 16 + 4;
+
+/// Checks an image size against the device's largest image and its memory.
+fn check_size(info: &DeviceInfo, width: u32, height: u32, read_gbuffer: bool) -> Result<()> {
+    let max = info.max_image_dimension_2d;
+    for (name, v) in [("width", width), ("height", height)] {
+        if v == 0 || v > max {
+            return Err(Error::invalid(
+                name,
+                format!("{v} is not in 1..={max} (the device's largest image)"),
+            ));
+        }
+    }
+    let per_pixel = BYTES_PER_PIXEL
+        + if read_gbuffer {
+            GBUFFER_READBACK_BYTES_PER_PIXEL
+        } else {
+            0
+        };
+    let bytes = u64::from(width) * u64::from(height) * per_pixel;
+    if bytes > info.device_local_bytes {
+        let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
+        return Err(Error::OutOfMemory(format!(
+            "{width}×{height} needs {:.2} GiB of render targets and readback buffers \
+             ({per_pixel} bytes per pixel); the device's memory is {:.2} GiB",
+            gib(bytes),
+            gib(info.device_local_bytes)
+        )));
+    }
+    Ok(())
 }
 
 /// The G-buffer as read back: row-major, row 0 at the top.
@@ -230,31 +260,75 @@ struct Targets {
     ldr: Image,
     framebuffer: vk::Framebuffer,
     cull: Option<CullBuffers>,
+    readback: Option<Readback>,
 }
 
-struct SceneBuffers {
+/// The scene on the device, and the host copy it was made from.
+struct Resident {
+    scene: Scene,
     vertices: Buffer,
     indices: Buffer,
     objects: Buffer,
-    materials: Buffer,
-    lights: Buffer,
+    materials: DynamicBuffer,
+    lights: DynamicBuffer,
     /// Base-colour textures, one layer each (a white texel when the scene has none).
     textures: Image,
+    draws: Vec<Draw>,
+    /// `scene.materials` changed since they were written.
+    materials_stale: bool,
+    /// The (culling, ε) the light buffer was written for; `None` once
+    /// `scene.lights` changed.
+    lights_written: Option<(bool, u32)>,
     /// One past the last global light of each kind in `lights` (sorted by kind).
     kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
     culled_end: [u32; 3],
-    draws: Vec<Draw>,
 }
 
+/// Host-visible copies of the results, kept with the targets.
 struct Readback {
     hdr: Buffer,
     ldr: Buffer,
+    /// Made on the first frame that reads the G-buffer back.
     gbuffer: Option<[Buffer; 5]>,
 }
 
-/// Renders scenes on one device. Create once; each [`Renderer::render`] uploads the
-/// scene, runs the passes and reads the images back.
+/// Device memory in use, from the allocator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MemoryUsage {
+    /// Live allocations.
+    pub allocations: usize,
+    /// Bytes in live allocations.
+    pub allocated_bytes: u64,
+    /// Bytes of device memory blocks the allocator holds.
+    pub reserved_bytes: u64,
+}
+
+/// Renders scenes on one device.
+///
+/// Create it once. [`Renderer::set_scene`] uploads a scene (geometry, textures,
+/// materials, lights); then, frame after frame, [`Renderer::update_lights`],
+/// [`Renderer::update_materials`] and [`Renderer::set_camera`] change it in place
+/// and [`Renderer::draw`] renders it. Buffers are reallocated only when lights or
+/// materials outnumber every earlier count, and render targets only when the size
+/// changes ([`Renderer::resize`]). [`Renderer::render`] does both steps for one
+/// scene.
+///
+/// ```no_run
+/// use lightsum::{ContextOptions, RenderSettings, Renderer, Scene};
+/// let mut renderer = Renderer::new(&ContextOptions::default())?;
+/// let mut scene = Scene::default_scene();
+/// renderer.set_scene(&scene)?;
+/// for frame in 0..100 {
+///     for light in &mut scene.lights {
+///         light.intensity *= 0.99;
+///     }
+///     renderer.update_lights(&scene.lights)?;
+///     let image = renderer.draw(&RenderSettings::new(320, 180))?;
+///     println!("frame {frame}: {:?}", image.timings);
+/// }
+/// # Ok::<(), lightsum::Error>(())
+/// ```
 pub struct Renderer {
     gbuffer: Option<GbufferPass>,
     shade: Option<ComputePass>,
@@ -263,15 +337,44 @@ pub struct Renderer {
     timestamps: Option<Timestamps>,
     sampler: vk::Sampler,
     targets: Option<Targets>,
+    resident: Option<Resident>,
     ctx: Context,
 }
 
 const STAMPS: u32 = 8;
 
+/// The pipelines a frame uses, borrowed from the renderer.
+struct Passes<'a> {
+    gbuffer: &'a GbufferPass,
+    shade: &'a ComputePass,
+    tonemap: &'a ComputePass,
+    cull: &'a CullPasses,
+    timestamps: Option<&'a Timestamps>,
+    sampler: vk::Sampler,
+}
+
 impl Renderer {
     /// Opens a device (see [`ContextOptions`]) and builds every pipeline.
     pub fn new(options: &ContextOptions) -> Result<Self> {
-        let ctx = Context::new(options)?;
+        Self::with_context(Context::new(options)?)
+    }
+
+    /// A renderer on the caller's Vulkan device (see [`crate::interop`]).
+    ///
+    /// # Safety
+    /// The handles in `device` must be valid and belong together (the device made
+    /// from the physical device of the instance, the queue from that device and
+    /// family), must outlive the renderer, and the caller must not use the queue from
+    /// another thread while a renderer method runs. The renderer destroys only what
+    /// it created.
+    pub unsafe fn from_vulkan(
+        device: crate::interop::VulkanDevice,
+        options: &ContextOptions,
+    ) -> Result<Self> {
+        Self::with_context(unsafe { Context::from_external(device, options) }?)
+    }
+
+    fn with_context(ctx: Context) -> Result<Self> {
         let mut r = Self {
             gbuffer: None,
             shade: None,
@@ -280,6 +383,7 @@ impl Renderer {
             timestamps: None,
             sampler: vk::Sampler::null(),
             targets: None,
+            resident: None,
             ctx,
         };
         // On error, Drop destroys whatever was built so far.
@@ -307,28 +411,156 @@ impl Renderer {
         self.ctx.live_allocations()
     }
 
-    /// Renders `scene` and reads the result back.
+    /// Arms a fault for the next matching call, replacing any armed one (`None`
+    /// disarms); for tests of the error paths. See [`FaultInjection`].
+    ///
+    /// [`FaultInjection`]: crate::FaultInjection
+    #[doc(hidden)]
+    pub fn inject_fault(&self, fault: Option<crate::FaultInjection>) {
+        self.ctx.faults.arm(fault);
+    }
+
+    /// Device memory in use now.
+    pub fn memory_usage(&self) -> MemoryUsage {
+        let report = self.ctx.allocator().generate_report();
+        MemoryUsage {
+            allocations: report.allocations.len(),
+            allocated_bytes: report.total_allocated_bytes,
+            reserved_bytes: report.total_capacity_bytes,
+        }
+    }
+
+    /// Uploads `scene` and renders it: [`Renderer::set_scene`] then [`Renderer::draw`].
     pub fn render(&mut self, scene: &Scene, settings: &RenderSettings) -> Result<Frame> {
-        scene.validate()?;
         settings.validate(self.ctx.info())?;
-        let light_bytes =
-            (scene.lights.len() * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
+        self.set_scene(scene)?;
+        self.draw(settings)
+    }
+
+    /// Validates `scene` and uploads all of it, replacing the previous scene.
+    pub fn set_scene(&mut self, scene: &Scene) -> Result<()> {
+        scene.validate()?;
+        self.check_light_buffer(scene.lights.len())?;
+        let resident = self.upload(scene.clone())?;
+        if let Some(old) = self.resident.replace(resident) {
+            self.destroy_resident(old);
+        }
+        Ok(())
+    }
+
+    /// The scene as uploaded and updated, if one was set.
+    pub fn scene(&self) -> Option<&Scene> {
+        self.resident.as_ref().map(|r| &r.scene)
+    }
+
+    fn resident_mut(&mut self) -> Result<&mut Resident> {
+        self.resident.as_mut().ok_or_else(|| {
+            Error::invalid(
+                "scene",
+                "no scene was uploaded; call Renderer::set_scene first",
+            )
+        })
+    }
+
+    /// Replaces every light of the uploaded scene. The light buffer is rewritten in
+    /// place on the next draw; it grows only when there are more lights than ever.
+    pub fn update_lights(&mut self, lights: &[Light]) -> Result<()> {
+        crate::scene::check_lights_count(lights.len())?;
+        crate::scene::check_lights(lights)?;
+        self.check_light_buffer(lights.len())?;
+        let r = self.resident_mut()?;
+        r.scene.lights.clear();
+        r.scene.lights.extend_from_slice(lights);
+        r.lights_written = None;
+        Ok(())
+    }
+
+    /// Replaces the uploaded scene's materials; every object's material index must
+    /// stay in range and every texture index must name an uploaded texture.
+    pub fn update_materials(&mut self, materials: &[Material]) -> Result<()> {
+        let r = self.resident_mut()?;
+        crate::scene::check_material_count(materials.len())?;
+        crate::scene::check_materials(materials, r.scene.textures.len())?;
+        if let Some((i, o)) = r
+            .scene
+            .objects
+            .iter()
+            .enumerate()
+            .find(|(_, o)| o.material >= materials.len())
+        {
+            return Err(Error::invalid(
+                format!("objects[{i}].material"),
+                format!(
+                    "{} is out of range for the {} new materials",
+                    o.material,
+                    materials.len()
+                ),
+            ));
+        }
+        r.scene.materials.clear();
+        r.scene.materials.extend_from_slice(materials);
+        r.materials_stale = true;
+        Ok(())
+    }
+
+    /// Moves the uploaded scene's camera.
+    pub fn set_camera(&mut self, camera: Camera) -> Result<()> {
+        crate::scene::check_camera(&camera)?;
+        self.resident_mut()?.scene.camera = camera;
+        Ok(())
+    }
+
+    /// Makes the render targets `width`×`height` now (a draw of another size does
+    /// it too). Fails with [`Error::OutOfMemory`] when the targets cannot fit in the
+    /// device's memory.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
+        check_size(self.ctx.info(), width, height, false)?;
+        self.ensure_targets(width, height)
+    }
+
+    /// Renders the uploaded scene and reads the result back.
+    pub fn draw(&mut self, settings: &RenderSettings) -> Result<Frame> {
+        settings.validate(self.ctx.info())?;
+        self.resident_mut()?;
+        self.ensure_targets(settings.width, settings.height)?;
+        if settings.read_gbuffer {
+            self.ensure_gbuffer_readback()?;
+        }
+        self.write_scene_updates(&settings.culling)?;
+        self.run_frame(settings)
+    }
+
+    fn check_light_buffer(&self, count: usize) -> Result<()> {
+        let light_bytes = (count * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
         let max_range = u64::from(self.ctx.info().max_storage_buffer_range);
         if light_bytes > max_range {
             return Err(Error::Unsupported(format!(
-                "{} lights need {light_bytes} bytes of light buffer; this device binds at most {max_range}",
-                scene.lights.len()
+                "{count} lights need {light_bytes} bytes of light buffer; this device binds at most {max_range}"
             )));
         }
-        self.ensure_targets(settings.width, settings.height)?;
-        let buffers = self.upload(scene, &settings.culling)?;
-        let result = self.create_readback(settings).and_then(|readback| {
-            let frame = self.run_frame(scene, settings, &buffers, &readback);
-            self.destroy_readback(readback);
-            frame
-        });
-        self.destroy_scene_buffers(buffers);
-        result
+        Ok(())
+    }
+
+    /// Writes lights and materials that changed (or whose layout the culling
+    /// settings change) into their buffers.
+    fn write_scene_updates(&mut self, culling: &Culling) -> Result<()> {
+        let ctx = &self.ctx;
+        let r = self.resident.as_mut().expect("checked by the caller");
+        let cull = culling.mode != CullMode::Naive;
+        let key = (cull, culling.epsilon.to_bits());
+        if r.lights_written != Some(key) {
+            let gpu = r.scene.gpu_lights(cull, culling.epsilon);
+            ctx.write_dynamic_buffer(&mut r.lights, bytemuck::cast_slice(&gpu.lights))?;
+            r.kind_end = gpu.kind_end;
+            r.culled_end = gpu.culled_end;
+            r.lights_written = Some(key);
+        }
+        if r.materials_stale {
+            let gpu = r.scene.gpu_materials();
+            ctx.write_dynamic_buffer(&mut r.materials, bytemuck::cast_slice(&gpu))?;
+            r.materials_stale = false;
+        }
+        Ok(())
     }
 
     fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
@@ -388,6 +620,7 @@ impl Renderer {
             ldr,
             framebuffer: vk::Framebuffer::null(),
             cull: None,
+            readback: None,
         };
         let framebuffer = match framebuffer {
             Ok(f) => f,
@@ -400,10 +633,29 @@ impl Renderer {
             framebuffer,
             ..targets
         };
-        match CullBuffers::new(ctx, width, height) {
-            Ok(c) => {
+        let cull = match CullBuffers::new(ctx, width, height) {
+            Ok(c) => c,
+            Err(e) => {
+                self.destroy_targets(targets);
+                return Err(e);
+            }
+        };
+        let targets = Targets {
+            cull: Some(cull),
+            ..targets
+        };
+        let pixels = u64::from(width) * u64::from(height);
+        match ctx.create_buffers([
+            ("readback.hdr", BufferDesc::readback(pixels * 16)),
+            ("readback.ldr", BufferDesc::readback(pixels * 4)),
+        ]) {
+            Ok([hdr, ldr]) => {
                 self.targets = Some(Targets {
-                    cull: Some(c),
+                    readback: Some(Readback {
+                        hdr,
+                        ldr,
+                        gbuffer: None,
+                    }),
                     ..targets
                 });
                 Ok(())
@@ -415,7 +667,25 @@ impl Renderer {
         }
     }
 
-    fn upload(&self, scene: &Scene, culling: &Culling) -> Result<SceneBuffers> {
+    fn ensure_gbuffer_readback(&mut self) -> Result<()> {
+        let t = self.targets.as_mut().expect("ensured");
+        let readback = t.readback.as_mut().expect("made with the targets");
+        if readback.gbuffer.is_some() {
+            return Ok(());
+        }
+        let pixels = u64::from(t.width) * u64::from(t.height);
+        let desc = |bytes_per_pixel: u64| BufferDesc::readback(pixels * bytes_per_pixel);
+        readback.gbuffer = Some(self.ctx.create_buffers([
+            ("readback.position", desc(16)),
+            ("readback.normal", desc(16)),
+            ("readback.material", desc(4)),
+            ("readback.tangent", desc(16)),
+            ("readback.albedo", desc(16)),
+        ])?);
+        Ok(())
+    }
+
+    fn upload(&self, scene: Scene) -> Result<Resident> {
         let ctx = &self.ctx;
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
@@ -451,12 +721,8 @@ impl Renderer {
             .filter(|d| d.index_count > 0)
             .collect();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let (objects, materials, gpu_lights) = (
-            scene.gpu_objects(),
-            scene.gpu_materials(),
-            scene.gpu_lights(culling.mode != CullMode::Naive, culling.epsilon),
-        );
-        let [vertices, indices, objects, materials, lights] = ctx.create_buffers_with_data([
+        let objects = scene.gpu_objects();
+        let [vertices, indices, objects] = ctx.create_buffers_with_data([
             (
                 "scene.vertices",
                 bytemuck::cast_slice(&vertices),
@@ -468,13 +734,34 @@ impl Renderer {
                 vk::BufferUsageFlags::INDEX_BUFFER,
             ),
             ("scene.objects", bytemuck::cast_slice(&objects), storage),
-            ("scene.materials", bytemuck::cast_slice(&materials), storage),
-            (
-                "scene.lights",
-                bytemuck::cast_slice(&gpu_lights.lights),
-                storage,
-            ),
         ])?;
+        let destroy_static = |buffers: [Buffer; 3]| buffers.map(|b| ctx.destroy_buffer(b));
+        // Written on the first draw, when the culling settings are known.
+        let light_bytes =
+            (scene.lights.len() * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
+        let dynamic = ctx
+            .create_dynamic_buffer(&vec![0; light_bytes as usize], storage, "scene.lights")
+            .and_then(|lights| {
+                let materials = scene.gpu_materials();
+                match ctx.create_dynamic_buffer(
+                    bytemuck::cast_slice(&materials),
+                    storage,
+                    "scene.materials",
+                ) {
+                    Ok(m) => Ok((lights, m)),
+                    Err(e) => {
+                        ctx.destroy_dynamic_buffer(lights);
+                        Err(e)
+                    }
+                }
+            });
+        let (lights, materials) = match dynamic {
+            Ok(d) => d,
+            Err(e) => {
+                destroy_static([vertices, indices, objects]);
+                return Err(e);
+            }
+        };
         let (width, height, layers) = scene.texture_layers();
         let layer_refs: Vec<&[u8]> = layers.iter().map(Vec::as_slice).collect();
         let textures = match ctx.create_sampled_array(
@@ -484,69 +771,66 @@ impl Renderer {
         ) {
             Ok(t) => t,
             Err(e) => {
-                for b in [vertices, indices, objects, materials, lights] {
-                    ctx.destroy_buffer(b);
-                }
+                destroy_static([vertices, indices, objects]);
+                ctx.destroy_dynamic_buffer(lights);
+                ctx.destroy_dynamic_buffer(materials);
                 return Err(e);
             }
         };
-        Ok(SceneBuffers {
+        Ok(Resident {
+            scene,
             textures,
             vertices,
             indices,
             objects,
             materials,
             lights,
-            kind_end: gpu_lights.kind_end,
-            culled_end: gpu_lights.culled_end,
             draws,
+            materials_stale: false,
+            lights_written: None,
+            kind_end: [0; 4],
+            culled_end: [0; 3],
         })
     }
 
-    fn create_readback(&self, settings: &RenderSettings) -> Result<Readback> {
-        let ctx = &self.ctx;
-        let pixels = u64::from(settings.width) * u64::from(settings.height);
-        let desc = |bytes_per_pixel: u64| BufferDesc::readback(pixels * bytes_per_pixel);
-        let [hdr, ldr] =
-            ctx.create_buffers([("readback.hdr", desc(16)), ("readback.ldr", desc(4))])?;
-        let mut readback = Readback {
-            hdr,
-            ldr,
-            gbuffer: None,
-        };
-        if settings.read_gbuffer {
-            match ctx.create_buffers([
-                ("readback.position", desc(16)),
-                ("readback.normal", desc(16)),
-                ("readback.material", desc(4)),
-                ("readback.tangent", desc(16)),
-                ("readback.albedo", desc(16)),
-            ]) {
-                Ok(b) => readback.gbuffer = Some(b),
-                Err(e) => {
-                    self.destroy_readback(readback);
-                    return Err(e);
-                }
-            }
-        }
-        Ok(readback)
-    }
-
-    fn run_frame(
-        &mut self,
-        scene: &Scene,
-        settings: &RenderSettings,
-        buffers: &SceneBuffers,
-        readback: &Readback,
-    ) -> Result<Frame> {
+    fn run_frame(&mut self, settings: &RenderSettings) -> Result<Frame> {
         let ctx = &self.ctx;
         let t = self.targets.as_mut().expect("ensured");
-        let (gbuffer_pass, shade_pass, tonemap_pass, cull_passes) = (
-            self.gbuffer.as_ref().expect("built"),
-            self.shade.as_ref().expect("built"),
-            self.tonemap.as_ref().expect("built"),
-            self.cull.as_ref().expect("built"),
+        let buffers = self.resident.as_ref().expect("checked by draw");
+        let scene = &buffers.scene;
+        let readback = t.readback.take().expect("made with the targets");
+        let frame = Self::record_and_submit(
+            ctx,
+            Passes {
+                gbuffer: self.gbuffer.as_ref().expect("built"),
+                shade: self.shade.as_ref().expect("built"),
+                tonemap: self.tonemap.as_ref().expect("built"),
+                cull: self.cull.as_ref().expect("built"),
+                timestamps: self.timestamps.as_ref(),
+                sampler: self.sampler,
+            },
+            t,
+            scene,
+            settings,
+            buffers,
+            &readback,
         );
+        t.readback = Some(readback);
+        frame
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_and_submit(
+        ctx: &Context,
+        passes: Passes<'_>,
+        t: &mut Targets,
+        scene: &Scene,
+        settings: &RenderSettings,
+        buffers: &Resident,
+        readback: &Readback,
+    ) -> Result<Frame> {
+        let (gbuffer_pass, shade_pass, tonemap_pass, cull_passes) =
+            (passes.gbuffer, passes.shade, passes.tonemap, passes.cull);
         let cb = t.cull.as_mut().expect("made with the targets");
         let (w, h) = (t.width, t.height);
         let aspect = w as f32 / h as f32;
@@ -592,7 +876,7 @@ impl Renderer {
             ctx,
             buffers.objects.raw,
             buffers.textures.view,
-            self.sampler,
+            passes.sampler,
         );
         let position = t.gbuffer[POSITION].view;
         cull_passes.tile_bounds.bind(
@@ -615,7 +899,7 @@ impl Renderer {
                 ctx,
                 &[],
                 &[
-                    buffers.lights.raw,
+                    buffers.lights.buffer.raw,
                     cb.tile_bounds.raw,
                     cb.occupied.raw,
                     cb.counts.raw,
@@ -628,7 +912,7 @@ impl Renderer {
         };
         bind_bin(cb);
 
-        let stamps = self.timestamps.as_ref();
+        let stamps = passes.timestamps;
         let d = &ctx.device;
         let color = vk::ImageAspectFlags::COLOR;
         let compute = vk::PipelineStageFlags::COMPUTE_SHADER;
@@ -770,8 +1054,8 @@ impl Renderer {
                 t.hdr.view,
             ],
             &[
-                buffers.materials.raw,
-                buffers.lights.raw,
+                buffers.materials.buffer.raw,
+                buffers.lights.buffer.raw,
                 cb.list.raw,
                 cb.offsets.raw,
                 cb.counts.raw,
@@ -961,19 +1245,13 @@ impl Renderer {
         })
     }
 
-    fn destroy_scene_buffers(&self, b: SceneBuffers) {
-        for buffer in [b.vertices, b.indices, b.objects, b.materials, b.lights] {
+    fn destroy_resident(&self, r: Resident) {
+        for buffer in [r.vertices, r.indices, r.objects] {
             self.ctx.destroy_buffer(buffer);
         }
-        self.ctx.destroy_image(b.textures);
-    }
-
-    fn destroy_readback(&self, r: Readback) {
-        self.ctx.destroy_buffer(r.hdr);
-        self.ctx.destroy_buffer(r.ldr);
-        for b in r.gbuffer.into_iter().flatten() {
-            self.ctx.destroy_buffer(b);
-        }
+        self.ctx.destroy_dynamic_buffer(r.materials);
+        self.ctx.destroy_dynamic_buffer(r.lights);
+        self.ctx.destroy_image(r.textures);
     }
 
     fn destroy_targets(&self, t: Targets) {
@@ -986,6 +1264,13 @@ impl Renderer {
         if let Some(c) = t.cull {
             c.destroy(&self.ctx);
         }
+        if let Some(r) = t.readback {
+            self.ctx.destroy_buffer(r.hdr);
+            self.ctx.destroy_buffer(r.ldr);
+            for b in r.gbuffer.into_iter().flatten() {
+                self.ctx.destroy_buffer(b);
+            }
+        }
     }
 }
 
@@ -996,6 +1281,9 @@ impl Drop for Renderer {
         }
         if let Some(t) = self.targets.take() {
             self.destroy_targets(t);
+        }
+        if let Some(r) = self.resident.take() {
+            self.destroy_resident(r);
         }
         if let Some(t) = self.timestamps.take() {
             t.destroy(&self.ctx);

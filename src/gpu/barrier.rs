@@ -23,12 +23,6 @@ impl Access {
         access: vk::AccessFlags::empty(),
         layout: vk::ImageLayout::UNDEFINED,
     };
-    /// Written as a colour attachment.
-    pub const COLOR_WRITE: Access = Access {
-        stage: vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-        access: vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-        layout: vk::ImageLayout::GENERAL,
-    };
     /// Read as a storage image by compute.
     pub const COMPUTE_READ: Access = Access {
         stage: vk::PipelineStageFlags::COMPUTE_SHADER,

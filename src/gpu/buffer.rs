@@ -86,6 +86,13 @@ impl Context {
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         let raw = unsafe { self.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
         let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
+        if self.faults.strikes(super::Fault::OutOfMemory) {
+            unsafe { self.device.destroy_buffer(raw, None) };
+            return Err(Error::OutOfMemory(format!(
+                "no device memory left for {name} ({} bytes) (injected)",
+                desc.size
+            )));
+        }
         let allocation = self.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -97,11 +104,7 @@ impl Context {
             Ok(a) => a,
             Err(source) => {
                 unsafe { self.device.destroy_buffer(raw, None) };
-                return Err(Error::Allocation {
-                    name: name.into(),
-                    bytes: desc.size,
-                    source,
-                });
+                return Err(Error::from_allocation(name, desc.size, source));
             }
         };
         let bound = unsafe {
@@ -154,6 +157,7 @@ impl Context {
             let region = vk::BufferCopy::default().size(size);
             self.device
                 .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &[region]);
+            self.upload_barrier(cmd);
         });
         self.destroy_buffer(staging);
         if let Err(e) = copied {
@@ -161,6 +165,29 @@ impl Context {
             return Err(e);
         }
         Ok(buffer)
+    }
+
+    /// Makes the copies recorded before it visible to every later read, in this
+    /// submission or a later one.
+    unsafe fn upload_barrier(&self, cmd: vk::CommandBuffer) {
+        let b = vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(
+                vk::AccessFlags::SHADER_READ
+                    | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
+                    | vk::AccessFlags::INDEX_READ,
+            );
+        unsafe {
+            self.device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::ALL_COMMANDS,
+                vk::DependencyFlags::empty(),
+                &[b],
+                &[],
+                &[],
+            )
+        };
     }
 
     /// Destroys a buffer and frees its memory.
@@ -219,5 +246,106 @@ impl Context {
             |(name, data, usage)| self.create_buffer_with_data(data, usage, name),
             |b| self.destroy_buffer(b),
         )
+    }
+}
+
+/// A device buffer rewritten between frames: its contents change in place and it
+/// is reallocated only when the data outgrows its capacity (then to twice the
+/// size). Where device memory is not host-visible, a staging buffer of the same
+/// capacity lives beside it.
+pub struct DynamicBuffer {
+    /// The buffer the shaders read.
+    pub buffer: Buffer,
+    staging: Option<Buffer>,
+    usage: vk::BufferUsageFlags,
+    name: String,
+}
+
+impl Context {
+    /// A dynamic buffer holding `data`.
+    pub fn create_dynamic_buffer(
+        &self,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+        name: &str,
+    ) -> Result<DynamicBuffer> {
+        let mut d = self.allocate_dynamic(data.len() as u64, usage, name)?;
+        if let Err(e) = self.write_dynamic_buffer(&mut d, data) {
+            self.destroy_dynamic_buffer(d);
+            return Err(e);
+        }
+        Ok(d)
+    }
+
+    fn allocate_dynamic(
+        &self,
+        capacity: u64,
+        usage: vk::BufferUsageFlags,
+        name: &str,
+    ) -> Result<DynamicBuffer> {
+        let size = capacity.max(4);
+        let buffer = self.create_buffer(
+            BufferDesc::gpu_only(size, usage | vk::BufferUsageFlags::TRANSFER_DST),
+            name,
+        )?;
+        let staging = if buffer.mapped().is_some() {
+            None
+        } else {
+            match self.create_buffer(
+                BufferDesc::upload(size, vk::BufferUsageFlags::TRANSFER_SRC),
+                &format!("{name}.staging"),
+            ) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    self.destroy_buffer(buffer);
+                    return Err(e);
+                }
+            }
+        };
+        Ok(DynamicBuffer {
+            buffer,
+            staging,
+            usage,
+            name: name.to_string(),
+        })
+    }
+
+    /// Replaces the contents with `data`, growing the buffer if it must. Returns
+    /// whether the buffer was reallocated (its handle changed). The GPU must not be
+    /// using the buffer (lightsum waits for every submission).
+    pub fn write_dynamic_buffer(&self, d: &mut DynamicBuffer, data: &[u8]) -> Result<bool> {
+        let len = data.len() as u64;
+        let mut grown = false;
+        if len > d.buffer.desc.size {
+            let capacity = len.max(d.buffer.desc.size.saturating_mul(2));
+            let fresh = self.allocate_dynamic(capacity, d.usage, &d.name)?;
+            let old = std::mem::replace(d, fresh);
+            self.destroy_dynamic_buffer(old);
+            grown = true;
+        }
+        if data.is_empty() {
+            return Ok(grown);
+        }
+        if let Some(dst) = d.buffer.mapped_mut() {
+            dst[..data.len()].copy_from_slice(data);
+            return Ok(grown);
+        }
+        let staging = d.staging.as_mut().expect("made when memory is not mapped");
+        staging.mapped_mut().expect("upload memory is mapped")[..data.len()].copy_from_slice(data);
+        let (src, dst) = (staging.raw, d.buffer.raw);
+        self.submit_and_wait("upload", |cmd| unsafe {
+            let region = vk::BufferCopy::default().size(len);
+            self.device.cmd_copy_buffer(cmd, src, dst, &[region]);
+            self.upload_barrier(cmd);
+        })?;
+        Ok(grown)
+    }
+
+    /// Destroys a dynamic buffer and its staging buffer.
+    pub fn destroy_dynamic_buffer(&self, d: DynamicBuffer) {
+        self.destroy_buffer(d.buffer);
+        if let Some(s) = d.staging {
+            self.destroy_buffer(s);
+        }
     }
 }

@@ -2,11 +2,13 @@
 //! command submission. Headless: no surface or swapchain extension is ever enabled.
 
 use super::debug::{messenger_create_info, DebugMessenger, ValidationLog};
+use super::fault::{FaultInjection, FaultPlan};
 use crate::error::{Error, Result, VkResultExt};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::ffi::{c_char, CStr};
 use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
@@ -33,6 +35,11 @@ pub struct ContextOptions {
     pub validation: Validation,
     /// How long to wait for the GPU before reporting it hung.
     pub fence_timeout: Duration,
+    /// Where validation messages go; a new log when `None`. Sharing a log lets a
+    /// caller read the messages of a renderer that failed to be created.
+    pub validation_log: Option<Arc<ValidationLog>>,
+    /// A failure to inject, for testing error paths (also `LIGHTSUM_FAULT`).
+    pub fault: Option<FaultInjection>,
 }
 
 impl Default for ContextOptions {
@@ -41,15 +48,23 @@ impl Default for ContextOptions {
             device: None,
             validation: Validation::Off,
             fence_timeout: Duration::from_secs(300),
+            validation_log: None,
+            fault: None,
         }
     }
 }
 
 impl ContextOptions {
     /// Defaults overridden by `LIGHTSUM_DEVICE` (a name substring) and
-    /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`).
+    /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`) and `LIGHTSUM_FAULT`
+    /// (see [`FaultInjection::parse`]).
     pub fn from_env() -> Result<Self> {
         let mut options = Self::default();
+        if let Ok(f) = std::env::var("LIGHTSUM_FAULT") {
+            if !f.is_empty() {
+                options.fault = Some(FaultInjection::parse(&f)?);
+            }
+        }
         if let Ok(name) = std::env::var("LIGHTSUM_DEVICE") {
             if !name.is_empty() {
                 options.device = Some(name);
@@ -109,6 +124,14 @@ pub struct DeviceInfo {
     pub other_devices: Vec<String>,
 }
 
+impl DeviceInfo {
+    /// Opens the device `options` choose and describes it, without building any
+    /// pipeline (for `lightsum info`).
+    pub fn query(options: &ContextOptions) -> Result<DeviceInfo> {
+        Ok(Context::new(options)?.info.clone())
+    }
+}
+
 fn version_string(v: u32) -> String {
     format!(
         "{}.{}.{}",
@@ -118,8 +141,49 @@ fn version_string(v: u32) -> String {
     )
 }
 
+/// The one command buffer and fence every submission reuses (each submission is
+/// waited for before the next is recorded).
 struct Submitter {
     pool: vk::CommandPool,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+}
+
+impl Submitter {
+    /// A pool with one resettable command buffer, and a fence. On failure destroys
+    /// what it made.
+    fn new(device: &ash::Device, queue_family: u32) -> Result<Self> {
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let pool =
+            unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let alloc_info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let made = unsafe { device.allocate_command_buffers(&alloc_info) }
+            .vk("vkAllocateCommandBuffers")
+            .and_then(|cmds| {
+                let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }
+                    .vk("vkCreateFence")?;
+                Ok((cmds[0], fence))
+            });
+        match made {
+            Ok((cmd, fence)) => Ok(Self { pool, cmd, fence }),
+            Err(e) => {
+                unsafe { device.destroy_command_pool(pool, None) };
+                Err(e)
+            }
+        }
+    }
+
+    fn destroy(&self, device: &ash::Device) {
+        unsafe {
+            device.destroy_fence(self.fence, None);
+            device.destroy_command_pool(self.pool, None);
+        }
+    }
 }
 
 /// A headless Vulkan device with one graphics+compute queue and a memory allocator.
@@ -135,6 +199,11 @@ pub struct Context {
     validation_log: Arc<ValidationLog>,
     fence_timeout: Duration,
     info: DeviceInfo,
+    pub(crate) faults: FaultPlan,
+    /// Set once a submission saw the device lost or hung: later work is refused.
+    lost: AtomicBool,
+    /// Whether the instance and device are ours to destroy (false for interop).
+    owned: bool,
 }
 
 impl Context {
@@ -142,7 +211,7 @@ impl Context {
     pub fn new(options: &ContextOptions) -> Result<Self> {
         let entry =
             unsafe { ash::Entry::load() }.map_err(|e| Error::NoVulkanLoader(e.to_string()))?;
-        let validation_log = Arc::new(ValidationLog::default());
+        let validation_log = options.validation_log.clone().unwrap_or_default();
 
         let layers = unsafe { entry.enumerate_instance_layer_properties() }
             .vk("vkEnumerateInstanceLayerProperties")?;
@@ -209,10 +278,7 @@ impl Context {
                     required: "1.2".into(),
                     detail: " (the loader found no compatible driver)".into(),
                 },
-                result => Error::Vulkan {
-                    call: "vkCreateInstance",
-                    result,
-                },
+                result => Error::from_vk("vkCreateInstance", result),
             })?;
 
         // From here on, destroy the instance if anything fails.
@@ -221,10 +287,7 @@ impl Context {
                 Ok(d) => Some(d),
                 Err(result) => {
                     unsafe { instance.destroy_instance(None) };
-                    return Err(Error::Vulkan {
-                        call: "vkCreateDebugUtilsMessengerEXT",
-                        result,
-                    });
+                    return Err(Error::from_vk("vkCreateDebugUtilsMessengerEXT", result));
                 }
             }
         } else {
@@ -254,10 +317,7 @@ impl Context {
             Ok(d) => d,
             Err(result) => {
                 destroy_instance(debug);
-                return Err(Error::Vulkan {
-                    call: "vkCreateDevice",
-                    result,
-                });
+                return Err(Error::from_vk("vkCreateDevice", result));
             }
         };
         let queue = unsafe { device.get_device_queue(picked.queue_family, 0) };
@@ -277,27 +337,17 @@ impl Context {
             Err(e) => {
                 unsafe { device.destroy_device(None) };
                 destroy_instance(debug);
-                return Err(Error::Allocation {
-                    name: "allocator".into(),
-                    bytes: 0,
-                    source: e,
-                });
+                return Err(Error::from_allocation("allocator", 0, e));
             }
         };
 
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(picked.queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        let pool = match unsafe { device.create_command_pool(&pool_info, None) } {
-            Ok(p) => p,
-            Err(result) => {
+        let submitter = match Submitter::new(&device, picked.queue_family) {
+            Ok(s) => s,
+            Err(e) => {
                 drop(allocator);
                 unsafe { device.destroy_device(None) };
                 destroy_instance(debug);
-                return Err(Error::Vulkan {
-                    call: "vkCreateCommandPool",
-                    result,
-                });
+                return Err(e);
             }
         };
 
@@ -311,13 +361,104 @@ impl Context {
             device,
             queue,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
-            submitter: Mutex::new(Submitter { pool }),
+            submitter: Mutex::new(submitter),
             validation_log,
             fence_timeout: options.fence_timeout,
             info: picked.info,
+            faults: FaultPlan::new(options.fault),
+            lost: AtomicBool::new(false),
+            owned: true,
         };
-        ctx.set_name(pool, "lightsum.command_pool");
+        ctx.name_submitter();
         ctx.set_name(queue, "lightsum.queue");
+        Ok(ctx)
+    }
+
+    /// A context on a device the caller created and keeps ownership of.
+    ///
+    /// # Safety
+    /// See [`crate::interop::VulkanDevice`]: the handles are valid, belong together,
+    /// and outlive the context; the caller does not use `queue` while the context
+    /// records or submits.
+    pub(crate) unsafe fn from_external(
+        device: crate::interop::VulkanDevice,
+        options: &ContextOptions,
+    ) -> Result<Self> {
+        let crate::interop::VulkanDevice {
+            entry,
+            instance,
+            physical_device,
+            device,
+            queue_family_index,
+            queue,
+            debug_utils,
+        } = device;
+        let props = unsafe { instance.get_physical_device_properties(physical_device) };
+        if props.api_version < vk::API_VERSION_1_2 {
+            return Err(Error::Unsupported(format!(
+                "the device supports Vulkan {}; lightsum needs 1.2",
+                version_string(props.api_version)
+            )));
+        }
+        let families =
+            unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+        let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+        let Some(family_props) = families.get(queue_family_index as usize).copied() else {
+            return Err(Error::invalid(
+                "queue_family_index",
+                format!(
+                    "{queue_family_index} is out of range for {} queue families",
+                    families.len()
+                ),
+            ));
+        };
+        if !family_props.queue_flags.contains(wanted) {
+            return Err(Error::invalid(
+                "queue_family_index",
+                format!(
+                    "family {queue_family_index} ({:?}) lacks graphics and compute",
+                    family_props.queue_flags
+                ),
+            ));
+        }
+        let info = describe(
+            &instance,
+            physical_device,
+            &props,
+            &family_props,
+            Vec::new(),
+        );
+        let mut debug_settings = gpu_allocator::AllocatorDebugSettings::default();
+        debug_settings.log_leaks_on_shutdown = true;
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device,
+            debug_settings,
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|e| Error::from_allocation("allocator", 0, e))?;
+        let submitter = Submitter::new(&device, queue_family_index)?;
+        let debug_utils =
+            debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let ctx = Self {
+            _entry: entry,
+            instance,
+            debug: None,
+            debug_utils,
+            device,
+            queue,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            submitter: Mutex::new(submitter),
+            validation_log: options.validation_log.clone().unwrap_or_default(),
+            fence_timeout: options.fence_timeout,
+            info,
+            faults: FaultPlan::new(options.fault),
+            lost: AtomicBool::new(false),
+            owned: false,
+        };
+        ctx.name_submitter();
         Ok(ctx)
     }
 
@@ -330,6 +471,12 @@ impl Context {
     /// handle stays valid after the context is dropped.
     pub fn validation_log(&self) -> Arc<ValidationLog> {
         self.validation_log.clone()
+    }
+
+    fn name_submitter(&self) {
+        let s = self.submitter.lock().unwrap_or_else(|e| e.into_inner());
+        self.set_name(s.pool, "lightsum.command_pool");
+        self.set_name(s.fence, "lightsum.fence");
     }
 
     /// Names a Vulkan object for validation messages and debuggers.
@@ -363,38 +510,21 @@ impl Context {
         what: &'static str,
         record: impl FnOnce(vk::CommandBuffer),
     ) -> Result<()> {
+        if self.lost.load(Ordering::Relaxed) {
+            return Err(Error::DeviceLost(what));
+        }
         let submitter = self.submitter.lock().unwrap_or_else(|e| e.into_inner());
         let d = &self.device;
-        let alloc_info = vk::CommandBufferAllocateInfo::default()
-            .command_pool(submitter.pool)
-            .level(vk::CommandBufferLevel::PRIMARY)
-            .command_buffer_count(1);
-        let cmd =
-            unsafe { d.allocate_command_buffers(&alloc_info) }.vk("vkAllocateCommandBuffers")?[0];
+        let (cmd, fence) = (submitter.cmd, submitter.fence);
         self.set_name(cmd, what);
-        let free = || unsafe { d.free_command_buffers(submitter.pool, &[cmd]) };
-
+        unsafe { d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty()) }
+            .vk("vkResetCommandBuffer")?;
         let begin = vk::CommandBufferBeginInfo::default()
             .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-        if let Err(e) = unsafe { d.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer") {
-            free();
-            return Err(e);
-        }
+        unsafe { d.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer")?;
         record(cmd);
-        if let Err(e) = unsafe { d.end_command_buffer(cmd) }.vk("vkEndCommandBuffer") {
-            free();
-            return Err(e);
-        }
-        let fence = match unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .vk("vkCreateFence")
-        {
-            Ok(f) => f,
-            Err(e) => {
-                free();
-                return Err(e);
-            }
-        };
-        self.set_name(fence, what);
+        unsafe { d.end_command_buffer(cmd) }.vk("vkEndCommandBuffer")?;
+        unsafe { d.reset_fences(&[fence]) }.vk("vkResetFences")?;
         let cmds = [cmd];
         let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
         let result = unsafe { d.queue_submit(self.queue, &submit, fence) }
@@ -410,13 +540,17 @@ impl Context {
                     Err(r) => Err(r).vk("vkWaitForFences"),
                 }
             });
-        if matches!(result, Err(Error::Timeout { .. })) {
-            // The GPU may still use the command buffer and fence: leaking them is the
-            // only safe choice; the device is unusable anyway.
-            return result;
+        if result.as_ref().is_err_and(Error::is_device_lost) {
+            self.lost.store(true, Ordering::Relaxed);
         }
-        unsafe { d.destroy_fence(fence, None) };
-        free();
+        // After a real timeout the GPU may still use the command buffer: the lost flag
+        // keeps it from being reset or recorded again.
+        // An injected fault strikes after the work really finished, so that nothing
+        // is left in flight and teardown can be checked for leaks.
+        if let (Ok(()), Some(e)) = (&result, self.faults.wait_fault(what, self.fence_timeout)) {
+            self.lost.store(true, Ordering::Relaxed);
+            return Err(e);
+        }
         result
     }
 }
@@ -424,14 +558,19 @@ impl Context {
 impl Drop for Context {
     fn drop(&mut self) {
         unsafe {
-            let _ = self.device.device_wait_idle();
-            let pool = self
-                .submitter
+            // Every submission was waited for; on a shared device, idling it would
+            // also wait for the caller's work.
+            if self.owned {
+                let _ = self.device.device_wait_idle();
+            }
+            self.submitter
                 .get_mut()
                 .unwrap_or_else(|e| e.into_inner())
-                .pool;
-            self.device.destroy_command_pool(pool, None);
+                .destroy(&self.device);
             ManuallyDrop::drop(&mut self.allocator);
+            if !self.owned {
+                return;
+            }
             self.device.destroy_device(None);
             if let Some(d) = self.debug.as_mut() {
                 d.destroy();
@@ -515,7 +654,21 @@ fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked>
         };
         return Err(Error::NoDevice { required, detail });
     };
+    Ok(Picked {
+        physical,
+        queue_family,
+        info: describe(instance, physical, &props, &family_props, others),
+    })
+}
 
+/// What lightsum reports and checks about a physical device and its queue family.
+fn describe(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    props: &vk::PhysicalDeviceProperties,
+    family_props: &vk::QueueFamilyProperties,
+    others: Vec<String>,
+) -> DeviceInfo {
     let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
     unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
@@ -540,7 +693,7 @@ fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked>
         .map(|h| h.size)
         .sum();
     let limits = props.limits;
-    let info = DeviceInfo {
+    DeviceInfo {
         name: props
             .device_name_as_c_str()
             .map(|n| n.to_string_lossy().into_owned())
@@ -561,10 +714,5 @@ fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked>
         max_push_constants_size: limits.max_push_constants_size,
         device_local_bytes,
         other_devices: others,
-    };
-    Ok(Picked {
-        physical,
-        queue_family,
-        info,
-    })
+    }
 }

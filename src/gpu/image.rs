@@ -37,15 +37,6 @@ impl ImageDesc {
         }
     }
 
-    /// A 2D array image of `layers` layers, viewed as an array.
-    pub fn new_2d_array(width: u32, height: u32, layers: u32, format: vk::Format) -> Self {
-        Self {
-            layers,
-            array: true,
-            ..Self::new_2d(width, height, format)
-        }
-    }
-
     /// Adds usage flags.
     pub fn usage(mut self, usage: vk::ImageUsageFlags) -> Self {
         self.usage |= usage;
@@ -57,14 +48,6 @@ impl ImageDesc {
         match self.format {
             vk::Format::D32_SFLOAT | vk::Format::D16_UNORM => vk::ImageAspectFlags::DEPTH,
             _ => vk::ImageAspectFlags::COLOR,
-        }
-    }
-
-    /// `VkExtent2D` of the image.
-    pub fn extent(&self) -> vk::Extent2D {
-        vk::Extent2D {
-            width: self.width,
-            height: self.height,
         }
     }
 }
@@ -103,6 +86,13 @@ impl Context {
             .initial_layout(vk::ImageLayout::UNDEFINED);
         let raw = unsafe { self.device.create_image(&info, None) }.vk("vkCreateImage")?;
         let requirements = unsafe { self.device.get_image_memory_requirements(raw) };
+        if self.faults.strikes(super::Fault::OutOfMemory) {
+            unsafe { self.device.destroy_image(raw, None) };
+            return Err(Error::OutOfMemory(format!(
+                "no device memory left for {name} ({} bytes) (injected)",
+                requirements.size
+            )));
+        }
         let allocation = self.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -114,11 +104,7 @@ impl Context {
             Ok(a) => a,
             Err(source) => {
                 unsafe { self.device.destroy_image(raw, None) };
-                return Err(Error::Allocation {
-                    name: name.into(),
-                    bytes: requirements.size,
-                    source,
-                });
+                return Err(Error::from_allocation(name, requirements.size, source));
             }
         };
         let mut image = Image {

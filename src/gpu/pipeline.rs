@@ -56,6 +56,12 @@ impl Context {
         let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv))
             .map_err(|e| Error::Unsupported(format!("shader {name}: bad SPIR-V: {e}")))?;
         let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        if self.faults.strikes(super::Fault::Pipeline) {
+            return Err(Error::Vulkan {
+                call: "vkCreateShaderModule (injected)",
+                code: vk::Result::ERROR_INVALID_SHADER_NV.as_raw(),
+            });
+        }
         let module =
             unsafe { self.device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")?;
         self.set_name(module, name);

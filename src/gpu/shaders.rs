@@ -25,4 +25,5 @@ pub const ROOFLINE_COMP: &[u8] = spirv!("roofline.comp");
 /// HDR to sRGB 8-bit.
 pub const TONEMAP_COMP: &[u8] = spirv!("tonemap.comp");
 /// Test-only struct layout probe.
+#[cfg(test)]
 pub const LAYOUT_PROBE_COMP: &[u8] = spirv!("layout_probe.comp");

@@ -110,8 +110,6 @@ pub struct CullBuffers {
     pub stats: Buffer,
     /// [`GpuCullFrame`], written by the host each frame.
     pub frame: Buffer,
-    /// Cells × kinds at the most slices (clustered).
-    pub max_slots: u32,
 }
 
 impl CullBuffers {
@@ -164,7 +162,6 @@ impl CullBuffers {
             list,
             stats,
             frame,
-            max_slots: slots as u32,
         })
     }
 

@@ -145,6 +145,203 @@ fn check_direction(field: impl Fn() -> String, v: Vec3) -> Result<()> {
     Ok(())
 }
 
+/// Checks every material's parameters and texture index (against `texture_count`
+/// textures), naming the first offending field.
+pub(crate) fn check_materials(materials: &[Material], texture_count: usize) -> Result<()> {
+    for (i, m) in materials.iter().enumerate() {
+        let f = |name: &str| format!("materials[{i}] ({}).{name}", m.name);
+        if let Some(t) = m.texture {
+            if t >= texture_count {
+                return Err(Error::invalid(
+                    f("texture"),
+                    format!("{t} is out of range for {} textures", texture_count),
+                ));
+            }
+        }
+        check_range(|| f("ambient"), m.ambient, 0.0, 1.0)?;
+        check_range(|| f("diffuse"), m.diffuse, 0.0, 1.0)?;
+        check_range(|| f("specular"), m.specular, 0.0, 1.0)?;
+        check_range(|| f("emission"), m.emission, 0.0, f32::MAX)?;
+        if !(m.shininess.is_finite() && m.shininess >= 1.0) {
+            return Err(Error::invalid(
+                f("shininess"),
+                format!("{} is not ≥ 1", m.shininess),
+            ));
+        }
+        let unit_range = |name: &str, v: f32, lo_open: bool| {
+            let ok = v.is_finite() && v <= 1.0 && if lo_open { v > 0.0 } else { v >= 0.0 };
+            if ok {
+                Ok(())
+            } else {
+                let range = if lo_open { "(0, 1]" } else { "[0, 1]" };
+                Err(Error::invalid(f(name), format!("{v} is not in {range}")))
+            }
+        };
+        match m.model {
+            ShadingModel::CookTorranceGgx | ShadingModel::CookTorranceBeckmann => {
+                unit_range("roughness", m.roughness, true)?
+            }
+            ShadingModel::Ward => {
+                unit_range("roughness", m.roughness, true)?;
+                unit_range("roughness_y", m.roughness_y, true)?;
+            }
+            ShadingModel::Gltf => {
+                unit_range("roughness", m.roughness, false)?;
+                unit_range("metallic", m.metallic, false)?;
+            }
+            ShadingModel::Phong | ShadingModel::BlinnPhong | ShadingModel::Lambert => {}
+        }
+    }
+    Ok(())
+}
+
+/// Checks a light count against [`limits::MAX_LIGHTS`].
+pub(crate) fn check_lights_count(count: usize) -> Result<()> {
+    if count > limits::MAX_LIGHTS {
+        return Err(Error::invalid(
+            "lights",
+            format!("{count} lights exceed the limit of {}", limits::MAX_LIGHTS),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a material count: at least one, at most [`limits::MAX_MATERIALS`].
+pub(crate) fn check_material_count(count: usize) -> Result<()> {
+    if count == 0 || count > limits::MAX_MATERIALS {
+        return Err(Error::invalid(
+            "materials",
+            format!("need 1..={} materials, got {count}", limits::MAX_MATERIALS),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks every light's parameters, naming the first offending field.
+pub(crate) fn check_lights(lights: &[Light]) -> Result<()> {
+    for (i, l) in lights.iter().enumerate() {
+        let f = |name: &str| format!("lights[{i}].{name}");
+        check_range(|| f("intensity"), l.intensity, 0.0, f32::MAX)?;
+        match l.kind {
+            LightKind::Point { position } => {
+                check_finite(|| f("position"), &position.to_array())?;
+            }
+            LightKind::Directional { direction } => check_direction(|| f("direction"), direction)?,
+            LightKind::Spot {
+                position,
+                direction,
+                cutoff_degrees,
+                exponent,
+            } => {
+                check_cone(&f, position, direction)?;
+                check_in(
+                    &f,
+                    "cutoff_degrees",
+                    cutoff_degrees,
+                    cutoff_degrees > 0.0 && cutoff_degrees <= 90.0,
+                    "(0, 90]",
+                )?;
+                check_in(
+                    &f,
+                    "exponent",
+                    exponent,
+                    exponent.is_finite() && exponent >= 0.0,
+                    "[0, ∞)",
+                )?;
+            }
+            LightKind::SpotSmooth {
+                position,
+                direction,
+                inner_degrees,
+                outer_degrees,
+            } => {
+                check_cone(&f, position, direction)?;
+                check_in(
+                    &f,
+                    "outer_degrees",
+                    outer_degrees,
+                    outer_degrees > 0.0 && outer_degrees <= 90.0,
+                    "(0, 90]",
+                )?;
+                let inner_ok = inner_degrees >= 0.0 && inner_degrees < outer_degrees;
+                check_in(
+                    &f,
+                    "inner_degrees",
+                    inner_degrees,
+                    inner_ok,
+                    &format!("[0, outer_degrees = {outer_degrees})"),
+                )?;
+            }
+        }
+        match l.attenuation {
+            Attenuation::None => {}
+            Attenuation::InverseSquare { r_min } => {
+                if !(r_min.is_finite() && r_min > 0.0) {
+                    return Err(Error::invalid(
+                        f("attenuation.r_min"),
+                        format!("{r_min} is not > 0"),
+                    ));
+                }
+            }
+            Attenuation::Windowed { r_min, range } => {
+                for (name, v) in [("r_min", r_min), ("range", range)] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(Error::invalid(
+                            f(&format!("attenuation.{name}")),
+                            format!("{v} is not > 0"),
+                        ));
+                    }
+                }
+            }
+            Attenuation::Polynomial { a1, a2, a3 } => {
+                check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
+                if a1 <= 0.0 {
+                    return Err(Error::invalid(
+                        f("attenuation.a1"),
+                        format!("{a1} is not > 0 (att would be infinite at r = 0)"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks the camera: finite placement, a non-degenerate view, fov and clip planes.
+pub(crate) fn check_camera(camera: &Camera) -> Result<()> {
+    let c = camera;
+    let f = |name: &str| format!("camera.{name}");
+    check_finite(|| f("position"), &c.position.to_array())?;
+    check_finite(|| f("target"), &c.target.to_array())?;
+    check_direction(|| f("up"), c.up)?;
+    let forward = c.target - c.position;
+    check_direction(|| f("target"), forward)?;
+    if forward.normalize().cross(c.up.normalize()).length() < 1e-4 {
+        return Err(Error::invalid(f("up"), "parallel to the view direction"));
+    }
+    if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
+        return Err(Error::invalid(
+            f("fov_y_degrees"),
+            format!("{} is not in (0, 180)", c.fov_y_degrees),
+        ));
+    }
+    if let Some(h) = c.orthographic {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Error::invalid(
+                f("orthographic"),
+                format!("half-height {h} is not > 0"),
+            ));
+        }
+    }
+    if !(c.near > 0.0 && c.far > c.near && c.far.is_finite()) {
+        return Err(Error::invalid(
+            f("near"),
+            format!("need 0 < near ({}) < far ({})", c.near, c.far),
+        ));
+    }
+    Ok(())
+}
+
 impl Scene {
     /// Checks every value against the ranges the lighting model gives it meaning in,
     /// naming the first offending field.
@@ -270,167 +467,9 @@ impl Scene {
                 ));
             }
         }
-        for (i, m) in self.materials.iter().enumerate() {
-            let f = |name: &str| format!("materials[{i}] ({}).{name}", m.name);
-            if let Some(t) = m.texture {
-                if t >= self.textures.len() {
-                    return Err(Error::invalid(
-                        f("texture"),
-                        format!("{t} is out of range for {} textures", self.textures.len()),
-                    ));
-                }
-            }
-            check_range(|| f("ambient"), m.ambient, 0.0, 1.0)?;
-            check_range(|| f("diffuse"), m.diffuse, 0.0, 1.0)?;
-            check_range(|| f("specular"), m.specular, 0.0, 1.0)?;
-            check_range(|| f("emission"), m.emission, 0.0, f32::MAX)?;
-            if !(m.shininess.is_finite() && m.shininess >= 1.0) {
-                return Err(Error::invalid(
-                    f("shininess"),
-                    format!("{} is not ≥ 1", m.shininess),
-                ));
-            }
-            let unit_range = |name: &str, v: f32, lo_open: bool| {
-                let ok = v.is_finite() && v <= 1.0 && if lo_open { v > 0.0 } else { v >= 0.0 };
-                if ok {
-                    Ok(())
-                } else {
-                    let range = if lo_open { "(0, 1]" } else { "[0, 1]" };
-                    Err(Error::invalid(f(name), format!("{v} is not in {range}")))
-                }
-            };
-            match m.model {
-                ShadingModel::CookTorranceGgx | ShadingModel::CookTorranceBeckmann => {
-                    unit_range("roughness", m.roughness, true)?
-                }
-                ShadingModel::Ward => {
-                    unit_range("roughness", m.roughness, true)?;
-                    unit_range("roughness_y", m.roughness_y, true)?;
-                }
-                ShadingModel::Gltf => {
-                    unit_range("roughness", m.roughness, false)?;
-                    unit_range("metallic", m.metallic, false)?;
-                }
-                ShadingModel::Phong | ShadingModel::BlinnPhong | ShadingModel::Lambert => {}
-            }
-        }
-        for (i, l) in self.lights.iter().enumerate() {
-            let f = |name: &str| format!("lights[{i}].{name}");
-            check_range(|| f("intensity"), l.intensity, 0.0, f32::MAX)?;
-            match l.kind {
-                LightKind::Point { position } => {
-                    check_finite(|| f("position"), &position.to_array())?;
-                }
-                LightKind::Directional { direction } => {
-                    check_direction(|| f("direction"), direction)?
-                }
-                LightKind::Spot {
-                    position,
-                    direction,
-                    cutoff_degrees,
-                    exponent,
-                } => {
-                    check_cone(&f, position, direction)?;
-                    check_in(
-                        &f,
-                        "cutoff_degrees",
-                        cutoff_degrees,
-                        cutoff_degrees > 0.0 && cutoff_degrees <= 90.0,
-                        "(0, 90]",
-                    )?;
-                    check_in(
-                        &f,
-                        "exponent",
-                        exponent,
-                        exponent.is_finite() && exponent >= 0.0,
-                        "[0, ∞)",
-                    )?;
-                }
-                LightKind::SpotSmooth {
-                    position,
-                    direction,
-                    inner_degrees,
-                    outer_degrees,
-                } => {
-                    check_cone(&f, position, direction)?;
-                    check_in(
-                        &f,
-                        "outer_degrees",
-                        outer_degrees,
-                        outer_degrees > 0.0 && outer_degrees <= 90.0,
-                        "(0, 90]",
-                    )?;
-                    let inner_ok = inner_degrees >= 0.0 && inner_degrees < outer_degrees;
-                    check_in(
-                        &f,
-                        "inner_degrees",
-                        inner_degrees,
-                        inner_ok,
-                        &format!("[0, outer_degrees = {outer_degrees})"),
-                    )?;
-                }
-            }
-            match l.attenuation {
-                Attenuation::None => {}
-                Attenuation::InverseSquare { r_min } => {
-                    if !(r_min.is_finite() && r_min > 0.0) {
-                        return Err(Error::invalid(
-                            f("attenuation.r_min"),
-                            format!("{r_min} is not > 0"),
-                        ));
-                    }
-                }
-                Attenuation::Windowed { r_min, range } => {
-                    for (name, v) in [("r_min", r_min), ("range", range)] {
-                        if !(v.is_finite() && v > 0.0) {
-                            return Err(Error::invalid(
-                                f(&format!("attenuation.{name}")),
-                                format!("{v} is not > 0"),
-                            ));
-                        }
-                    }
-                }
-                Attenuation::Polynomial { a1, a2, a3 } => {
-                    check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
-                    if a1 <= 0.0 {
-                        return Err(Error::invalid(
-                            f("attenuation.a1"),
-                            format!("{a1} is not > 0 (att would be infinite at r = 0)"),
-                        ));
-                    }
-                }
-            }
-        }
-        let c = &self.camera;
-        let f = |name: &str| format!("camera.{name}");
-        check_finite(|| f("position"), &c.position.to_array())?;
-        check_finite(|| f("target"), &c.target.to_array())?;
-        check_direction(|| f("up"), c.up)?;
-        let forward = c.target - c.position;
-        check_direction(|| f("target"), forward)?;
-        if forward.normalize().cross(c.up.normalize()).length() < 1e-4 {
-            return Err(Error::invalid(f("up"), "parallel to the view direction"));
-        }
-        if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
-            return Err(Error::invalid(
-                f("fov_y_degrees"),
-                format!("{} is not in (0, 180)", c.fov_y_degrees),
-            ));
-        }
-        if let Some(h) = c.orthographic {
-            if !(h.is_finite() && h > 0.0) {
-                return Err(Error::invalid(
-                    f("orthographic"),
-                    format!("half-height {h} is not > 0"),
-                ));
-            }
-        }
-        if !(c.near > 0.0 && c.far > c.near && c.far.is_finite()) {
-            return Err(Error::invalid(
-                f("near"),
-                format!("need 0 < near ({}) < far ({})", c.near, c.far),
-            ));
-        }
+        check_materials(&self.materials, self.textures.len())?;
+        check_lights(&self.lights)?;
+        check_camera(&self.camera)?;
         check_range(|| "ambient".into(), self.ambient, 0.0, f32::MAX)?;
         check_range(|| "background".into(), self.background, 0.0, f32::MAX)?;
         Ok(())

@@ -3,9 +3,9 @@
 #![allow(dead_code)]
 
 use glam::{Mat4, Vec3};
-use lightsum::gpu::{ContextOptions, Validation, ValidationLog};
 use lightsum::reference::{self, ReferenceImage};
 use lightsum::scene::{Camera, Material, Mesh, Object};
+use lightsum::{ContextOptions, Validation, ValidationLog};
 use lightsum::{Frame, RenderSettings, Renderer, Scene};
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -214,3 +214,38 @@ impl Scene {
         Ok(())
     }
 }
+
+/// Writes `files` (name, contents) into a private temporary folder and loads the
+/// first one with [`load_file`]: the entry point of the `cargo fuzz` targets in
+/// `fuzz/` and of the regression tests that replay their findings. The folder is
+/// reused by later calls from the same thread and removed on exit of the thread.
+#[doc(hidden)]
+pub fn fuzz_load(files: &[(&str, &[u8])]) -> Result<Scene> {
+    use std::cell::RefCell;
+    struct Dir(std::path::PathBuf);
+    impl Drop for Dir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+    thread_local! {
+        static DIR: RefCell<Option<Dir>> = const { RefCell::new(None) };
+    }
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    DIR.with(|dir| {
+        let mut dir = dir.borrow_mut();
+        let dir = dir.get_or_insert_with(|| {
+            let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            Dir(std::env::temp_dir().join(format!("lightsum-fuzz-{}-{n}", std::process::id())))
+        });
+        let _ = std::fs::remove_dir_all(&dir.0);
+        std::fs::create_dir_all(&dir.0)
+            .map_err(|e| Error::invalid(dir.0.display().to_string(), e.to_string()))?;
+        for (name, data) in files {
+            std::fs::write(dir.0.join(name), data)
+                .map_err(|e| Error::invalid(name.to_string(), e.to_string()))?;
+        }
+        let first = files.first().map_or("scene.toml", |f| f.0);
+        load_file(&dir.0.join(first), &LoadOptions::default())
+    })
+}
