@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is needed (Debian 12, as root) and runs the whole test suite on
-# lavapipe with the validation layer (and its synchronization validation) on.
+# lavapipe with the validation layer (and its synchronization validation) on, then
+# runs every example, validated, and fails on any validation message.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
@@ -9,3 +10,30 @@ export PATH="$HOME/.cargo/bin:$PATH"
 export LIGHTSUM_DEVICE="${LIGHTSUM_DEVICE:-llvmpipe}"
 cargo test --release --all-targets "$@"
 cargo test --release --doc
+
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+run_example() {
+    local name="$1"
+    shift
+    echo "example $name $*"
+    if ! LIGHTSUM_VALIDATION=sync cargo run --release --quiet --example "$name" -- "$@" \
+        2>"$out/$name.stderr"; then
+        cat "$out/$name.stderr"
+        echo "example $name failed" >&2
+        exit 1
+    fi
+    if grep -q "validation" "$out/$name.stderr"; then
+        cat "$out/$name.stderr"
+        echo "example $name: validation messages" >&2
+        exit 1
+    fi
+}
+run_example minimal "$out/minimal.png" 160 90
+run_example custom_scene "$out/custom_scene.png" 160 90
+run_example animation "$out/frames" 500 3 160 90
+run_example embed_ash "$out/embedded.png"
+run_example model_cost 64 32 1
+for png in minimal.png custom_scene.png frames/frame_0002.png embedded.png; do
+    test -s "$out/$png" || { echo "example output $png is missing" >&2; exit 1; }
+done

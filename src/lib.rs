@@ -28,6 +28,8 @@ pub mod scene;
 pub mod views;
 
 pub use error::{Error, Result};
+/// The vector and matrix types of lightsum's API.
+pub use glam;
 pub use gpu::{ContextOptions, DeviceInfo, Fault, FaultInjection, Validation, ValidationLog};
 pub use renderer::{
     CullMode, Culling, Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap,

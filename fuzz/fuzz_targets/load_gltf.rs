@@ -7,10 +7,10 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     if data.starts_with(b"glTF") {
-        lightsum::scene::loaders::fuzz_load(&[("scene.glb", data)]);
+        let _ = lightsum::scene::loaders::fuzz_load(&[("scene.glb", data)]);
     } else {
         let (json, bin) = split_at_nul(data);
-        lightsum::scene::loaders::fuzz_load(&[("scene.gltf", json), ("buffer.bin", bin)]);
+        let _ = lightsum::scene::loaders::fuzz_load(&[("scene.gltf", json), ("buffer.bin", bin)]);
     }
 });
 

@@ -9,5 +9,5 @@ fuzz_target!(|data: &[u8]| {
         Some(i) => (&data[..i], &data[i + 1..]),
         None => (data, &[][..]),
     };
-    lightsum::scene::loaders::fuzz_load(&[("scene.obj", obj), ("scene.mtl", mtl)]);
+    let _ = lightsum::scene::loaders::fuzz_load(&[("scene.obj", obj), ("scene.mtl", mtl)]);
 });

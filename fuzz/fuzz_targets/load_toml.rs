@@ -5,5 +5,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    lightsum::scene::loaders::fuzz_load(&[("scene.toml", data)]);
+    let _ = lightsum::scene::loaders::fuzz_load(&[("scene.toml", data)]);
 });

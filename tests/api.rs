@@ -1,0 +1,203 @@
+//! The backend API: a scene uploaded once and updated in place renders what a fresh
+//! upload of the same scene renders; updates validate their input; a renderer on
+//! the caller's own Vulkan device renders the same image and leaves the device
+//! working.
+
+mod common;
+
+#[path = "../examples/support/ash_device.rs"]
+mod ash_device;
+
+use common::*;
+use glam::Vec3;
+use lightsum::scene::{Attenuation, Camera, Light, Material, SplitMix64};
+use lightsum::{ContextOptions, CullMode, Culling, RenderSettings, Renderer, Scene};
+
+fn lights(n: usize, seed: u64) -> Vec<Light> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| {
+            let p = Vec3::new(
+                rng.range(-3.0, 3.0),
+                rng.range(0.3, 3.0),
+                rng.range(-3.0, 3.0),
+            );
+            let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            Light::point(p, c, Attenuation::InverseSquare { r_min: 0.1 })
+        })
+        .collect()
+}
+
+fn scene() -> Scene {
+    let mut s = stage(
+        Material::plastic("ground", Vec3::splat(0.6), 0.3, 16.0),
+        Material::plastic("ball", Vec3::new(0.8, 0.3, 0.2), 0.5, 32.0),
+    );
+    s.lights = lights(40, 1);
+    s
+}
+
+fn tiled(w: u32, h: u32) -> RenderSettings {
+    RenderSettings {
+        culling: Culling {
+            mode: CullMode::Tiled,
+            ..Culling::default()
+        },
+        ..RenderSettings::new(w, h)
+    }
+}
+
+/// Equal within float rounding: culled lists are filled with atomics, so the order
+/// of a pixel's sum, and its last bits, can differ between two frames.
+fn assert_close(a: &[[f32; 4]], b: &[[f32; 4]], what: &str) {
+    assert_eq!(a.len(), b.len());
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        for c in 0..4 {
+            let tol = 1e-5 * x[c].abs().max(y[c].abs()) + 1e-7;
+            assert!(
+                (x[c] - y[c]).abs() <= tol,
+                "{what}: pixel {i}: {x:?} vs {y:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn updates_render_what_a_fresh_upload_renders() {
+    with_renderer(|r| {
+        let mut s = scene();
+        r.set_scene(&s).unwrap();
+        let first = r.draw(&tiled(40, 30)).unwrap();
+        let allocations = r.live_allocations();
+        // Fewer lights, other materials, another camera: updated in place.
+        s.lights = lights(25, 2);
+        s.materials[1] = Material::copper();
+        s.camera = Camera::look_at(Vec3::new(3.0, 2.0, 4.0), Vec3::new(0.0, 0.8, 0.0));
+        r.update_lights(&s.lights).unwrap();
+        r.update_materials(&s.materials).unwrap();
+        r.set_camera(s.camera).unwrap();
+        let updated = r.draw(&tiled(40, 30)).unwrap();
+        assert_eq!(r.live_allocations(), allocations, "an update allocated");
+        assert_eq!(r.scene(), Some(&s));
+        assert_ne!(updated.hdr, first.hdr, "the update changed nothing");
+        let fresh = r.render(&s, &tiled(40, 30)).unwrap();
+        assert_close(&updated.hdr, &fresh.hdr, "updated");
+        // More lights than ever: the light buffer grows, the image is still right.
+        s.lights = lights(3000, 3);
+        r.update_lights(&s.lights).unwrap();
+        let grown = r.draw(&tiled(40, 30)).unwrap();
+        assert_eq!(r.live_allocations(), allocations);
+        let fresh = r.render(&s, &tiled(40, 30)).unwrap();
+        assert_close(&grown.hdr, &fresh.hdr, "grown");
+        // The culling mode changes the light buffer's layout; naive still matches the
+        // reference after all the updates.
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(40, 30)
+        };
+        r.set_scene(&s).unwrap();
+        r.update_lights(&lights(60, 4)).unwrap();
+        let f = r.draw(&settings).unwrap();
+        let current = r.scene().unwrap().clone();
+        let reference =
+            lightsum::reference::shade_gbuffer(&current, f.gbuffer.as_ref().unwrap(), 40, 30);
+        assert_matches_reference("api_updates", &f, &reference);
+        // Zero lights is a valid update too.
+        r.update_lights(&[]).unwrap();
+        let dark = r.draw(&tiled(40, 30)).unwrap();
+        assert!(dark.lights_per_pixel().all(|n| n == 0));
+        // A resize keeps the scene.
+        r.resize(20, 10).unwrap();
+        assert_eq!(r.draw(&tiled(20, 10)).unwrap().hdr.len(), 200);
+    });
+}
+
+#[test]
+fn updates_validate_their_input() {
+    with_renderer(|r| {
+        let no_scene = r.draw(&RenderSettings::new(8, 8)).unwrap_err();
+        assert!(no_scene.to_string().contains("set_scene"), "{no_scene}");
+        assert!(r.update_lights(&[]).is_err());
+        assert!(r
+            .set_camera(Camera::look_at(Vec3::ONE, Vec3::ZERO))
+            .is_err());
+        let s = scene();
+        r.set_scene(&s).unwrap();
+        let mut bad = s.lights.clone();
+        bad[3].intensity.y = f32::INFINITY;
+        let e = r.update_lights(&bad).unwrap_err();
+        assert!(e.to_string().contains("lights[3].intensity"), "{e}");
+        let e = r
+            .update_materials(&s.materials[..1])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("objects[1].material"), "{e}");
+        let mut m = s.materials.clone();
+        m[0].shininess = f32::NAN;
+        let e = r.update_materials(&m).unwrap_err().to_string();
+        assert!(e.contains("materials[0] (ground).shininess"), "{e}");
+        let mut c = s.camera;
+        c.fov_y_degrees = 0.0;
+        let e = r.set_camera(c).unwrap_err().to_string();
+        assert!(e.contains("camera.fov_y_degrees"), "{e}");
+        for (w, h) in [(0, 8), (8, 0), (u32::MAX, 8)] {
+            let e = r.resize(w, h).unwrap_err();
+            assert!(e.is_input_error(), "{w}×{h}: {e}");
+        }
+        // A failed update changed nothing.
+        assert_eq!(r.scene(), Some(&s));
+        let f = r.draw(&RenderSettings::new(16, 12)).unwrap();
+        assert_eq!(
+            f.hdr,
+            r.render(&s, &RenderSettings::new(16, 12)).unwrap().hdr
+        );
+    });
+}
+
+/// A renderer on the caller's device renders exactly what a renderer on its own
+/// device renders, validation on the caller's instance stays silent, and the
+/// caller's device works after the renderer is gone.
+#[test]
+fn interop_renders_on_the_callers_device() {
+    let filter = std::env::var("LIGHTSUM_DEVICE").ok();
+    let app = ash_device::AppDevice::new(filter.as_deref(), true).expect("a Vulkan device");
+    let s = scene();
+    let settings = tiled(32, 24);
+    let embedded = {
+        let mut r =
+            unsafe { Renderer::from_vulkan(app.handles(), &ContextOptions::default()) }.unwrap();
+        assert_eq!(r.device_info().name, app.name);
+        let f = r.render(&s, &settings).unwrap();
+        assert!(r.live_allocations() > 0);
+        f
+    };
+    let own = with_renderer(|r| r.render(&s, &settings).unwrap());
+    assert_close(&embedded.hdr, &own.hdr, "embedded");
+    unsafe {
+        use lightsum::interop::ash::vk;
+        let fence = app
+            .device
+            .create_fence(&vk::FenceCreateInfo::default(), None)
+            .unwrap();
+        app.device.destroy_fence(fence, None);
+        app.device.device_wait_idle().unwrap();
+    }
+    // Objects the renderer failed to destroy would be reported here, when the
+    // application destroys its device.
+    let log = app.messages.clone();
+    drop(app);
+    let messages = log.lock().unwrap().clone();
+    assert!(messages.is_empty(), "validation: {messages:#?}");
+}
+
+#[test]
+fn interop_rejects_a_queue_family_without_graphics_and_compute() {
+    let filter = std::env::var("LIGHTSUM_DEVICE").ok();
+    let app = ash_device::AppDevice::new(filter.as_deref(), false).expect("a Vulkan device");
+    let mut handles = app.handles();
+    handles.queue_family_index = 99;
+    let e = unsafe { Renderer::from_vulkan(handles, &ContextOptions::default()) }
+        .err()
+        .expect("family 99 does not exist");
+    assert!(e.to_string().contains("queue_family_index"), "{e}");
+}
