@@ -218,13 +218,14 @@ pub fn run_config(
         read_gbuffer: false,
         ..RenderSettings::new(config.width, config.height)
     };
+    renderer.set_scene(scene)?;
     for _ in 0..warmup {
-        renderer.render(scene, &settings)?;
+        renderer.draw(&settings)?;
     }
     let mut timings: Vec<PassTimings> = Vec::new();
     let mut last = None;
     for _ in 0..frames.max(1) {
-        let frame = renderer.render(scene, &settings)?;
+        let frame = renderer.draw(&settings)?;
         timings.push(
             frame
                 .timings

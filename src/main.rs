@@ -88,7 +88,7 @@ struct BenchArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Culling cut-off ε.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     epsilon: f32,
     /// Skip naive configurations above this many light-pixel pairs (they take minutes
     /// on a CPU device).
@@ -158,7 +158,7 @@ enum Command {
         #[arg(long, value_enum, default_value = "naive")]
         culling: CullArg,
         /// Culling cut-off: lights are dropped where I·spot·att < EPSILON.
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
         epsilon: f32,
         /// What to write: the shaded image, or a debug view (PNG only).
         #[arg(long, value_enum, default_value = "final")]
@@ -200,7 +200,7 @@ struct SceneEdit {
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     look_at: Option<Vec3>,
     /// Vertical field of view in degrees.
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     fov: Option<f32>,
 }
 
@@ -272,6 +272,14 @@ impl SceneEdit {
 /// A built-in scene by name, or a scene file.
 fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
     if let Some(s) = Scene::builtin(name) {
+        if let Some(n) = camera {
+            return Err(Error::invalid(
+                "--camera",
+                format!(
+                    "the built-in scene `{name}` has one camera; {n} names a file's camera (glTF)"
+                ),
+            ));
+        }
         return Ok(s);
     }
     let path = std::path::Path::new(name);
@@ -337,8 +345,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
             println!(
                 "max storage range: {} bytes ({} lights)",
                 i.max_storage_buffer_range,
-                i.max_storage_buffer_range as usize
-                    / std::mem::size_of::<lightsum::gpu_types::GpuLight>()
+                i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
             );
             println!("max workgroups:    {:?}", i.max_compute_work_group_count);
             println!(
@@ -477,6 +484,10 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
     eprintln!("lightsum: bench on {} ({})", info.name, info.driver);
+    // Every size is checked before anything is measured.
+    for &(width, height) in &args.resolution {
+        RenderSettings::new(width, height).validate_for(renderer.device_info())?;
+    }
     let roofline = renderer.measure_roofline(3)?;
     eprintln!("lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s");
     let mut configs = Vec::new();

@@ -120,7 +120,9 @@ impl RenderSettings {
         }
     }
 
-    fn validate(&self, info: &DeviceInfo) -> Result<()> {
+    /// Checks the settings against `info`'s device: image size (its largest image
+    /// and its memory), ε and exposure. [`Renderer::draw`] does this first.
+    pub fn validate_for(&self, info: &DeviceInfo) -> Result<()> {
         check_size(info, self.width, self.height, self.read_gbuffer)?;
         let eps = self.culling.epsilon;
         if !(eps.is_finite() && eps > 0.0) {
@@ -184,7 +186,7 @@ pub struct GBuffer {
     pub position: Vec<[f32; 4]>,
     /// World-space unit normal (xyz).
     pub normal: Vec<[f32; 4]>,
-    /// Material index, [`crate::gpu_types::NO_MATERIAL`] where nothing is drawn.
+    /// Material index, [`crate::NO_MATERIAL`] where nothing is drawn.
     pub material: Vec<u32>,
     /// World-space tangent as interpolated (xyz, not normalised; zero where the mesh
     /// has none) and handedness (w).
@@ -432,7 +434,7 @@ impl Renderer {
 
     /// Uploads `scene` and renders it: [`Renderer::set_scene`] then [`Renderer::draw`].
     pub fn render(&mut self, scene: &Scene, settings: &RenderSettings) -> Result<Frame> {
-        settings.validate(self.ctx.info())?;
+        settings.validate_for(self.ctx.info())?;
         self.set_scene(scene)?;
         self.draw(settings)
     }
@@ -520,7 +522,7 @@ impl Renderer {
 
     /// Renders the uploaded scene and reads the result back.
     pub fn draw(&mut self, settings: &RenderSettings) -> Result<Frame> {
-        settings.validate(self.ctx.info())?;
+        settings.validate_for(self.ctx.info())?;
         self.resident_mut()?;
         self.ensure_targets(settings.width, settings.height)?;
         if settings.read_gbuffer {

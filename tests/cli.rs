@@ -144,6 +144,35 @@ fn bad_input_exits_2_with_a_message() {
         (&["render", "--exposure", "nan"], "exposure"),
         (&["render", "--exposure", "-1"], "exposure"),
         (&["render", "--tonemap", "filmic"], "filmic"),
+        (&["render", "--exposure", "inf"], "exposure"),
+        (&["render", "--epsilon", "0"], "epsilon"),
+        (&["render", "--epsilon", "nan"], "epsilon"),
+        (&["render", "--fov", "180"], "--fov"),
+        (&["render", "--fov", "nan"], "--fov"),
+        (&["render", "--fov", "-30"], "--fov"),
+        (&["render", "--epsilon", "-1"], "epsilon"),
+        (&["render", "--look-from", "nan,0,0"], "nan"),
+        (&["render", "--look-at", "1,2"], "1,2"),
+        (&["render", "--lights", "20000000"], "--lights"),
+        (&["render", "--lights", "-5"], "-5"),
+        (&["render", "--seed", "x"], "x"),
+        (&["render", "--frames", "0"], "--frames"),
+        (&["render", "--culling", "fast"], "fast"),
+        (&["render", "--view", "hologram"], "hologram"),
+        (&["render", "sphere", "--camera", "5"], "--camera"),
+        (
+            &["render", "tests/data/cube_usemtl.obj", "--camera", "0"],
+            "camera",
+        ),
+        (&["bench", "--lights", "0"], "--lights"),
+        (&["bench", "--lights", "1,,2"], "--lights"),
+        (&["bench", "--resolution", "0x10"], "0x10"),
+        (&["bench", "--resolution", "10x10x10"], "10x10x10"),
+        (&["bench", "--resolution", "99999x10"], "99999"),
+        (&["bench", "--frames", "0"], "--frames"),
+        (&["bench", "--epsilon", "-1"], "epsilon"),
+        (&["bench", "--distribution", "weird"], "weird"),
+        (&["gallery", "--panel", "1"], "--panel"),
         (&["frobnicate"], "frobnicate"),
     ];
     for (args, needle) in cases {
@@ -220,4 +249,48 @@ fn no_vulkan_driver_names_the_packages() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
+/// Injected device loss and memory exhaustion end a render with exit code 1 and a
+/// message, and leave no file (not even the temporary one).
+#[test]
+fn device_faults_exit_1_and_leave_no_file() {
+    for (fault, needle) in [
+        ("device-lost", "device was lost"),
+        ("out-of-memory:3", "out of memory"),
+        ("timeout:1", "did not finish"),
+    ] {
+        let out = tmp(&format!("fault-{}.png", fault.replace(':', "-")));
+        let o = Command::new(env!("CARGO_BIN_EXE_lightsum"))
+            .args(["render", "sphere", "--width", "16", "--height", "16", "-o"])
+            .arg(&out)
+            .env("LIGHTSUM_VALIDATION", "sync")
+            .env("LIGHTSUM_FAULT", fault)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{fault}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{fault}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{fault}: {}", stderr(&o));
+        assert!(
+            !stderr(&o).contains("validation:"),
+            "{fault}: {}",
+            stderr(&o)
+        );
+        assert!(!out.exists(), "{fault}: {} was written", out.display());
+        let dir = out.parent().unwrap();
+        let stem = out.file_stem().unwrap().to_string_lossy().into_owned();
+        let leftovers: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(&stem))
+            .collect();
+        assert!(leftovers.is_empty(), "{fault}: {leftovers:?}");
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_lightsum"))
+        .args(["info"])
+        .env("LIGHTSUM_FAULT", "gremlins")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("LIGHTSUM_FAULT"), "{}", stderr(&o));
 }

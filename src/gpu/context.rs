@@ -26,7 +26,7 @@ pub enum Validation {
     Synchronization,
 }
 
-/// How to create a [`Context`].
+/// How to open a device: which one, with how much validation, how long to wait.
 #[derive(Clone, Debug)]
 pub struct ContextOptions {
     /// Pick the first device whose name contains this (case-insensitive).

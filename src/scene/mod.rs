@@ -479,7 +479,7 @@ impl Scene {
     /// cut-off ε). Without culling, all lights are "global" and sorted by kind. With
     /// culling, the global lights (directional, and those whose range is infinite) come
     /// first, sorted by kind, then the culled point, spot and smooth-spot lights.
-    pub fn gpu_lights(&self, cull: bool, epsilon: f32) -> GpuLights {
+    pub(crate) fn gpu_lights(&self, cull: bool, epsilon: f32) -> GpuLights {
         let mut lights: Vec<GpuLight> = self
             .lights
             .iter()
@@ -512,7 +512,7 @@ impl Scene {
     }
 
     /// Materials as the shader reads them.
-    pub fn gpu_materials(&self) -> Vec<GpuMaterial> {
+    pub(crate) fn gpu_materials(&self) -> Vec<GpuMaterial> {
         self.materials
             .iter()
             .map(|m| GpuMaterial {
@@ -564,7 +564,7 @@ impl Scene {
     }
 
     /// Objects as the vertex shader reads them.
-    pub fn gpu_objects(&self) -> Vec<GpuObject> {
+    pub(crate) fn gpu_objects(&self) -> Vec<GpuObject> {
         self.objects
             .iter()
             .map(|o| {
@@ -645,7 +645,7 @@ fn gpu_light(l: &Light) -> GpuLight {
 /// The light buffer as the shade pass reads it: sorted by kind (point, directional,
 /// spot, smooth spot), so that each kind has a branch-free loop of its own.
 #[derive(Clone, Debug, Default)]
-pub struct GpuLights {
+pub(crate) struct GpuLights {
     /// Lights sorted by kind.
     pub lights: Vec<GpuLight>,
     /// One past the last global light of each kind (`kind_end[3]`: first culled light).

@@ -57,6 +57,13 @@ pub fn load_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     // The parsers are third-party code: a panic on malformed input becomes an error.
+    if let (Some(n), Some("obj" | "toml")) = (options.camera, ext.as_deref()) {
+        return Err(bad(
+            path,
+            "camera",
+            format!("camera {n} was asked for, but only glTF files hold cameras"),
+        ));
+    }
     let result = std::panic::catch_unwind(|| match ext.as_deref() {
         Some("gltf") | Some("glb") => gltf::load(path, options),
         Some("obj") => obj::load(path),
