@@ -5,13 +5,21 @@
 //! any length; a tonemap pass encodes sRGB. [`reference`](mod@reference) shades the same G-buffer on
 //! the CPU, independently, with an error bound per pixel.
 //!
-//! ```no_run
+//! ```
 //! use lightsum::{ContextOptions, RenderSettings, Renderer, Scene};
-//! let mut renderer = Renderer::new(&ContextOptions::default())?;
-//! let frame = renderer.render(&Scene::default_scene(), &RenderSettings::new(640, 360))?;
-//! lightsum::output::write_frame(&frame, "out.png".as_ref())?;
+//! // LIGHTSUM_DEVICE picks a device by name (the tests use lavapipe's `llvmpipe`).
+//! let mut renderer = Renderer::new(&ContextOptions::from_env()?)?;
+//! let frame = renderer.render(&Scene::default_scene(), &RenderSettings::new(64, 36))?;
+//! assert_eq!(frame.ldr.len(), 64 * 36);
+//! let out = std::env::temp_dir().join("lightsum-doctest.png");
+//! lightsum::output::write_frame(&frame, &out)?;
+//! # std::fs::remove_file(&out).ok();
 //! # Ok::<(), lightsum::Error>(())
 //! ```
+//!
+//! For animation, upload once with [`Renderer::set_scene`] and change lights,
+//! materials and camera in place between [`Renderer::draw`] calls; to render on a
+//! Vulkan device you already have, see [`interop`].
 
 #![deny(missing_docs)]
 

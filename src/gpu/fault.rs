@@ -32,6 +32,14 @@ pub struct FaultInjection {
 
 impl FaultInjection {
     /// Parses `kind[:after]` as in `LIGHTSUM_FAULT`.
+    ///
+    /// ```
+    /// use lightsum::{Fault, FaultInjection};
+    /// let f = FaultInjection::parse("out-of-memory:3")?;
+    /// assert_eq!(f, FaultInjection { fault: Fault::OutOfMemory, after: 3 });
+    /// assert!(FaultInjection::parse("gremlins").is_err());
+    /// # Ok::<(), lightsum::Error>(())
+    /// ```
     pub fn parse(s: &str) -> Result<Self> {
         let (kind, after) = s.split_once(':').unwrap_or((s, "0"));
         let fault = match kind {

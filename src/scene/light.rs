@@ -86,6 +86,19 @@ impl Light {
     /// The distance beyond which this light's incident radiance I·spot·att is below
     /// `epsilon` in every channel (spot ≤ 1), so culling may drop it there; infinite
     /// for directional lights and for attenuation that never falls below ε.
+    ///
+    /// ```
+    /// use lightsum::glam::Vec3;
+    /// use lightsum::scene::{Attenuation, Light};
+    /// let bulb = Light::point(Vec3::ZERO, Vec3::splat(4.0), Attenuation::InverseSquare { r_min: 0.1 });
+    /// // 4 / d² falls to ε = 0.01 at d = 20.
+    /// assert!((bulb.cull_range(0.01) - 20.0).abs() < 1e-3);
+    /// // A windowed light never reaches past its range.
+    /// let lamp = Light::point(Vec3::ZERO, Vec3::splat(4.0), Attenuation::Windowed { r_min: 0.1, range: 5.0 });
+    /// assert!((lamp.cull_range(0.01) - 5.0).abs() < 1e-3);
+    /// let sun = Light::directional(-Vec3::Y, Vec3::ONE);
+    /// assert_eq!(sun.cull_range(0.01), f32::INFINITY);
+    /// ```
     pub fn cull_range(&self, epsilon: f32) -> f32 {
         if matches!(self.kind, LightKind::Directional { .. }) {
             return f32::INFINITY;

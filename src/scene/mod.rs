@@ -345,6 +345,16 @@ pub(crate) fn check_camera(camera: &Camera) -> Result<()> {
 impl Scene {
     /// Checks every value against the ranges the lighting model gives it meaning in,
     /// naming the first offending field.
+    ///
+    /// ```
+    /// use lightsum::Scene;
+    /// let mut scene = Scene::single_sphere();
+    /// assert!(scene.validate().is_ok());
+    /// scene.lights[0].intensity.x = f32::NAN;
+    /// let e = scene.validate().unwrap_err();
+    /// assert!(e.is_input_error());
+    /// assert!(e.to_string().contains("lights[0].intensity"), "{e}");
+    /// ```
     pub fn validate(&self) -> Result<()> {
         self.validate_with(&Limits::default())
     }
