@@ -17,6 +17,17 @@
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
+// What the frame needs, fixed when the pipeline is built (one pipeline per
+// combination in use): the code of an absent model, kind or culling is removed
+// rather than run masked. Bit m of USED_MODELS: model m; bit k of GLOBAL_KINDS: the
+// global lights of kind k; bits 0..2 of LIST_KINDS: the list segments of culled
+// points, spots and smooth spots. The defaults (everything) render any frame.
+layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
+layout(constant_id = 1) const uint GLOBAL_KINDS = 0xfu;
+layout(constant_id = 2) const uint LIST_KINDS = 0x7u;
+layout(constant_id = 3) const uint CULLING = 1u;
+#define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
+
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
 layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
@@ -73,15 +84,30 @@ vec3 sum_list(uint kind, uint model, uint slot, Material m, vec3 p, vec3 n, vec3
 
 vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     uvec4 e = pc.kind_end;
-    vec3 s = sum_range(LIGHT_POINT, model, 0u, e.x, m, p, n, x, y, v)
-        + sum_range(LIGHT_DIRECTIONAL, model, e.x, e.y, m, p, n, x, y, v)
-        + sum_range(LIGHT_SPOT, model, e.y, e.z, m, p, n, x, y, v)
-        + sum_range(LIGHT_SPOT_SMOOTH, model, e.z, e.w, m, p, n, x, y, v);
-    if (frame.mode != CULL_NONE) {
+    vec3 s = vec3(0.0);
+    if (HAS(GLOBAL_KINDS, LIGHT_POINT)) {
+        s += sum_range(LIGHT_POINT, model, 0u, e.x, m, p, n, x, y, v);
+    }
+    if (HAS(GLOBAL_KINDS, LIGHT_DIRECTIONAL)) {
+        s += sum_range(LIGHT_DIRECTIONAL, model, e.x, e.y, m, p, n, x, y, v);
+    }
+    if (HAS(GLOBAL_KINDS, LIGHT_SPOT)) {
+        s += sum_range(LIGHT_SPOT, model, e.y, e.z, m, p, n, x, y, v);
+    }
+    if (HAS(GLOBAL_KINDS, LIGHT_SPOT_SMOOTH)) {
+        s += sum_range(LIGHT_SPOT_SMOOTH, model, e.z, e.w, m, p, n, x, y, v);
+    }
+    if (CULLING != 0u) {
         uint slot = cell * CULLED_KINDS;
-        s += sum_list(LIGHT_POINT, model, slot, m, p, n, x, y, v)
-            + sum_list(LIGHT_SPOT, model, slot + 1u, m, p, n, x, y, v)
-            + sum_list(LIGHT_SPOT_SMOOTH, model, slot + 2u, m, p, n, x, y, v);
+        if (HAS(LIST_KINDS, 0u)) {
+            s += sum_list(LIGHT_POINT, model, slot, m, p, n, x, y, v);
+        }
+        if (HAS(LIST_KINDS, 1u)) {
+            s += sum_list(LIGHT_SPOT, model, slot + 1u, m, p, n, x, y, v);
+        }
+        if (HAS(LIST_KINDS, 2u)) {
+            s += sum_list(LIGHT_SPOT_SMOOTH, model, slot + 2u, m, p, n, x, y, v);
+        }
     }
     return s;
 }
@@ -112,7 +138,7 @@ void main() {
 
     uint cell = 0u;
     float evaluated = float(pc.kind_end.w);
-    if (frame.mode != CULL_NONE) {
+    if (CULLING != 0u) {
         uint tile = (uint(px.y) / TILE_SIZE) * frame.tiles_x + uint(px.x) / TILE_SIZE;
         float z = max(dot(p - frame.eye, frame.forward), 1e-6);
         uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
@@ -122,13 +148,13 @@ void main() {
     vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, evaluated) : imageLoad(hdr, px);
     vec3 sum = previous.rgb;
     switch (m.model) {
-    case MODEL_PHONG: sum += sum_lights(MODEL_PHONG, cell, m, p, n, x, y, v); break;
-    case MODEL_BLINN_PHONG: sum += sum_lights(MODEL_BLINN_PHONG, cell, m, p, n, x, y, v); break;
-    case MODEL_LAMBERT: sum += sum_lights(MODEL_LAMBERT, cell, m, p, n, x, y, v); break;
-    case MODEL_COOK_TORRANCE_GGX: sum += sum_lights(MODEL_COOK_TORRANCE_GGX, cell, m, p, n, x, y, v); break;
-    case MODEL_COOK_TORRANCE_BECKMANN: sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, cell, m, p, n, x, y, v); break;
-    case MODEL_WARD: sum += sum_lights(MODEL_WARD, cell, m, p, n, x, y, v); break;
-    case MODEL_GLTF: sum += sum_lights(MODEL_GLTF, cell, m, p, n, x, y, v); break;
+    case MODEL_PHONG: if (HAS(USED_MODELS, MODEL_PHONG)) { sum += sum_lights(MODEL_PHONG, cell, m, p, n, x, y, v); } break;
+    case MODEL_BLINN_PHONG: if (HAS(USED_MODELS, MODEL_BLINN_PHONG)) { sum += sum_lights(MODEL_BLINN_PHONG, cell, m, p, n, x, y, v); } break;
+    case MODEL_LAMBERT: if (HAS(USED_MODELS, MODEL_LAMBERT)) { sum += sum_lights(MODEL_LAMBERT, cell, m, p, n, x, y, v); } break;
+    case MODEL_COOK_TORRANCE_GGX: if (HAS(USED_MODELS, MODEL_COOK_TORRANCE_GGX)) { sum += sum_lights(MODEL_COOK_TORRANCE_GGX, cell, m, p, n, x, y, v); } break;
+    case MODEL_COOK_TORRANCE_BECKMANN: if (HAS(USED_MODELS, MODEL_COOK_TORRANCE_BECKMANN)) { sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, cell, m, p, n, x, y, v); } break;
+    case MODEL_WARD: if (HAS(USED_MODELS, MODEL_WARD)) { sum += sum_lights(MODEL_WARD, cell, m, p, n, x, y, v); } break;
+    case MODEL_GLTF: if (HAS(USED_MODELS, MODEL_GLTF)) { sum += sum_lights(MODEL_GLTF, cell, m, p, n, x, y, v); } break;
     }
     imageStore(hdr, px, vec4(sum, previous.a));
 }

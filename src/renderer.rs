@@ -7,6 +7,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::barrier::{image_barrier, memory_barrier, pipeline_barrier, Access};
 use crate::gpu::buffer::DynamicBuffer;
+use crate::gpu::pipeline::group_count;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{
     Buffer, BufferDesc, Context, ContextOptions, DeviceInfo, Image, ImageDesc, ValidationLog,
@@ -15,7 +16,7 @@ use crate::gpu_types::{
     GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, CULL_CLUSTERED, CULL_NONE,
     CULL_TILED, TONEMAP_CLAMP, TONEMAP_REINHARD,
 };
-use crate::passes::compute::ComputePass;
+use crate::passes::compute::{self, ComputePass};
 use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
 use crate::passes::gbuffer::{self, Draw, GbufferPass};
 use crate::passes::{shade, tonemap};
@@ -349,6 +350,8 @@ const STAMPS: u32 = 8;
 struct Passes<'a> {
     gbuffer: &'a GbufferPass,
     shade: &'a ComputePass,
+    /// The variant of `shade` for this frame.
+    shade_pipeline: vk::Pipeline,
     tonemap: &'a ComputePass,
     cull: &'a CullPasses,
     timestamps: Option<&'a Timestamps>,
@@ -529,7 +532,40 @@ impl Renderer {
             self.ensure_gbuffer_readback()?;
         }
         self.write_scene_updates(&settings.culling)?;
-        self.run_frame(settings)
+        let constants = self.shade_constants(settings.culling.mode != CullMode::Naive);
+        let shade_pipeline = self
+            .shade
+            .as_mut()
+            .expect("built")
+            .variant(&self.ctx, &constants)?;
+        self.run_frame(settings, shade_pipeline)
+    }
+
+    /// The shade pass's specialization constants for the uploaded scene: the models
+    /// its materials use, the kinds of global lights and of culled lists it has, and
+    /// whether it culls (see `shade.comp`).
+    fn shade_constants(&self, culling: bool) -> [u32; 4] {
+        let r = self.resident.as_ref().expect("checked by draw");
+        let e = r.kind_end;
+        let c = r.culled_end;
+        let bits = |counts: &[u32]| {
+            counts
+                .iter()
+                .enumerate()
+                .fold(0, |mask, (i, &n)| mask | (u32::from(n > 0) << i))
+        };
+        let global = bits(&[e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]);
+        let lists = if culling {
+            bits(&[c[0] - e[3], c[1] - c[0], c[2] - c[1]])
+        } else {
+            0
+        };
+        [
+            r.scene.used_models_mask(),
+            global,
+            lists,
+            u32::from(culling),
+        ]
     }
 
     fn check_light_buffer(&self, count: usize) -> Result<()> {
@@ -795,7 +831,11 @@ impl Renderer {
         })
     }
 
-    fn run_frame(&mut self, settings: &RenderSettings) -> Result<Frame> {
+    fn run_frame(
+        &mut self,
+        settings: &RenderSettings,
+        shade_pipeline: vk::Pipeline,
+    ) -> Result<Frame> {
         let ctx = &self.ctx;
         let t = self.targets.as_mut().expect("ensured");
         let buffers = self.resident.as_ref().expect("checked by draw");
@@ -806,6 +846,7 @@ impl Renderer {
             Passes {
                 gbuffer: self.gbuffer.as_ref().expect("built"),
                 shade: self.shade.as_ref().expect("built"),
+                shade_pipeline,
                 tonemap: self.tonemap.as_ref().expect("built"),
                 cull: self.cull.as_ref().expect("built"),
                 timestamps: self.timestamps.as_ref(),
@@ -1140,7 +1181,17 @@ impl Renderer {
                         ..Access::COMPUTE_WRITE
                     });
                 }
-                shade_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&shade_push(k)), w, h);
+                shade_pass.dispatch_with(
+                    ctx,
+                    cmd,
+                    passes.shade_pipeline,
+                    bytemuck::bytes_of(&shade_push(k)),
+                    [
+                        group_count(w, compute::TILE),
+                        group_count(h, compute::TILE),
+                        1,
+                    ],
+                );
             }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 5);
 

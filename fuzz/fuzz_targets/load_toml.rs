@@ -1,9 +1,10 @@
-//! The TOML scene loader on arbitrary bytes: it must return a scene or an error,
-//! never panic, hang or exhaust memory.
+//! The TOML scene loader on arbitrary bytes (see `lightsum::scene::loaders::fuzz::toml`
+//! for how they become files): a scene or an error, never a panic, hang or runaway
+//! memory.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = lightsum::scene::loaders::fuzz_load(&[("scene.toml", data)]);
+    let _ = lightsum::scene::loaders::fuzz::toml(data);
 });

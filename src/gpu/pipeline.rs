@@ -233,11 +233,36 @@ impl Context {
         layout: vk::PipelineLayout,
         name: &str,
     ) -> Result<vk::Pipeline> {
+        self.create_specialized_compute_pipeline(spirv, layout, name, &[])
+    }
+
+    /// A compute pipeline with specialization constant `i` (`constant_id = i`, a
+    /// 32-bit value) set to `constants[i]`.
+    pub fn create_specialized_compute_pipeline(
+        &self,
+        spirv: &[u8],
+        layout: vk::PipelineLayout,
+        name: &str,
+        constants: &[u32],
+    ) -> Result<vk::Pipeline> {
         let module = self.create_shader_module(spirv, name)?;
-        let stage = vk::PipelineShaderStageCreateInfo::default()
+        let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
+            .map(|i| vk::SpecializationMapEntry {
+                constant_id: i,
+                offset: i * 4,
+                size: 4,
+            })
+            .collect();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(bytemuck::cast_slice(constants));
+        let mut stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main");
+        if !constants.is_empty() {
+            stage = stage.specialization_info(&specialization);
+        }
         let info = [vk::ComputePipelineCreateInfo::default()
             .stage(stage)
             .layout(layout)];

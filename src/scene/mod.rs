@@ -195,6 +195,19 @@ pub(crate) fn check_materials(materials: &[Material], texture_count: usize) -> R
     Ok(())
 }
 
+/// The shader's `MODEL_*` constant of a model.
+fn gpu_model(model: ShadingModel) -> u32 {
+    match model {
+        ShadingModel::Phong => MODEL_PHONG,
+        ShadingModel::BlinnPhong => MODEL_BLINN_PHONG,
+        ShadingModel::Lambert => MODEL_LAMBERT,
+        ShadingModel::CookTorranceGgx => MODEL_COOK_TORRANCE_GGX,
+        ShadingModel::CookTorranceBeckmann => MODEL_COOK_TORRANCE_BECKMANN,
+        ShadingModel::Ward => MODEL_WARD,
+        ShadingModel::Gltf => MODEL_GLTF,
+    }
+}
+
 /// Checks a light count against [`limits::MAX_LIGHTS`].
 pub(crate) fn check_lights_count(count: usize) -> Result<()> {
     if count > limits::MAX_LIGHTS {
@@ -521,21 +534,20 @@ impl Scene {
         }
     }
 
+    /// Bit `MODEL_*` set for every model the scene's materials use.
+    pub(crate) fn used_models_mask(&self) -> u32 {
+        self.materials
+            .iter()
+            .fold(0, |mask, m| mask | 1 << gpu_model(m.model))
+    }
+
     /// Materials as the shader reads them.
     pub(crate) fn gpu_materials(&self) -> Vec<GpuMaterial> {
         self.materials
             .iter()
             .map(|m| GpuMaterial {
                 emission: m.emission.to_array(),
-                model: match m.model {
-                    ShadingModel::Phong => MODEL_PHONG,
-                    ShadingModel::BlinnPhong => MODEL_BLINN_PHONG,
-                    ShadingModel::Lambert => MODEL_LAMBERT,
-                    ShadingModel::CookTorranceGgx => MODEL_COOK_TORRANCE_GGX,
-                    ShadingModel::CookTorranceBeckmann => MODEL_COOK_TORRANCE_BECKMANN,
-                    ShadingModel::Ward => MODEL_WARD,
-                    ShadingModel::Gltf => MODEL_GLTF,
-                },
+                model: gpu_model(m.model),
                 ambient: m.ambient.to_array(),
                 shininess: m.shininess,
                 diffuse: m.diffuse.to_array(),

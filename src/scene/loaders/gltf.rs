@@ -18,6 +18,7 @@ use std::path::Path;
 const GLTF_R_MIN: f32 = 1e-3;
 
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
+    check_position_accessors(path)?;
     let (doc, buffers, images) = gltf::import(path).map_err(|e| bad(path, "file", describe(&e)))?;
     let mut loader = Loader {
         path,
@@ -64,6 +65,47 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
         },
     }
     Ok(out)
+}
+
+/// gltf-json 1.4's validation indexes the accessors with each primitive's POSITION
+/// before checking the index (and panics when it is out of range; found by
+/// `fuzz/load_gltf`), so that one index is checked here first. Anything else wrong
+/// with the file is left to the gltf crate's own errors.
+fn check_position_accessors(path: &Path) -> Result<()> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return Ok(()); // gltf::import reports it
+    };
+    let json: std::borrow::Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
+        match gltf::binary::Glb::from_slice(&bytes) {
+            Ok(glb) => glb.json,
+            Err(_) => return Ok(()),
+        }
+    } else {
+        bytes.as_slice().into()
+    };
+    let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else {
+        return Ok(());
+    };
+    let accessors = root["accessors"].as_array().map_or(0, Vec::len);
+    let meshes = root["meshes"].as_array().map(Vec::as_slice).unwrap_or(&[]);
+    for (i, mesh) in meshes.iter().enumerate() {
+        let primitives = mesh["primitives"]
+            .as_array()
+            .map(Vec::as_slice)
+            .unwrap_or(&[]);
+        for (j, primitive) in primitives.iter().enumerate() {
+            if let Some(index) = primitive["attributes"]["POSITION"].as_u64() {
+                if index as usize >= accessors {
+                    return Err(bad(
+                        path,
+                        format!("meshes[{i}].primitives[{j}].attributes.POSITION"),
+                        format!("accessor {index} is out of range for {accessors} accessors"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn describe(e: &gltf::Error) -> String {

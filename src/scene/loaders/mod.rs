@@ -222,12 +222,52 @@ impl Scene {
     }
 }
 
-/// Writes `files` (name, contents) into a private temporary folder and loads the
-/// first one with [`load_file`]: the entry point of the `cargo fuzz` targets in
-/// `fuzz/` and of the regression tests that replay their findings. The folder is
-/// reused by later calls from the same thread and removed on exit of the thread.
+/// The input of a `cargo fuzz` target in `fuzz/` (and of the regression tests that
+/// replay what the fuzzers found), turned into files and loaded.
 #[doc(hidden)]
-pub fn fuzz_load(files: &[(&str, &[u8])]) -> Result<Scene> {
+pub mod fuzz {
+    use super::*;
+
+    /// Arbitrary bytes as a TOML scene.
+    pub fn toml(data: &[u8]) -> Result<Scene> {
+        files(&[("scene.toml", data)])
+    }
+
+    /// Arbitrary bytes as glTF: `.glb` when they start with the binary container's
+    /// magic, else `.gltf` JSON whose bytes after the first NUL become `buffer.bin`
+    /// beside it (so external buffers are reached too).
+    pub fn gltf(data: &[u8]) -> Result<Scene> {
+        if data.starts_with(b"glTF") {
+            files(&[("scene.glb", data)])
+        } else {
+            let (json, bin) = split_at_nul(data);
+            files(&[("scene.gltf", json), ("buffer.bin", bin)])
+        }
+    }
+
+    /// Arbitrary bytes as OBJ; those after the first NUL become `scene.mtl` beside
+    /// it (reached by `mtllib scene.mtl`), so the MTL parser is fuzzed too.
+    pub fn obj(data: &[u8]) -> Result<Scene> {
+        let (obj, mtl) = split_at_nul(data);
+        files(&[("scene.obj", obj), ("scene.mtl", mtl)])
+    }
+
+    fn split_at_nul(data: &[u8]) -> (&[u8], &[u8]) {
+        match data.iter().position(|&b| b == 0) {
+            Some(i) => (&data[..i], &data[i + 1..]),
+            None => (data, &[]),
+        }
+    }
+
+    /// Writes `files` (name, contents) into a private temporary folder and loads the
+    /// first one with [`load_file`]. The folder is reused by later calls from the
+    /// same thread and removed when the thread ends.
+    pub fn files(files: &[(&str, &[u8])]) -> Result<Scene> {
+        super::fuzz_files(files)
+    }
+}
+
+fn fuzz_files(files: &[(&str, &[u8])]) -> Result<Scene> {
     use std::cell::RefCell;
     struct Dir(std::path::PathBuf);
     impl Drop for Dir {

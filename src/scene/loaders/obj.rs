@@ -19,6 +19,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
         ignore_lines: true,
         ..Default::default()
     };
+    check_material_libraries(path)?;
     let (models, mtl) = tobj::load_obj(path, &options)
         .map_err(|e| bad(path, "file", format!("cannot parse OBJ: {e}")))?;
     let mtl = mtl.map_err(|e| {
@@ -155,6 +156,33 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     }
     scene.frame_camera();
     Ok(scene)
+}
+
+/// tobj 4.0 panics on a colour line (`Ka`, `Kd`, `Ks`, `Ke`) with fewer than three
+/// values (found by `fuzz/load_obj`), so the material libraries the OBJ names are
+/// checked for those here first. tobj resolves them beside the OBJ, as here.
+fn check_material_libraries(path: &Path) -> Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    for name in mtllib_names(path) {
+        let mtl = dir.join(&name);
+        let Ok(text) = std::fs::read(&mtl) else {
+            continue; // tobj reports a missing library
+        };
+        for (n, line) in String::from_utf8_lossy(&text).lines().enumerate() {
+            let mut words = line.split_whitespace();
+            if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
+                let values = words.count();
+                if values < 3 {
+                    return Err(bad(
+                        &mtl,
+                        format!("line {}", n + 1),
+                        format!("`{key}` needs three values (r g b), got {values}"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The `mtllib` names the OBJ asks for (for the error message when one is missing).
