@@ -42,10 +42,16 @@ fn obj_findings() {
     replay(
         "load_obj",
         fuzz::obj,
-        &[(
-            "mtl-colour-with-two-values.bin",
-            "scene.mtl: line 18: `Ks` needs three values (r g b), got 2",
-        )],
+        &[
+            (
+                "mtl-colour-with-two-values.bin",
+                "scene.mtl: line 18: `Ks` needs three values (r g b), got 2",
+            ),
+            (
+                "mtl-colour-in-a-non-utf8-obj.bin",
+                "`Kd` needs three values (r g b), got 2",
+            ),
+        ],
     );
 }
 
@@ -54,9 +60,19 @@ fn gltf_findings() {
     replay(
         "load_gltf",
         fuzz::gltf,
-        &[(
-            "position-accessor-out-of-range.bin",
-            "meshes[0].primitives[0].attributes.POSITION: accessor 1 is out of range",
-        )],
+        &[
+            (
+                "position-accessor-out-of-range.bin",
+                "meshes[0].primitives[0].attributes.POSITION: accessor 1 is out of range",
+            ),
+            (
+                "position-accessor-in-a-non-utf8-file.bin",
+                "attributes.POSITION: accessor 2 is out of range",
+            ),
+            (
+                "image-without-uri-or-view.bin",
+                "has neither a uri nor a bufferView",
+            ),
+        ],
     );
 }

@@ -18,7 +18,7 @@ use std::path::Path;
 const GLTF_R_MIN: f32 = 1e-3;
 
 pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
-    check_position_accessors(path)?;
+    check_before_import(path)?;
     let (doc, buffers, images) = gltf::import(path).map_err(|e| bad(path, "file", describe(&e)))?;
     let mut loader = Loader {
         path,
@@ -67,11 +67,12 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
     Ok(out)
 }
 
-/// gltf-json 1.4's validation indexes the accessors with each primitive's POSITION
-/// before checking the index (and panics when it is out of range; found by
-/// `fuzz/load_gltf`), so that one index is checked here first. Anything else wrong
-/// with the file is left to the gltf crate's own errors.
-fn check_position_accessors(path: &Path) -> Result<()> {
+/// What the gltf crate (1.4) panics on instead of reporting, found by
+/// `fuzz/load_gltf`, checked here first: its validation indexes the accessors with
+/// each primitive's POSITION before checking the index; its import unwraps an
+/// image's URI when the image has no buffer view, and the percent-decoding of a
+/// relative URI. Anything else wrong with the file is left to its own errors.
+fn check_before_import(path: &Path) -> Result<()> {
     let Ok(bytes) = std::fs::read(path) else {
         return Ok(()); // gltf::import reports it
     };
@@ -83,7 +84,11 @@ fn check_position_accessors(path: &Path) -> Result<()> {
     } else {
         bytes.as_slice().into()
     };
-    let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else {
+    // The gltf crate skips unknown fields without decoding them, so a file with
+    // bytes that are not UTF-8 there still loads: read it the same way.
+    let parsed = serde_json::from_slice::<serde_json::Value>(&json)
+        .or_else(|_| serde_json::from_str(&String::from_utf8_lossy(&json)));
+    let Ok(root) = parsed else {
         return Ok(());
     };
     let accessors = root["accessors"].as_array().map_or(0, Vec::len);
@@ -105,7 +110,56 @@ fn check_position_accessors(path: &Path) -> Result<()> {
             }
         }
     }
+    let images = root["images"].as_array().map(Vec::as_slice).unwrap_or(&[]);
+    for (i, image) in images.iter().enumerate() {
+        if !image["uri"].is_string() && !image["bufferView"].is_u64() {
+            return Err(bad(
+                path,
+                format!("images[{i}]"),
+                "has neither a uri nor a bufferView",
+            ));
+        }
+    }
+    for list in ["buffers", "images"] {
+        let items = root[list].as_array().map(Vec::as_slice).unwrap_or(&[]);
+        for (i, item) in items.iter().enumerate() {
+            if let Some(uri) = item["uri"].as_str() {
+                if !uri.contains(':') && percent_decode(uri).is_none() {
+                    return Err(bad(
+                        path,
+                        format!("{list}[{i}].uri"),
+                        "its percent-encoding does not decode to UTF-8",
+                    ));
+                }
+            }
+        }
+    }
     Ok(())
+}
+
+/// `%XX`-decoding of a URI, `None` unless it gives UTF-8.
+fn percent_decode(uri: &str) -> Option<String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        match (
+            bytes[i],
+            bytes.get(i + 1).copied(),
+            bytes.get(i + 2).copied(),
+        ) {
+            (b'%', Some(h), Some(l)) if hex(h).is_some() && hex(l).is_some() => {
+                out.push((hex(h)? * 16 + hex(l)?) as u8);
+                i += 3;
+            }
+            (b, _, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 fn describe(e: &gltf::Error) -> String {

@@ -187,8 +187,11 @@ fn check_material_libraries(path: &Path) -> Result<()> {
 
 /// The `mtllib` names the OBJ asks for (for the error message when one is missing).
 fn mtllib_names(path: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    text.lines()
+    // tobj loads a library as soon as it reads its mtllib line, before a later line
+    // can fail to decode: a file that is not UTF-8 throughout is still read here.
+    let bytes = std::fs::read(path).unwrap_or_default();
+    String::from_utf8_lossy(&bytes)
+        .lines()
         .filter_map(|l| l.trim().strip_prefix("mtllib"))
         .map(|rest| rest.trim().to_string())
         .collect()
