@@ -21,11 +21,12 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 // combination in use): the code of an absent model, kind or culling is removed
 // rather than run masked. Bit m of USED_MODELS: model m; bit k of GLOBAL_KINDS: the
 // global lights of kind k; bits 0..2 of LIST_KINDS: the list segments of culled
-// points, spots and smooth spots. The defaults (everything) render any frame.
+// points, spots and smooth spots; CULLING: CULL_NONE, CULL_TILED or CULL_CLUSTERED
+// (the frame's mode). The defaults (everything, clustered) render any frame.
 layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
 layout(constant_id = 1) const uint GLOBAL_KINDS = 0xfu;
 layout(constant_id = 2) const uint LIST_KINDS = 0x7u;
-layout(constant_id = 3) const uint CULLING = 1u;
+layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
@@ -97,7 +98,7 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
     if (HAS(GLOBAL_KINDS, LIGHT_SPOT_SMOOTH)) {
         s += sum_range(LIGHT_SPOT_SMOOTH, model, e.z, e.w, m, p, n, x, y, v);
     }
-    if (CULLING != 0u) {
+    if (CULLING != CULL_NONE) {
         uint slot = cell * CULLED_KINDS;
         if (HAS(LIST_KINDS, 0u)) {
             s += sum_list(LIGHT_POINT, model, slot, m, p, n, x, y, v);
@@ -138,11 +139,19 @@ void main() {
 
     uint cell = 0u;
     float evaluated = float(pc.kind_end.w);
-    if (CULLING != 0u) {
-        uint tile = (uint(px.y) / TILE_SIZE) * frame.tiles_x + uint(px.x) / TILE_SIZE;
-        float z = max(dot(p - frame.eye, frame.forward), 1e-6);
-        uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
-        cell = slice * frame.tiles_x * frame.tiles_y + tile;
+    if (CULLING != CULL_NONE) {
+        // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so
+        // the tile is computed from the workgroup: the compiler then knows it is the
+        // same for every invocation, and with tiles alone so is every list index,
+        // which llvmpipe then loads once per SIMD batch instead of once per lane.
+        uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
+        uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
+        cell = tile;
+        if (CULLING == CULL_CLUSTERED) {
+            float z = max(dot(p - frame.eye, frame.forward), 1e-6);
+            uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
+            cell = slice * frame.tiles_x * frame.tiles_y + tile;
+        }
         evaluated += float(counts[cell * CULLED_KINDS] + counts[cell * CULLED_KINDS + 1u] + counts[cell * CULLED_KINDS + 2u]);
     }
     vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, evaluated) : imageLoad(hdr, px);

@@ -346,6 +346,15 @@ pub struct Renderer {
 
 const STAMPS: u32 = 8;
 
+/// The shaders' `CULL_*` constant of a mode.
+fn cull_mode_constant(mode: CullMode) -> u32 {
+    match mode {
+        CullMode::Naive => CULL_NONE,
+        CullMode::Tiled => CULL_TILED,
+        CullMode::Clustered => CULL_CLUSTERED,
+    }
+}
+
 /// The pipelines a frame uses, borrowed from the renderer.
 struct Passes<'a> {
     gbuffer: &'a GbufferPass,
@@ -532,7 +541,7 @@ impl Renderer {
             self.ensure_gbuffer_readback()?;
         }
         self.write_scene_updates(&settings.culling)?;
-        let constants = self.shade_constants(settings.culling.mode != CullMode::Naive);
+        let constants = self.shade_constants(settings.culling.mode);
         let shade_pipeline = self
             .shade
             .as_mut()
@@ -544,7 +553,8 @@ impl Renderer {
     /// The shade pass's specialization constants for the uploaded scene: the models
     /// its materials use, the kinds of global lights and of culled lists it has, and
     /// whether it culls (see `shade.comp`).
-    fn shade_constants(&self, culling: bool) -> [u32; 4] {
+    fn shade_constants(&self, mode: CullMode) -> [u32; 4] {
+        let culling = mode != CullMode::Naive;
         let r = self.resident.as_ref().expect("checked by draw");
         let e = r.kind_end;
         let c = r.culled_end;
@@ -564,7 +574,7 @@ impl Renderer {
             r.scene.used_models_mask(),
             global,
             lists,
-            u32::from(culling),
+            cull_mode_constant(mode),
         ]
     }
 
@@ -899,11 +909,7 @@ impl Renderer {
             tiles_x: cb.tiles[0],
             tiles_y: cb.tiles[1],
             slices,
-            mode: match mode {
-                CullMode::Naive => CULL_NONE,
-                CullMode::Tiled => CULL_TILED,
-                CullMode::Clustered => CULL_CLUSTERED,
-            },
+            mode: cull_mode_constant(mode),
             culled_begin,
             slots,
             _pad: [0; 2],

@@ -70,6 +70,10 @@ fn gltf_findings() {
                 "attributes.POSITION: accessor 2 is out of range",
             ),
             (
+                "normal-accessor-of-the-wrong-type.bin",
+                "attributes.NORMAL: accessor 0 holds Scalar of U16; glTF allows [Vec3] of [F32] here",
+            ),
+            (
                 "image-without-uri-or-view.bin",
                 "has neither a uri nor a bufferView",
             ),

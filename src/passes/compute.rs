@@ -10,6 +10,9 @@ use std::collections::HashMap;
 /// Workgroup edge of the image passes (`local_size_x/y` in the shaders).
 pub const TILE: u32 = 8;
 
+// The shade pass finds a pixel's culling tile from its workgroup.
+const _: () = assert!(crate::gpu_types::TILE_SIZE % TILE == 0);
+
 /// Specialized pipelines kept at most; beyond, the cache starts again.
 const MAX_VARIANTS: usize = 64;
 

@@ -162,6 +162,61 @@ fn percent_decode(uri: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
+/// The element types glTF 2.0 (§3.7.2.1, §3.7.2.2) allows for the attributes
+/// lightsum reads, and for indices. The gltf crate's readers assume them (with
+/// debug assertions only; found by `fuzz/load_gltf`), so a file that breaks them is
+/// an error here rather than misread data.
+fn check_accessor_types(path: &Path, at: &str, prim: &gltf::Primitive) -> Result<()> {
+    use gltf::accessor::{DataType as T, Dimensions as D};
+    use gltf::Semantic as S;
+    // `integer_normalised`: integer elements must be normalised (colours, texture
+    // coordinates); indices are plain integers.
+    let check =
+        |what: String, a: &gltf::Accessor, dims: &[D], types: &[T], integer_normalised: bool| {
+            let (d, t) = (a.dimensions(), a.data_type());
+            let normalisation_ok = t == T::F32 || !integer_normalised || a.normalized();
+            if dims.contains(&d) && types.contains(&t) && normalisation_ok {
+                Ok(())
+            } else {
+                Err(bad(
+                    path,
+                    what,
+                    format!(
+                    "accessor {} holds {d:?} of {t:?}{}; glTF allows {dims:?} of {types:?} here",
+                    a.index(),
+                    if a.normalized() { " (normalized)" } else { "" }
+                ),
+                ))
+            }
+        };
+    for (semantic, a) in prim.attributes() {
+        let what = format!("{at}.attributes.{}", semantic.to_string());
+        match semantic {
+            S::Positions | S::Normals => check(what, &a, &[D::Vec3], &[T::F32], false)?,
+            S::Tangents => check(what, &a, &[D::Vec4], &[T::F32], false)?,
+            S::TexCoords(0) => check(what, &a, &[D::Vec2], &[T::F32, T::U8, T::U16], true)?,
+            S::Colors(0) => check(
+                what,
+                &a,
+                &[D::Vec3, D::Vec4],
+                &[T::F32, T::U8, T::U16],
+                true,
+            )?,
+            _ => {}
+        }
+    }
+    if let Some(a) = prim.indices() {
+        check(
+            format!("{at}.indices"),
+            &a,
+            &[D::Scalar],
+            &[T::U8, T::U16, T::U32],
+            false,
+        )?;
+    }
+    Ok(())
+}
+
 fn describe(e: &gltf::Error) -> String {
     match e {
         gltf::Error::Io(e) => format!("cannot read: {e}"),
@@ -254,6 +309,7 @@ impl Loader<'_> {
                 format!("{mode:?} primitives are not triangles; lightsum renders triangles only"),
             ));
         }
+        check_accessor_types(path, &at, prim)?;
         let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
         let positions: Vec<Vec3> = reader
             .read_positions()
