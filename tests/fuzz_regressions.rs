@@ -74,6 +74,10 @@ fn gltf_findings() {
                 "attributes.NORMAL: accessor 0 holds Scalar of U16; glTF allows [Vec3] of [F32] here",
             ),
             (
+                "glb-length-shorter-than-its-header.bin",
+                "GLB header: length",
+            ),
+            (
                 "image-without-uri-or-view.bin",
                 "has neither a uri nor a bufferView",
             ),

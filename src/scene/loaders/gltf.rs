@@ -71,11 +71,24 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
 /// `fuzz/load_gltf`, checked here first: its validation indexes the accessors with
 /// each primitive's POSITION before checking the index; its import unwraps an
 /// image's URI when the image has no buffer view, and the percent-decoding of a
-/// relative URI. Anything else wrong with the file is left to its own errors.
+/// relative URI; its GLB reader subtracts the header size from the header's length
+/// (an overflow where debug assertions are on). Anything else wrong with the file is
+/// left to its own errors.
 fn check_before_import(path: &Path) -> Result<()> {
     let Ok(bytes) = std::fs::read(path) else {
         return Ok(()); // gltf::import reports it
     };
+    if let Some(length) = bytes.get(8..12).filter(|_| bytes.starts_with(b"glTF")) {
+        // gltf subtracts the header's size from this length unchecked.
+        let length = u32::from_le_bytes(length.try_into().expect("four bytes"));
+        if length < 12 {
+            return Err(bad(
+                path,
+                "GLB header",
+                format!("length {length} is shorter than the 12-byte header"),
+            ));
+        }
+    }
     let json: std::borrow::Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
         match gltf::binary::Glb::from_slice(&bytes) {
             Ok(glb) => glb.json,
