@@ -4,7 +4,7 @@
 #include "types.glsl"
 #include "cull.glsl"
 
-layout(local_size_x = 16, local_size_y = 16, local_size_z = 1) in;
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(std430, set = 0, binding = 1) buffer Occupied { uint occupied[]; };
