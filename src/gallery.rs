@@ -352,8 +352,22 @@ pub fn figures() -> Vec<Figure> {
     figs
 }
 
-/// Renders the figure's panels, `panel` pixels square each, into one labelled image.
+/// Panel sizes the gallery accepts, in pixels.
+pub const PANEL_SIZES: std::ops::RangeInclusive<u32> = 16..=2048;
+
+/// Renders the figure's panels, `panel` pixels square each (in [`PANEL_SIZES`]), into
+/// one labelled image.
 pub fn render_figure(renderer: &mut Renderer, figure: &Figure, panel: u32) -> Result<RgbImage> {
+    if !PANEL_SIZES.contains(&panel) {
+        return Err(crate::Error::invalid(
+            "panel",
+            format!(
+                "{panel} is not in {}..={}",
+                PANEL_SIZES.start(),
+                PANEL_SIZES.end()
+            ),
+        ));
+    }
     let columns = figure.columns.max(1) as u32;
     let rows = (figure.panels.len() as u32).div_ceil(columns);
     let width = (columns * panel).max(text_width(figure.title, TITLE_SCALE) + 16);

@@ -201,3 +201,31 @@ fn interop_rejects_a_queue_family_without_graphics_and_compute() {
         .expect("family 99 does not exist");
     assert!(e.to_string().contains("queue_family_index"), "{e}");
 }
+
+#[test]
+fn other_entry_points_validate_their_input() {
+    let mut options = ContextOptions::from_env().unwrap();
+    options.fence_timeout = std::time::Duration::ZERO;
+    let e = Renderer::new(&options).err().expect("a zero fence timeout");
+    assert!(e.to_string().contains("fence_timeout"), "{e}");
+    with_renderer(|r| {
+        let figure = &lightsum::gallery::figures()[0];
+        for panel in [0, 15, 2049] {
+            let e = lightsum::gallery::render_figure(r, figure, panel).unwrap_err();
+            assert!(e.to_string().contains("panel"), "{panel}: {e}");
+        }
+        let mut s = Scene::single_sphere();
+        let e = s.add_random_lights(usize::MAX, 1).unwrap_err();
+        assert!(e.is_input_error(), "{e}");
+        assert_eq!(s.lights.len(), 1);
+        let settings = RenderSettings {
+            tonemap: lightsum::Tonemap {
+                exposure: f32::NAN,
+                ..Default::default()
+            },
+            ..RenderSettings::new(8, 8)
+        };
+        let e = settings.validate_for(r.device_info()).unwrap_err();
+        assert!(e.to_string().contains("exposure"), "{e}");
+    });
+}

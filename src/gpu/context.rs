@@ -55,6 +55,16 @@ impl Default for ContextOptions {
 }
 
 impl ContextOptions {
+    fn validate(&self) -> Result<()> {
+        if self.fence_timeout.is_zero() {
+            return Err(Error::invalid(
+                "fence_timeout",
+                "0 s would report every submission as hung",
+            ));
+        }
+        Ok(())
+    }
+
     /// Defaults overridden by `LIGHTSUM_DEVICE` (a name substring) and
     /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`) and `LIGHTSUM_FAULT`
     /// (see [`FaultInjection::parse`]).
@@ -209,6 +219,7 @@ pub struct Context {
 impl Context {
     /// Opens the Vulkan loader, picks a device and creates the logical device.
     pub fn new(options: &ContextOptions) -> Result<Self> {
+        options.validate()?;
         let entry =
             unsafe { ash::Entry::load() }.map_err(|e| Error::NoVulkanLoader(e.to_string()))?;
         let validation_log = options.validation_log.clone().unwrap_or_default();
@@ -384,6 +395,7 @@ impl Context {
         device: crate::interop::VulkanDevice,
         options: &ContextOptions,
     ) -> Result<Self> {
+        options.validate()?;
         let crate::interop::VulkanDevice {
             entry,
             instance,

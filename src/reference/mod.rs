@@ -314,8 +314,23 @@ pub fn shade_point(scene: &Scene, m: &Material, s: &Surface) -> Term {
 }
 
 /// Shades a G-buffer read back from the GPU with `scene`'s materials and lights.
+///
+/// # Panics
+/// If a G-buffer image does not hold `width`×`height` pixels.
 pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) -> ReferenceImage {
     let count = (width as usize) * (height as usize);
+    for (name, len) in [
+        ("position", gbuffer.position.len()),
+        ("normal", gbuffer.normal.len()),
+        ("material", gbuffer.material.len()),
+        ("tangent", gbuffer.tangent.len()),
+        ("albedo", gbuffer.albedo.len()),
+    ] {
+        assert_eq!(
+            len, count,
+            "G-buffer {name} has {len} pixels, not {width}×{height}"
+        );
+    }
     let mut value = Vec::with_capacity(count);
     let mut tolerance = Vec::with_capacity(count);
     let background = scene.background.to_array();

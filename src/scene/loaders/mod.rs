@@ -176,7 +176,7 @@ impl Scene {
     /// range r with 16·(4/3)πr³ = the box's volume / count (KHR's windowed falloff),
     /// and is bright enough that such an overlap lights a white surface to about 1.
     pub fn add_random_lights(&mut self, count: usize, seed: u64) -> Result<()> {
-        if self.lights.len() + count > crate::scene::limits::MAX_LIGHTS {
+        if count > crate::scene::limits::MAX_LIGHTS.saturating_sub(self.lights.len()) {
             return Err(Error::invalid(
                 "--lights",
                 format!(
