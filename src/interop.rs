@@ -1,21 +1,23 @@
 //! Embedding lightsum in a program that already has a Vulkan device.
 //!
-//! This is the only module whose API names `ash` types. The renderer records and
-//! submits its own command buffers on the queue it is given and waits for each
-//! submission with a fence, so it leaves nothing in flight between calls.
+//! This is the only module whose API names `ash` types. The renderer records its own
+//! command buffer, submits it to the queue it is given and waits for each submission
+//! with a fence, so it leaves nothing in flight between calls.
 //!
 //! The device needs Vulkan 1.2 and a queue family with graphics and compute; no
 //! extension or feature has to be enabled. Validation, if wanted, is the caller's to
 //! enable on their instance; the renderer's own validation log stays empty.
 //!
-//! ```no_run
-//! use lightsum::interop::{ash, VulkanDevice};
-//! # fn handles() -> VulkanDevice { unimplemented!() }
-//! let device: VulkanDevice = handles(); // the caller's entry, instance, device, queue
-//! let mut renderer =
-//!     unsafe { lightsum::Renderer::from_vulkan(device, &lightsum::ContextOptions::default()) }?;
-//! let frame = renderer.render(&lightsum::Scene::default_scene(), &lightsum::RenderSettings::new(64, 64))?;
-//! # Ok::<(), lightsum::Error>(())
+//! ```
+//! use lightsum::interop::VulkanDevice;
+//! use lightsum::{ContextOptions, Frame, RenderSettings, Renderer, Scene};
+//!
+//! fn render_into(device: VulkanDevice) -> lightsum::Result<Frame> {
+//!     // Safety: `device` holds the application's live handles, which outlive the
+//!     // renderer, and the application does not use the queue meanwhile.
+//!     let mut renderer = unsafe { Renderer::from_vulkan(device, &ContextOptions::default()) }?;
+//!     renderer.render(&Scene::default_scene(), &RenderSettings::new(64, 64))
+//! }
 //! ```
 //!
 //! `examples/embed_ash.rs` creates an instance and device with `ash`, renders into
