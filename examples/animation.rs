@@ -5,7 +5,7 @@
 //! cargo run --release --example animation -- [OUT_DIR] [LIGHTS] [FRAMES] [WIDTH] [HEIGHT]
 
 use lightsum::glam::{Mat4, Vec3};
-use lightsum::scene::{hue, Attenuation, Camera, Light, Material, Mesh, Object, SplitMix64};
+use lightsum::scene::{hue, Attenuation, Camera, Light, Material, SplitMix64};
 use lightsum::{ContextOptions, CullMode, Culling, RenderSettings, Renderer, Scene};
 use std::path::PathBuf;
 
@@ -44,28 +44,16 @@ fn main() -> Result<(), lightsum::Error> {
     })?;
 
     let scene = Scene {
-        meshes: vec![Mesh::plane(14.0), Mesh::uv_sphere(48, 24)],
-        objects: vec![
-            Object {
-                mesh: 0,
-                transform: Mat4::IDENTITY,
-                material: 0,
-            },
-            Object {
-                mesh: 1,
-                transform: Mat4::from_translation(Vec3::Y),
-                material: 1,
-            },
-        ],
-        materials: vec![
-            Material::plastic("floor", Vec3::splat(0.5), 0.4, 32.0),
-            Material::gold(),
-        ],
         lights: (0..lights).map(|i| light(i, 0.0)).collect(),
         camera: Camera::look_at(Vec3::new(0.0, 4.0, 8.0), Vec3::new(0.0, 0.5, 0.0)),
         ambient: Vec3::splat(0.01),
-        background: Vec3::ZERO,
-        textures: Vec::new(),
+        ..Scene::sphere_on_plane(
+            Material::plastic("floor", Vec3::splat(0.5), 0.4, 32.0),
+            Material::gold(),
+            14.0,
+            48,
+            Mat4::from_translation(Vec3::Y),
+        )
     };
     let mut renderer = Renderer::new(&ContextOptions::from_env()?)?;
     renderer.set_scene(&scene)?;

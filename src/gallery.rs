@@ -64,29 +64,15 @@ fn sphere(m: Material, lights: Vec<Light>, ambient: f32) -> Scene {
 /// A sphere standing on a ground plane, seen from the front and above.
 fn stage(sphere: Material, lights: Vec<Light>) -> Scene {
     Scene {
-        meshes: vec![Mesh::plane(12.0), Mesh::uv_sphere(64, 32)],
-        objects: vec![
-            Object {
-                mesh: 0,
-                transform: Mat4::IDENTITY,
-                material: 0,
-            },
-            Object {
-                mesh: 1,
-                transform: Mat4::from_translation(Vec3::new(0.0, 0.7, 0.0))
-                    * Mat4::from_scale(Vec3::splat(0.7)),
-                material: 1,
-            },
-        ],
-        materials: vec![
-            Material::plastic("ground", Vec3::splat(0.6), 0.1, 8.0),
-            sphere,
-        ],
         lights,
         camera: Camera::look_at(Vec3::new(0.0, 3.2, 4.6), Vec3::new(0.0, 0.3, 0.0)),
-        ambient: Vec3::splat(0.03),
-        background: Vec3::ZERO,
-        textures: Vec::new(),
+        ..Scene::sphere_on_plane(
+            Material::plastic("ground", Vec3::splat(0.6), 0.1, 8.0),
+            sphere,
+            12.0,
+            64,
+            Mat4::from_translation(Vec3::new(0.0, 0.7, 0.0)) * Mat4::from_scale(Vec3::splat(0.7)),
+        )
     }
 }
 

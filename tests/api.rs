@@ -10,22 +10,17 @@ mod ash_device;
 
 use common::*;
 use glam::Vec3;
-use lightsum::scene::{Attenuation, Camera, Light, Material, SplitMix64};
+use lightsum::scene::{Attenuation, Camera, Light, Material};
 use lightsum::{ContextOptions, CullMode, Culling, RenderSettings, Renderer, Scene};
 
 fn lights(n: usize, seed: u64) -> Vec<Light> {
-    let mut rng = SplitMix64::new(seed);
-    (0..n)
-        .map(|_| {
-            let p = Vec3::new(
-                rng.range(-3.0, 3.0),
-                rng.range(0.3, 3.0),
-                rng.range(-3.0, 3.0),
-            );
-            let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-            Light::point(p, c, Attenuation::InverseSquare { r_min: 0.1 })
-        })
-        .collect()
+    point_lights(
+        n,
+        seed,
+        in_box(Vec3::new(-3.0, 0.3, -3.0), Vec3::new(3.0, 3.0, 3.0)),
+        1.0,
+        Attenuation::InverseSquare { r_min: 0.1 },
+    )
 }
 
 fn scene() -> Scene {

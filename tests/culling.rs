@@ -84,20 +84,20 @@ fn assert_within_epsilon_bound(
     eprintln!("{name}: worst |culled − naive| / bound = {worst:.3}");
 }
 
+/// Inverse-square point lights for these tests (see `common::point_lights`).
 fn point_lights(
     n: usize,
     seed: u64,
     place: impl Fn(&mut SplitMix64) -> Vec3,
     intensity: f32,
 ) -> Vec<Light> {
-    let mut rng = SplitMix64::new(seed);
-    (0..n)
-        .map(|_| {
-            let p = place(&mut rng);
-            let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-            Light::point(p, c * intensity, Attenuation::InverseSquare { r_min: 0.05 })
-        })
-        .collect()
+    common::point_lights(
+        n,
+        seed,
+        place,
+        intensity,
+        Attenuation::InverseSquare { r_min: 0.05 },
+    )
 }
 
 #[test]

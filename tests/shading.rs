@@ -370,18 +370,13 @@ fn invalid_input_is_an_error_not_a_panic() {
 fn a_million_lights() {
     with_renderer(|r| {
         let mut scene = stage(ground(), plastic());
-        let mut rng = SplitMix64::new(1_000_000);
-        scene.lights = (0..1_000_000)
-            .map(|_| {
-                let p = Vec3::new(
-                    rng.range(-6.0, 6.0),
-                    rng.range(0.2, 5.0),
-                    rng.range(-6.0, 6.0),
-                );
-                let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-                Light::point(p, c * 2e-5, Attenuation::InverseSquare { r_min: 0.1 })
-            })
-            .collect();
+        scene.lights = point_lights(
+            1_000_000,
+            1_000_000,
+            in_box(Vec3::new(-6.0, 0.2, -6.0), Vec3::new(6.0, 5.0, 6.0)),
+            2e-5,
+            Attenuation::InverseSquare { r_min: 0.1 },
+        );
         let (frame, cmp) = render_and_compare(r, "million_lights", &scene, 16, 12);
         assert!(lit_fraction(&frame, 0.05) > 0.5);
         eprintln!(

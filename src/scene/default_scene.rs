@@ -13,6 +13,41 @@ pub const BUILTIN_SCENES: &[(&str, &str)] = &[
 ];
 
 impl Scene {
+    /// A `size`-wide ground plane at y = 0 (material 0) and a UV sphere of `segments`
+    /// segments (and half as many rings) placed by `sphere` (material 1, unit radius
+    /// at the origin before it), without lights; the camera looks at the sphere from
+    /// the front and above, the ambient is dim and the background black. Callers set
+    /// what their stage needs differently.
+    pub fn sphere_on_plane(
+        ground: Material,
+        sphere_material: Material,
+        size: f32,
+        segments: u32,
+        sphere: Mat4,
+    ) -> Scene {
+        Scene {
+            meshes: vec![Mesh::plane(size), Mesh::uv_sphere(segments, segments / 2)],
+            objects: vec![
+                Object {
+                    mesh: 0,
+                    transform: Mat4::IDENTITY,
+                    material: 0,
+                },
+                Object {
+                    mesh: 1,
+                    transform: sphere,
+                    material: 1,
+                },
+            ],
+            materials: vec![ground, sphere_material],
+            lights: Vec::new(),
+            camera: Camera::look_at(Vec3::new(0.0, 3.0, 5.0), Vec3::new(0.0, 0.6, 0.0)),
+            ambient: Vec3::splat(0.03),
+            background: Vec3::ZERO,
+            textures: Vec::new(),
+        }
+    }
+
     /// A built-in scene by name (see [`BUILTIN_SCENES`]).
     pub fn builtin(name: &str) -> Option<Scene> {
         match name {

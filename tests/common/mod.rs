@@ -4,7 +4,7 @@
 
 use glam::{Mat4, Vec3};
 use lightsum::reference::{self, ReferenceImage};
-use lightsum::scene::{Camera, Material, Mesh, Object};
+use lightsum::scene::{Attenuation, Light, Material, SplitMix64};
 use lightsum::{ContextOptions, Validation, ValidationLog};
 use lightsum::{Frame, RenderSettings, Renderer, Scene};
 use std::path::PathBuf;
@@ -184,25 +184,39 @@ pub fn render_and_compare(
 /// from the front and above.
 pub fn stage(ground: Material, sphere: Material) -> Scene {
     Scene {
-        meshes: vec![Mesh::plane(8.0), Mesh::uv_sphere(32, 16)],
-        objects: vec![
-            Object {
-                mesh: 0,
-                transform: Mat4::IDENTITY,
-                material: 0,
-            },
-            Object {
-                mesh: 1,
-                transform: Mat4::from_translation(Vec3::Y),
-                material: 1,
-            },
-        ],
-        materials: vec![ground, sphere],
-        lights: Vec::new(),
-        camera: Camera::look_at(Vec3::new(0.0, 3.0, 5.0), Vec3::new(0.0, 0.6, 0.0)),
         ambient: Vec3::splat(0.05),
         background: Vec3::new(0.1, 0.2, 0.3),
-        textures: Vec::new(),
+        ..Scene::sphere_on_plane(ground, sphere, 8.0, 32, Mat4::from_translation(Vec3::Y))
+    }
+}
+
+/// `n` point lights at `place(rng)`, each of a random colour × `intensity`, from
+/// `seed`.
+pub fn point_lights(
+    n: usize,
+    seed: u64,
+    place: impl Fn(&mut SplitMix64) -> Vec3,
+    intensity: f32,
+    attenuation: Attenuation,
+) -> Vec<Light> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| {
+            let p = place(&mut rng);
+            let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            Light::point(p, c * intensity, attenuation)
+        })
+        .collect()
+}
+
+/// A uniform random point in the box [lo, hi].
+pub fn in_box(lo: Vec3, hi: Vec3) -> impl Fn(&mut SplitMix64) -> Vec3 {
+    move |rng| {
+        Vec3::new(
+            rng.range(lo.x, hi.x),
+            rng.range(lo.y, hi.y),
+            rng.range(lo.z, hi.z),
+        )
     }
 }
 
