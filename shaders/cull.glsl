@@ -6,6 +6,11 @@
 #include "types.glsl"
 
 const uint TILE_SIZE = 16u;
+// Tiled shading refines each tile's list per block of BLOCK_SIZE^2 pixels (the shade
+// pass's workgroup) against the bounding box of the block's surface points.
+const uint BLOCK_SIZE = 8u;
+const uint BLOCKS_PER_SIDE = TILE_SIZE / BLOCK_SIZE;
+const uint BLOCKS_PER_TILE = BLOCKS_PER_SIDE * BLOCKS_PER_SIDE;
 const uint CULL_NONE = 0u;
 const uint CULL_TILED = 1u;
 const uint CULL_CLUSTERED = 2u;
@@ -22,6 +27,31 @@ struct CullStats {
     uint total;       // list entries over all cells
     uint max_count;   // longest (cell, kind) segment
 };
+
+// A block's world-space bounding box (w unused); FLOAT_MAX..-FLOAT_MAX where nothing covers it.
+struct BlockBox {
+    vec4 lo;
+    vec4 hi;
+};
+
+// The largest finite float: the bounds of an empty box.
+const float FLOAT_MAX = 3.40282347e+38;
+
+// A float's bits rearranged so that unsigned order is float order (for atomicMin/Max).
+uint order_preserving(float f) {
+    uint b = floatBitsToUint(f);
+    return (b & 0x80000000u) != 0u ? ~b : b | 0x80000000u;
+}
+
+float from_order_preserving(uint u) {
+    return uintBitsToFloat((u & 0x80000000u) != 0u ? u & 0x7fffffffu : ~u);
+}
+
+// Whether a sphere meets a box (false for an empty box).
+bool sphere_meets_box(vec3 c, float r, vec3 lo, vec3 hi) {
+    vec3 d = max(max(lo - c, c - hi), vec3(0.0));
+    return dot(d, d) <= r * r;
+}
 
 // Slice of view depth z in [depth_min, depth_max], exponential in z.
 uint depth_slice(float z, float zmin, float zmax, uint slices) {

@@ -11,6 +11,9 @@ layout(location = 6) flat in uint texture_layer;
 
 // Base-colour textures, one layer each (sRGB: sampling returns linear values).
 layout(set = 0, binding = 1) uniform sampler2DArray textures;
+// False in the pipeline that draws untextured objects: llvmpipe would otherwise sample
+// (masked) for every fragment.
+layout(constant_id = 0) const bool TEXTURED = true;
 
 layout(location = 0) out vec4 out_position; // w = 1 marks covered pixels
 layout(location = 1) out vec4 out_normal;
@@ -29,7 +32,7 @@ void main() {
     out_material = material;
     out_tangent = world_tangent;
     vec4 albedo = color;
-    if (texture_layer != NO_TEXTURE) {
+    if (TEXTURED && texture_layer != NO_TEXTURE) {
         albedo *= texture(textures, vec3(uv, float(texture_layer)));
     }
     out_albedo = albedo;

@@ -9,8 +9,12 @@
 // A dispatch handles positions [chunk_begin, chunk_end) of every loop: the host
 // splits long loops over several dispatches, since llvmpipe ends a shader's loops
 // after 65535 iterations in all. The first writes I_e + rho_a I_a + its sum, later
-// ones add to the image; the first also stores the number of lights the pixel sums
-// in the HDR image's alpha.
+// ones add to the image; each adds the number of lights the pixel summed to the HDR
+// image's alpha.
+//
+// Tiled: a workgroup is one block of its tile (BLOCK_SIZE^2 pixels) and sums the
+// block's refined list (refine.comp: the tile's lights whose sphere meets the
+// bounding box of the block's surface points), with uniform loads.
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
@@ -42,6 +46,8 @@ layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; }
 layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
+layout(std430, set = 0, binding = 13) readonly buffer Refined { uint refined[]; };
+layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -72,15 +78,50 @@ vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, 
     return s;
 }
 
-// Positions [chunk_begin, chunk_end) of one segment of a cell's light list.
-vec3 sum_list(uint kind, uint model, uint slot, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+// Tiled: this workgroup's block, the number of blocks, and this dispatch's chunk.
+uint block_index() {
+    return gl_WorkGroupID.y * frame.tiles_x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
+}
+
+uint refined_count(uint k) {
+    uint blocks = frame.tiles_x * frame.tiles_y * BLOCKS_PER_TILE;
+    uint chunk = pc.chunk_begin / (pc.chunk_end - pc.chunk_begin);
+    return refined_counts[(chunk * CULLED_KINDS + k) * blocks + block_index()];
+}
+
+// One segment of a cell's light list: tiled, the workgroup's refined list; clustered,
+// positions [chunk_begin, chunk_end) of the cell's.
+vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 s = vec3(0.0);
-    uint base = offsets[slot];
-    uint last = min(counts[slot], pc.chunk_end);
-    for (uint j = pc.chunk_begin; j < last; ++j) {
-        s += light_term(lights[list[base + j]], kind, model, m, p, n, x, y, v);
+    uint slot = cell * CULLED_KINDS + k;
+    if (CULLING == CULL_TILED) {
+        uvec2 b = gl_WorkGroupID.xy % BLOCKS_PER_SIDE;
+        uint at = offsets[slot] * BLOCKS_PER_TILE + (b.y * BLOCKS_PER_SIDE + b.x) * counts[slot] + pc.chunk_begin;
+        uint count = refined_count(k);
+        for (uint j = 0u; j < count; ++j) {
+            s += light_term(lights[refined[at + j]], kind, model, m, p, n, x, y, v);
+        }
+    } else {
+        uint base = offsets[slot];
+        uint last = min(counts[slot], pc.chunk_end);
+        for (uint j = pc.chunk_begin; j < last; ++j) {
+            s += light_term(lights[list[base + j]], kind, model, m, p, n, x, y, v);
+        }
     }
     return s;
+}
+
+// The lights of the pixel's cell in this dispatch.
+float listed(uint cell) {
+    if (CULLING == CULL_TILED) {
+        return float(refined_count(0u) + refined_count(1u) + refined_count(2u));
+    }
+    // Clustered: counted once, by the first dispatch.
+    if (pc.chunk_begin != 0u) {
+        return 0.0;
+    }
+    uint slot = cell * CULLED_KINDS;
+    return float(counts[slot] + counts[slot + 1u] + counts[slot + 2u]);
 }
 
 vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
@@ -99,21 +140,26 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
         s += sum_range(LIGHT_SPOT_SMOOTH, model, e.z, e.w, m, p, n, x, y, v);
     }
     if (CULLING != CULL_NONE) {
-        uint slot = cell * CULLED_KINDS;
         if (HAS(LIST_KINDS, 0u)) {
-            s += sum_list(LIGHT_POINT, model, slot, m, p, n, x, y, v);
+            s += sum_list(LIGHT_POINT, model, 0u, cell, m, p, n, x, y, v);
         }
         if (HAS(LIST_KINDS, 1u)) {
-            s += sum_list(LIGHT_SPOT, model, slot + 1u, m, p, n, x, y, v);
+            s += sum_list(LIGHT_SPOT, model, 1u, cell, m, p, n, x, y, v);
         }
         if (HAS(LIST_KINDS, 2u)) {
-            s += sum_list(LIGHT_SPOT_SMOOTH, model, slot + 2u, m, p, n, x, y, v);
+            s += sum_list(LIGHT_SPOT_SMOOTH, model, 2u, cell, m, p, n, x, y, v);
         }
     }
     return s;
 }
 
 void main() {
+    // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so the
+    // tile is computed from the workgroup: the compiler then knows it is the same for
+    // every invocation, and so, tiled, is every list index, which llvmpipe then loads
+    // once per SIMD batch instead of once per lane.
+    uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
+    uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
         return;
@@ -137,24 +183,16 @@ void main() {
     vec3 x, y;
     shading_frame(n, imageLoad(g_tangent, px), x, y);
 
-    uint cell = 0u;
-    float evaluated = float(pc.kind_end.w);
-    if (CULLING != CULL_NONE) {
-        // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so
-        // the tile is computed from the workgroup: the compiler then knows it is the
-        // same for every invocation, and with tiles alone so is every list index,
-        // which llvmpipe then loads once per SIMD batch instead of once per lane.
-        uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
-        uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
-        cell = tile;
-        if (CULLING == CULL_CLUSTERED) {
-            float z = max(dot(p - frame.eye, frame.forward), 1e-6);
-            uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
-            cell = slice * frame.tiles_x * frame.tiles_y + tile;
-        }
-        evaluated += float(counts[cell * CULLED_KINDS] + counts[cell * CULLED_KINDS + 1u] + counts[cell * CULLED_KINDS + 2u]);
+    uint cell = tile;
+    if (CULLING == CULL_CLUSTERED) {
+        float z = max(dot(p - frame.eye, frame.forward), 1e-6);
+        uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
+        cell = slice * frame.tiles_x * frame.tiles_y + tile;
     }
-    vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, evaluated) : imageLoad(hdr, px);
+    // Lights summed: the global ones (counted by the first dispatch) and the listed.
+    float evaluated = CULLING != CULL_NONE ? listed(cell) : 0.0;
+    vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, float(pc.kind_end.w)) : imageLoad(hdr, px);
+    previous.a += evaluated;
     vec3 sum = previous.rgb;
     switch (m.model) {
     case MODEL_PHONG: if (HAS(USED_MODELS, MODEL_PHONG)) { sum += sum_lights(MODEL_PHONG, cell, m, p, n, x, y, v); } break;

@@ -154,6 +154,11 @@ pub const CULL_TILED: u32 = 1;
 pub const CULL_CLUSTERED: u32 = 2;
 /// `TILE_SIZE` in `cull.glsl`.
 pub const TILE_SIZE: u32 = 16;
+/// `BLOCK_SIZE` in `cull.glsl`: tiled shading refines a tile's list per block of
+/// `BLOCK_SIZE`² pixels.
+pub const BLOCK_SIZE: u32 = 8;
+/// Blocks in a tile.
+pub const BLOCKS_PER_TILE: u32 = (TILE_SIZE / BLOCK_SIZE) * (TILE_SIZE / BLOCK_SIZE);
 
 /// `struct TonemapPush` (push constants of the tonemap pass, 16 bytes).
 #[repr(C)]
@@ -446,6 +451,7 @@ mod layout_probe {
             CULL_TILED,
             CULL_CLUSTERED,
             TILE_SIZE,
+            BLOCK_SIZE,
         ]);
 
         let mut options = ContextOptions::from_env().unwrap();

@@ -14,7 +14,7 @@ use crate::gpu::{
 };
 use crate::gpu_types::{
     GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, CULL_CLUSTERED, CULL_NONE,
-    CULL_TILED, TONEMAP_CLAMP, TONEMAP_REINHARD,
+    CULL_TILED, NO_TEXTURE, TONEMAP_CLAMP, TONEMAP_REINHARD,
 };
 use crate::passes::compute::{self, ComputePass};
 use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
@@ -753,6 +753,7 @@ impl Renderer {
             }));
             indices.extend_from_slice(&mesh.indices);
         }
+        let objects = scene.gpu_objects();
         let draws = scene
             .objects
             .iter()
@@ -764,12 +765,12 @@ impl Renderer {
                     index_count,
                     vertex_offset,
                     object: i as u32,
+                    textured: objects[i].texture != NO_TEXTURE,
                 }
             })
             .filter(|d| d.index_count > 0)
             .collect();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let objects = scene.gpu_objects();
         let [vertices, indices, objects] = ctx.create_buffers_with_data([
             (
                 "scene.vertices",
@@ -931,7 +932,7 @@ impl Renderer {
         cull_passes.tile_bounds.bind(
             ctx,
             &[position],
-            &[cb.tile_bounds.raw, cb.stats.raw, cb.frame.raw],
+            &[cb.tile_bounds.raw, cb.stats.raw, cb.frame.raw, cb.boxes.raw],
         );
         cull_passes.occupancy.bind(
             ctx,
@@ -1085,12 +1086,23 @@ impl Renderer {
         } else {
             GpuCullStats::default()
         };
+        // The longest of the shade pass's loops decides how many dispatches it takes.
+        let e = buffers.kind_end;
+        let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
+            .into_iter()
+            .max()
+            .unwrap_or(0);
+        let longest = longest_global.max(stats.max_count);
+        let dispatches = longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1);
         if culling {
             let before = cb.list.raw;
             cb.ensure_list(ctx, u64::from(stats.total))?;
             if cb.list.raw != before {
                 bind_bin(cb);
             }
+        }
+        if mode == CullMode::Tiled {
+            cb.ensure_refined_chunks(ctx, dispatches)?;
         }
         shade_pass.bind(
             ctx,
@@ -1110,18 +1122,28 @@ impl Renderer {
                 cb.counts.raw,
                 cb.stats.raw,
                 cb.frame.raw,
+                cb.refined.raw,
+                cb.refined_counts.raw,
             ],
         );
+        if mode == CullMode::Tiled {
+            cull_passes.refine.bind(
+                ctx,
+                &[],
+                &[
+                    buffers.lights.buffer.raw,
+                    cb.boxes.raw,
+                    cb.counts.raw,
+                    cb.offsets.raw,
+                    cb.list.raw,
+                    cb.refined.raw,
+                    cb.refined_counts.raw,
+                    cb.frame.raw,
+                ],
+            );
+        }
         tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);
 
-        // The longest of the shade pass's loops decides how many dispatches it takes.
-        let e = buffers.kind_end;
-        let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
-            .into_iter()
-            .max()
-            .unwrap_or(0);
-        let longest = longest_global.max(stats.max_count);
-        let dispatches = longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1);
         let shade_push = |k: u32| ShadePush {
             camera_position: camera.position.to_array(),
             chunk_end: (k + 1) * shade::LIGHTS_PER_DISPATCH,
@@ -1161,6 +1183,17 @@ impl Renderer {
                     .bin
                     .dispatch(ctx, cmd, bytemuck::bytes_of(&1u32), bin_groups(bin_y));
                 after_compute(cmd);
+                if mode == CullMode::Tiled {
+                    // One invocation per (kind, block) and chunk of the shade dispatches.
+                    let x = (cb.blocks * u64::from(cull_pass::CULLED_KINDS)).div_ceil(64);
+                    cull_passes.refine.dispatch(
+                        ctx,
+                        cmd,
+                        bytemuck::bytes_of(&shade::LIGHTS_PER_DISPATCH),
+                        [x as u32, dispatches, 1],
+                    );
+                    after_compute(cmd);
+                }
             }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 4);
             pipeline_barrier(

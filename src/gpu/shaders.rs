@@ -18,6 +18,8 @@ pub const TILE_BOUNDS_COMP: &[u8] = spirv!("tile_bounds.comp");
 pub const OCCUPANCY_COMP: &[u8] = spirv!("occupancy.comp");
 /// Culling: count and fill.
 pub const BIN_COMP: &[u8] = spirv!("bin.comp");
+/// Culling: each block's share of its tile's list.
+pub const REFINE_COMP: &[u8] = spirv!("refine.comp");
 /// Culling: prefix sum.
 pub const SCAN_COMP: &[u8] = spirv!("scan.comp");
 /// Roofline reference: an FMA-bound kernel.

@@ -1,17 +1,19 @@
-//! Light culling, all on the device: per-tile depth bounds, cluster occupancy, then
-//! binning each culled light into the cells its bounding sphere touches — count,
-//! prefix-sum, fill — so building the lists costs O(lights + cells + entries) and no
-//! list has a fixed capacity.
+//! Light culling, all on the device: per-tile depth bounds and per-block bounding
+//! boxes, cluster occupancy, then binning each culled light into the cells its
+//! bounding sphere touches — count, prefix-sum, fill — and, tiled, refining each
+//! tile's list per block, so building the lists costs O(lights + cells + entries)
+//! and no list has a fixed capacity.
 //!
 //! Reads: the G-buffer position image, the light buffer. Writes: per-(cell, kind)
-//! counts and offsets, the light-index list, and the frame's statistics (depth
-//! range, total entries, longest segment), which the host reads to size the list.
+//! counts and offsets, the light-index list, per-block refined lists, and the frame's
+//! statistics (depth range, total entries, longest segment), which the host reads to
+//! size the lists.
 
 use super::compute::ComputePass;
 use crate::error::Result;
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{shaders, Buffer, BufferDesc, Context};
-use crate::gpu_types::{GpuCullFrame, GpuCullStats, TILE_SIZE};
+use crate::gpu_types::{GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, TILE_SIZE};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
@@ -32,17 +34,19 @@ pub struct CullPasses {
     pub bin: ComputePass,
     /// Prefix sum.
     pub scan: ComputePass,
+    /// Tiled: each block's share of its tile's list.
+    pub refine: ComputePass,
 }
 
 impl CullPasses {
-    /// Builds the four pipelines.
+    /// Builds the five pipelines.
     pub fn new(ctx: &Context) -> Result<Self> {
         let sb = Binding::COMPUTE_STORAGE_BUFFER;
         let img = Binding::COMPUTE_STORAGE_IMAGE;
         let tile_bounds = ComputePass::new(
             ctx,
             shaders::TILE_BOUNDS_COMP,
-            &[img, sb, sb, sb],
+            &[img, sb, sb, sb, sb],
             0,
             "cull.tile_bounds",
         )?;
@@ -76,17 +80,33 @@ impl CullPasses {
                 return Err(e);
             }
         };
+        let refine = match ComputePass::new(ctx, shaders::REFINE_COMP, &[sb; 8], 4, "cull.refine") {
+            Ok(p) => p,
+            Err(e) => {
+                for p in [tile_bounds, occupancy, bin, scan] {
+                    p.destroy(ctx);
+                }
+                return Err(e);
+            }
+        };
         Ok(Self {
             tile_bounds,
             occupancy,
             bin,
             scan,
+            refine,
         })
     }
 
     /// Destroys the pipelines.
     pub fn destroy(self, ctx: &Context) {
-        for p in [self.tile_bounds, self.occupancy, self.bin, self.scan] {
+        for p in [
+            self.tile_bounds,
+            self.occupancy,
+            self.bin,
+            self.scan,
+            self.refine,
+        ] {
             p.destroy(ctx);
         }
     }
@@ -106,6 +126,14 @@ pub struct CullBuffers {
     pub offsets: Buffer,
     /// Light indices; grown when a frame needs more.
     pub list: Buffer,
+    /// Per block: the bounding box of its surface points (`struct BlockBox`).
+    pub boxes: Buffer,
+    /// Tiled: each block's refined lists, [`BLOCKS_PER_TILE`] × the list's size.
+    pub refined: Buffer,
+    /// Tiled: per (chunk, kind, block), the length of a refined list chunk.
+    pub refined_counts: Buffer,
+    /// Blocks across the tiles (`BLOCKS_PER_TILE` × tiles).
+    pub blocks: u64,
     /// [`GpuCullStats`], read back by the host.
     pub stats: Buffer,
     /// [`GpuCullFrame`], written by the host each frame.
@@ -120,16 +148,27 @@ impl CullBuffers {
         let clusters = tile_count * u64::from(CLUSTER_SLICES);
         let slots = clusters * u64::from(CULLED_KINDS);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        let [tile_bounds, occupied, counts, offsets, list] = ctx.create_buffers([
-            (
-                "cull.tile_bounds",
-                BufferDesc::gpu_only(tile_count * 8, storage),
-            ),
-            ("cull.occupied", BufferDesc::gpu_only(clusters * 4, storage)),
-            ("cull.counts", BufferDesc::gpu_only(slots * 4, storage)),
-            ("cull.offsets", BufferDesc::gpu_only(slots * 4, storage)),
-            ("cull.list", BufferDesc::gpu_only(4096, storage)),
-        ])?;
+        let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
+        let [tile_bounds, occupied, counts, offsets, list, boxes, refined, refined_counts] = ctx
+            .create_buffers([
+                (
+                    "cull.tile_bounds",
+                    BufferDesc::gpu_only(tile_count * 8, storage),
+                ),
+                ("cull.occupied", BufferDesc::gpu_only(clusters * 4, storage)),
+                ("cull.counts", BufferDesc::gpu_only(slots * 4, storage)),
+                ("cull.offsets", BufferDesc::gpu_only(slots * 4, storage)),
+                ("cull.list", BufferDesc::gpu_only(4096, storage)),
+                ("cull.boxes", BufferDesc::gpu_only(blocks * 32, storage)),
+                (
+                    "cull.refined",
+                    BufferDesc::gpu_only(4096 * u64::from(BLOCKS_PER_TILE), storage),
+                ),
+                (
+                    "cull.refined_counts",
+                    BufferDesc::gpu_only(blocks * u64::from(CULLED_KINDS) * 4, storage),
+                ),
+            ])?;
         let extra = ctx.create_buffers([
             (
                 "cull.stats",
@@ -147,7 +186,16 @@ impl CullBuffers {
         let [stats, frame] = match extra {
             Ok(b) => b,
             Err(e) => {
-                for b in [tile_bounds, occupied, counts, offsets, list] {
+                for b in [
+                    tile_bounds,
+                    occupied,
+                    counts,
+                    offsets,
+                    list,
+                    boxes,
+                    refined,
+                    refined_counts,
+                ] {
                     ctx.destroy_buffer(b);
                 }
                 return Err(e);
@@ -160,22 +208,50 @@ impl CullBuffers {
             counts,
             offsets,
             list,
+            boxes,
+            refined,
+            refined_counts,
+            blocks,
             stats,
             frame,
         })
     }
 
-    /// Makes `list` hold at least `entries` indices (contents are not kept).
+    /// Makes `list` hold at least `entries` indices and `refined` as many per block of
+    /// a tile (contents are not kept).
     pub fn ensure_list(&mut self, ctx: &Context, entries: u64) -> Result<()> {
         let bytes = (entries * 4).max(4096);
         if self.list.desc.size >= bytes {
             return Ok(());
         }
         // Grow by half again, so frames that slowly need more do not reallocate each time.
-        let desc = BufferDesc::gpu_only(bytes + bytes / 2, self.list.desc.usage);
-        let list = ctx.create_buffer(desc, "cull.list")?;
-        let old = std::mem::replace(&mut self.list, list);
-        ctx.destroy_buffer(old);
+        let bytes = bytes + bytes / 2;
+        let usage = self.list.desc.usage;
+        let list = ctx.create_buffer(BufferDesc::gpu_only(bytes, usage), "cull.list")?;
+        let refined = match ctx.create_buffer(
+            BufferDesc::gpu_only(bytes * u64::from(BLOCKS_PER_TILE), usage),
+            "cull.refined",
+        ) {
+            Ok(b) => b,
+            Err(e) => {
+                ctx.destroy_buffer(list);
+                return Err(e);
+            }
+        };
+        ctx.destroy_buffer(std::mem::replace(&mut self.list, list));
+        ctx.destroy_buffer(std::mem::replace(&mut self.refined, refined));
+        Ok(())
+    }
+
+    /// Makes `refined_counts` hold `chunks` chunks of every (kind, block).
+    pub fn ensure_refined_chunks(&mut self, ctx: &Context, chunks: u32) -> Result<()> {
+        let bytes = self.blocks * u64::from(CULLED_KINDS) * 4 * u64::from(chunks.max(1));
+        if self.refined_counts.desc.size >= bytes {
+            return Ok(());
+        }
+        let desc = BufferDesc::gpu_only(bytes, self.refined_counts.desc.usage);
+        let counts = ctx.create_buffer(desc, "cull.refined_counts")?;
+        ctx.destroy_buffer(std::mem::replace(&mut self.refined_counts, counts));
         Ok(())
     }
 
@@ -199,6 +275,9 @@ impl CullBuffers {
             self.counts,
             self.offsets,
             self.list,
+            self.boxes,
+            self.refined,
+            self.refined_counts,
             self.stats,
             self.frame,
         ] {

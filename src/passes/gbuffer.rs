@@ -37,13 +37,18 @@ pub struct Draw {
     pub vertex_offset: i32,
     /// Index into the object buffer.
     pub object: u32,
+    /// Whether the object samples a base-colour texture.
+    pub textured: bool,
 }
 
 /// The pass's pipeline and render pass.
 pub struct GbufferPass {
     render_pass: vk::RenderPass,
     layout: PipelineLayout,
-    pipeline: vk::Pipeline,
+    /// Without and with the base-colour texture lookup (`gbuffer.frag`'s `TEXTURED`):
+    /// llvmpipe runs both sides of a branch, so untextured objects would pay for the
+    /// sample otherwise.
+    pipelines: [vk::Pipeline; 2],
 }
 
 impl GbufferPass {
@@ -65,13 +70,15 @@ impl GbufferPass {
         let mut pass = Self {
             render_pass,
             layout,
-            pipeline: vk::Pipeline::null(),
+            pipelines: [vk::Pipeline::null(); 2],
         };
-        match create_pipeline(ctx, render_pass, pass.layout.layout) {
-            Ok(p) => pass.pipeline = p,
-            Err(e) => {
-                pass.destroy(ctx);
-                return Err(e);
+        for textured in [false, true] {
+            match create_pipeline(ctx, render_pass, pass.layout.layout, textured) {
+                Ok(p) => pass.pipelines[usize::from(textured)] = p,
+                Err(e) => {
+                    pass.destroy(ctx);
+                    return Err(e);
+                }
             }
         }
         Ok(pass)
@@ -157,7 +164,6 @@ impl GbufferPass {
             .clear_values(&clear);
         unsafe {
             d.cmd_begin_render_pass(cmd, &begin, vk::SubpassContents::INLINE);
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipeline);
             let viewport = vk::Viewport {
                 x: 0.0,
                 y: 0.0,
@@ -178,7 +184,13 @@ impl GbufferPass {
             );
             d.cmd_bind_vertex_buffers(cmd, 0, &[vertices], &[0]);
             d.cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
+            let mut bound = None;
             for draw in draws {
+                if bound != Some(draw.textured) {
+                    let pipeline = self.pipelines[usize::from(draw.textured)];
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                    bound = Some(draw.textured);
+                }
                 let push = GbufferPush {
                     view_proj: view_proj.to_cols_array_2d(),
                     object: draw.object,
@@ -204,10 +216,12 @@ impl GbufferPass {
         }
     }
 
-    /// Destroys the pipeline, layout and render pass.
+    /// Destroys the pipelines, layout and render pass.
     pub fn destroy(self, ctx: &Context) {
-        if self.pipeline != vk::Pipeline::null() {
-            ctx.destroy_pipeline(self.pipeline);
+        for pipeline in self.pipelines {
+            if pipeline != vk::Pipeline::null() {
+                ctx.destroy_pipeline(pipeline);
+            }
         }
         ctx.destroy_pipeline_layout(self.layout);
         unsafe { ctx.device.destroy_render_pass(self.render_pass, None) };
@@ -297,6 +311,7 @@ fn create_pipeline(
     ctx: &Context,
     render_pass: vk::RenderPass,
     layout: vk::PipelineLayout,
+    textured: bool,
 ) -> Result<vk::Pipeline> {
     let vert = ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?;
     let frag = match ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag") {
@@ -306,6 +321,16 @@ fn create_pipeline(
             return Err(e);
         }
     };
+    // constant_id 0: TEXTURED (a 32-bit bool).
+    let textured = u32::from(textured);
+    let entries = [vk::SpecializationMapEntry {
+        constant_id: 0,
+        offset: 0,
+        size: 4,
+    }];
+    let specialization = vk::SpecializationInfo::default()
+        .map_entries(&entries)
+        .data(bytemuck::bytes_of(&textured));
     let stages = [
         vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::VERTEX)
@@ -314,7 +339,8 @@ fn create_pipeline(
         vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::FRAGMENT)
             .module(frag)
-            .name(c"main"),
+            .name(c"main")
+            .specialization_info(&specialization),
     ];
     let bindings = [vk::VertexInputBindingDescription::default()
         .binding(0)
@@ -394,6 +420,13 @@ fn create_pipeline(
         ctx.device.destroy_shader_module(frag, None);
     }
     let pipeline = result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0];
-    ctx.set_name(pipeline, "gbuffer.pipeline");
+    ctx.set_name(
+        pipeline,
+        if textured != 0 {
+            "gbuffer.pipeline.textured"
+        } else {
+            "gbuffer.pipeline"
+        },
+    );
     Ok(pipeline)
 }

@@ -21,7 +21,8 @@ pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
 /// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
 /// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights, 8 list, 9 offsets,
-/// 10 counts, 11 cull statistics, 12 cull frame (storage buffers).
+/// 10 counts, 11 cull statistics, 12 cull frame, 13 refined lists, 14 refined list
+/// lengths (storage buffers).
 pub fn new(ctx: &Context) -> Result<ComputePass> {
     ComputePass::new(
         ctx,
@@ -33,6 +34,8 @@ pub fn new(ctx: &Context) -> Result<ComputePass> {
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
+            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,

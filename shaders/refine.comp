@@ -1,0 +1,57 @@
+#version 460
+// Tiled culling's last step: each block's share of its tile's list (a block is
+// BLOCK_SIZE^2 pixels, one workgroup of the shade pass): the lights whose sphere
+// meets the bounding box of the block's surface points (from tile_bounds.comp), in
+// list order. One invocation per (kind, block, chunk of push.chunk list positions),
+// so that the shade pass's dispatch k reads what chunk k kept, and no invocation
+// loops more than push.chunk times (llvmpipe ends a shader's loops after 65535
+// iterations). Chunk c of the (block, kind) refined list starts at
+// offsets[slot] * BLOCKS_PER_TILE + (block within the tile) * counts[slot] + c * push.chunk.
+#include "types.glsl"
+#include "cull.glsl"
+
+layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+
+layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockBox boxes[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Counts { uint counts[]; };
+layout(std430, set = 0, binding = 3) readonly buffer Offsets { uint offsets[]; };
+layout(std430, set = 0, binding = 4) readonly buffer List { uint list[]; };
+layout(std430, set = 0, binding = 5) writeonly buffer Refined { uint refined[]; };
+// Per (chunk, kind, block): the length of the refined chunk.
+layout(std430, set = 0, binding = 6) writeonly buffer RefinedCounts { uint refined_counts[]; };
+layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
+layout(push_constant) uniform Push { uint chunk; } push;
+
+void main() {
+    uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
+    uint blocks = blocks_x * pc.tiles_y * BLOCKS_PER_SIDE;
+    // Neighbouring invocations take neighbouring blocks of one kind: similar lists.
+    uint x = gl_GlobalInvocationID.x;
+    if (x >= blocks * CULLED_KINDS) {
+        return;
+    }
+    uint kind = x / blocks;
+    uint block = x % blocks;
+    uint chunk = gl_GlobalInvocationID.y;
+    uvec2 b = uvec2(block % blocks_x, block / blocks_x);
+    uint tile = (b.y / BLOCKS_PER_SIDE) * pc.tiles_x + b.x / BLOCKS_PER_SIDE;
+    uint within = (b.y % BLOCKS_PER_SIDE) * BLOCKS_PER_SIDE + b.x % BLOCKS_PER_SIDE;
+    uint slot = tile * CULLED_KINDS + kind;
+    uint count = counts[slot];
+    uint base = offsets[slot];
+    uint first = chunk * push.chunk;
+    uint last = min(count, first + push.chunk);
+    uint at = base * BLOCKS_PER_TILE + within * count + first;
+    vec3 lo = boxes[block].lo.xyz;
+    vec3 hi = boxes[block].hi.xyz;
+    uint kept = 0u;
+    for (uint j = first; j < last; ++j) {
+        uint i = list[base + j];
+        if (sphere_meets_box(lights[i].position, lights[i].range, lo, hi)) {
+            refined[at + kept] = i;
+            kept += 1u;
+        }
+    }
+    refined_counts[(chunk * CULLED_KINDS + kind) * blocks + block] = kept;
+}
