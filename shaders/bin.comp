@@ -3,14 +3,17 @@
 // counts per (cell, kind), pass FILL writes light indices at the offsets the scan
 // computed. One invocation per (light, chunk of its cells): a light's cells are
 // split into chunks so no invocation loops more than CELLS_PER_INVOCATION times
-// (llvmpipe ends a shader's loops after 65535 iterations).
+// (llvmpipe ends a shader's loops after 65535 iterations). Tiled, a light is listed
+// in the tiles of its screen rectangle whose surface points' bounding box its sphere
+// meets; clustered, in the occupied clusters of its rectangle and depth interval
+// whose frustum's side planes it is not wholly outside of.
 #include "types.glsl"
 #include "cull.glsl"
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
-layout(std430, set = 0, binding = 1) readonly buffer Tiles { uvec2 tile_bounds[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Tiles { BlockBox tile_boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[]; };
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 4) readonly buffer Offsets { uint offsets[]; };
@@ -19,6 +22,10 @@ layout(std430, set = 0, binding = 6) readonly buffer Stats { CullStats stats; };
 
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
 layout(push_constant) uniform Push { uint pass; } push;
+
+// The frame's culling mode, fixed when the pipeline is built: llvmpipe would run the
+// code of both modes otherwise.
+layout(constant_id = 0) const uint MODE = CULL_CLUSTERED;
 
 const uint PASS_COUNT = 0u;
 const uint CELLS_PER_INVOCATION = 32768u;
@@ -45,31 +52,31 @@ void main() {
     if (z1 < zmin || z0 > zmax) {
         return;
     }
-    // Screen rectangle: the projected corners of the sphere's bounding box, or the whole
-    // screen when the box reaches behind the camera.
+    // Screen rectangle. Clip x, y and w are affine in the point, so over the sphere
+    // each lies within its value at the centre ± r × the length of its row's xyz;
+    // where w stays positive, x/w and y/w over those intervals bound the projection.
+    // Where the sphere reaches behind the camera, the whole screen.
+    mat4 m = pc.view_proj;
+    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
+    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
+    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 sphere = vec4(c, 1.0);
     vec2 lo = vec2(0.0);
     vec2 hi = vec2(float(pc.width), float(pc.height));
-    bool behind = false;
-    vec2 plo = vec2(1e30);
-    vec2 phi = vec2(-1e30);
-    for (uint k = 0u; k < 8u; ++k) {
-        vec3 corner = c + r * vec3((k & 1u) != 0u ? 1.0 : -1.0, (k & 2u) != 0u ? 1.0 : -1.0, (k & 4u) != 0u ? 1.0 : -1.0);
-        vec4 clip = pc.view_proj * vec4(corner, 1.0);
-        if (clip.w <= 1e-6) {
-            behind = true;
-        } else {
-            vec2 ndc = clip.xy / clip.w;
-            vec2 s = (ndc * 0.5 + 0.5) * vec2(float(pc.width), float(pc.height));
-            plo = min(plo, s);
-            phi = max(phi, s);
-        }
-    }
+    vec2 xy = vec2(dot(row0, sphere), dot(row1, sphere));
+    vec2 exy = r * vec2(length(row0.xyz), length(row1.xyz));
+    float cw = dot(row3, sphere);
+    float ew = r * length(row3.xyz);
+    bool behind = cw - ew <= 1e-6;
     if (!behind) {
-        lo = max(lo, plo);
-        hi = min(hi, phi);
-    }
-    if (lo.x >= hi.x || lo.y >= hi.y) {
-        if (!behind) {
+        vec2 near_inv = vec2(1.0 / (cw - ew));
+        vec2 far_inv = vec2(1.0 / (cw + ew));
+        vec2 nlo = min((xy - exy) * near_inv, (xy - exy) * far_inv);
+        vec2 nhi = max((xy + exy) * near_inv, (xy + exy) * far_inv);
+        vec2 size = vec2(float(pc.width), float(pc.height));
+        lo = max(lo, (nlo * 0.5 + 0.5) * size);
+        hi = min(hi, (nhi * 0.5 + 0.5) * size);
+        if (lo.x >= hi.x || lo.y >= hi.y) {
             return; // off screen
         }
     }
@@ -79,7 +86,7 @@ void main() {
     uint ty1 = uint(clamp(floor(hi.y / float(TILE_SIZE)), 0.0, float(pc.tiles_y - 1u)));
     uint s0 = 0u;
     uint s1 = 0u;
-    if (pc.mode == CULL_CLUSTERED) {
+    if (MODE == CULL_CLUSTERED) {
         s0 = depth_slice(max(z0, zmin), zmin, zmax, pc.slices);
         s1 = depth_slice(min(z1, zmax), zmin, zmax, pc.slices);
     }
@@ -89,12 +96,6 @@ void main() {
     uint first = gl_GlobalInvocationID.y * CELLS_PER_INVOCATION;
     uint last = min(cells, first + CELLS_PER_INVOCATION);
     uint tiles = pc.tiles_x * pc.tiles_y;
-    // Rows of view_proj: clip.x = row0·P, clip.y = row1·P, clip.w = row3·P.
-    mat4 m = pc.view_proj;
-    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
-    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
-    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
-    vec4 sphere = vec4(c, 1.0);
     vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
     for (uint j = first; j < last; ++j) {
         uint tx = tx0 + j % w;
@@ -102,28 +103,29 @@ void main() {
         uint slice = s0 + j / (w * h);
         uint tile = ty * pc.tiles_x + tx;
         uint cell = slice * tiles + tile;
-        // The sphere against the tile frustum's four side planes (x >= x0 w, ...): a
-        // half-space test, so conservative also for spheres reaching behind the eye.
-        vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;
-        vec2 n1 = vec2(float(min((tx + 1u) * TILE_SIZE, pc.width)), float(min((ty + 1u) * TILE_SIZE, pc.height))) * to_ndc - 1.0;
-        // Written out rather than looped: llvmpipe counts every loop iteration
-        // against its limit of 65535 per invocation.
-        vec4 left = row0 - n0.x * row3;
-        vec4 right = n1.x * row3 - row0;
-        vec4 top = row1 - n0.y * row3;
-        vec4 bottom = n1.y * row3 - row1;
-        if (dot(left, sphere) < -r * length(left.xyz) || dot(right, sphere) < -r * length(right.xyz)
-            || dot(top, sphere) < -r * length(top.xyz) || dot(bottom, sphere) < -r * length(bottom.xyz)) {
-            continue;
-        }
-        if (pc.mode == CULL_CLUSTERED) {
-            if (occupied[cell] == 0u) {
+        if (MODE == CULL_TILED) {
+            // Also false for a tile without geometry.
+            BlockBox box = tile_boxes[tile];
+            if (!sphere_meets_box(c, r, box.lo.xyz, box.hi.xyz)) {
                 continue;
             }
         } else {
-            uvec2 b = tile_bounds[tile];
-            if (b.x > b.y || z1 < uintBitsToFloat(b.x) || z0 > uintBitsToFloat(b.y)) {
-                continue; // empty tile, or the sphere misses its depth bounds
+            if (occupied[cell] == 0u) {
+                continue;
+            }
+            // The sphere against the tile frustum's four side planes (x >= x0 w, ...):
+            // a half-space test, so conservative also for spheres reaching behind the eye.
+            vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;
+            vec2 n1 = vec2(float(min((tx + 1u) * TILE_SIZE, pc.width)), float(min((ty + 1u) * TILE_SIZE, pc.height))) * to_ndc - 1.0;
+            // Written out rather than looped: llvmpipe counts every loop iteration
+            // against its limit of 65535 per invocation.
+            vec4 left = row0 - n0.x * row3;
+            vec4 right = n1.x * row3 - row0;
+            vec4 top = row1 - n0.y * row3;
+            vec4 bottom = n1.y * row3 - row1;
+            if (dot(left, sphere) < -r * length(left.xyz) || dot(right, sphere) < -r * length(right.xyz)
+                || dot(top, sphere) < -r * length(top.xyz) || dot(bottom, sphere) < -r * length(bottom.xyz)) {
+                continue;
             }
         }
         uint slot = cell * CULLED_KINDS + kind;

@@ -16,9 +16,9 @@ const uint CULL_TILED = 1u;
 const uint CULL_CLUSTERED = 2u;
 // Culled light kinds, in the order of their segments in a cell's list.
 const uint CULLED_KINDS = 3u; // point, spot, smooth spot
-// An empty tile's depth bounds.
-const uint EMPTY_MIN = 0x7f800000u; // +inf
-const uint EMPTY_MAX = 0u;
+// The bits of +inf: the smallest depth of an empty tile, and CullStats::depth_min
+// before any pixel lowers it.
+const uint EMPTY_MIN = 0x7f800000u;
 
 // Written by the culling passes; read back by the host.
 struct CullStats {
@@ -36,16 +36,6 @@ struct BlockBox {
 
 // The largest finite float: the bounds of an empty box.
 const float FLOAT_MAX = 3.40282347e+38;
-
-// A float's bits rearranged so that unsigned order is float order (for atomicMin/Max).
-uint order_preserving(float f) {
-    uint b = floatBitsToUint(f);
-    return (b & 0x80000000u) != 0u ? ~b : b | 0x80000000u;
-}
-
-float from_order_preserving(uint u) {
-    return uintBitsToFloat((u & 0x80000000u) != 0u ? u & 0x7fffffffu : ~u);
-}
 
 // Whether a sphere meets a box (false for an empty box).
 bool sphere_meets_box(vec3 c, float r, vec3 lo, vec3 hi) {

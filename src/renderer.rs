@@ -932,7 +932,7 @@ impl Renderer {
         cull_passes.tile_bounds.bind(
             ctx,
             &[position],
-            &[cb.tile_bounds.raw, cb.stats.raw, cb.frame.raw, cb.boxes.raw],
+            &[cb.tile_boxes.raw, cb.stats.raw, cb.frame.raw, cb.boxes.raw],
         );
         cull_passes.occupancy.bind(
             ctx,
@@ -950,7 +950,7 @@ impl Renderer {
                 &[],
                 &[
                     buffers.lights.buffer.raw,
-                    cb.tile_bounds.raw,
+                    cb.tile_boxes.raw,
                     cb.occupied.raw,
                     cb.counts.raw,
                     cb.offsets.raw,
@@ -1015,6 +1015,7 @@ impl Renderer {
         };
         // A light's cells are at most all of them.
         let bin_y = tiles * slices;
+        let bin_pipeline = cull_passes.bin_modes[usize::from(mode == CullMode::Clustered)];
 
         // Submission 1: G-buffer, then counting the lists.
         ctx.submit_and_wait("frame.gbuffer_and_count", |cmd| {
@@ -1050,17 +1051,23 @@ impl Renderer {
                     d.cmd_fill_buffer(cmd, cb.occupied.raw, 0, u64::from(tiles * slices) * 4, 0);
                 }
                 after_fill(cmd);
+                // One invocation per tile.
+                let groups = (cb.tiles[0] * cb.tiles[1]).div_ceil(64);
                 cull_passes
                     .tile_bounds
-                    .dispatch(ctx, cmd, &[], [cb.tiles[0], cb.tiles[1], 1]);
+                    .dispatch(ctx, cmd, &[], [groups, 1, 1]);
                 after_compute(cmd);
                 if mode == CullMode::Clustered {
                     cull_passes.occupancy.dispatch_image(ctx, cmd, &[], w, h);
                     after_compute(cmd);
                 }
-                cull_passes
-                    .bin
-                    .dispatch(ctx, cmd, bytemuck::bytes_of(&0u32), bin_groups(bin_y));
+                cull_passes.bin.dispatch_with(
+                    ctx,
+                    cmd,
+                    bin_pipeline,
+                    bytemuck::bytes_of(&0u32),
+                    bin_groups(bin_y),
+                );
                 after_compute(cmd);
                 cull_passes.scan.dispatch(ctx, cmd, &[], [1, 1, 1]);
                 let b = vk::MemoryBarrier::default()
@@ -1179,9 +1186,13 @@ impl Renderer {
             if culling {
                 unsafe { d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0) };
                 after_fill(cmd);
-                cull_passes
-                    .bin
-                    .dispatch(ctx, cmd, bytemuck::bytes_of(&1u32), bin_groups(bin_y));
+                cull_passes.bin.dispatch_with(
+                    ctx,
+                    cmd,
+                    bin_pipeline,
+                    bytemuck::bytes_of(&1u32),
+                    bin_groups(bin_y),
+                );
                 after_compute(cmd);
                 if mode == CullMode::Tiled {
                     // One invocation per (kind, block) and chunk of the shade dispatches.

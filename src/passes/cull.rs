@@ -13,7 +13,9 @@ use super::compute::ComputePass;
 use crate::error::Result;
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{shaders, Buffer, BufferDesc, Context};
-use crate::gpu_types::{GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, TILE_SIZE};
+use crate::gpu_types::{
+    GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, CULL_CLUSTERED, CULL_TILED, TILE_SIZE,
+};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
@@ -32,6 +34,8 @@ pub struct CullPasses {
     pub occupancy: ComputePass,
     /// Count and fill.
     pub bin: ComputePass,
+    /// `bin` specialised for tiled and for clustered culling.
+    pub bin_modes: [vk::Pipeline; 2],
     /// Prefix sum.
     pub scan: ComputePass,
     /// Tiled: each block's share of its tile's list.
@@ -63,7 +67,7 @@ impl CullPasses {
                 return Err(e);
             }
         };
-        let bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 4, "cull.bin") {
+        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 4, "cull.bin") {
             Ok(p) => p,
             Err(e) => {
                 tile_bounds.destroy(ctx);
@@ -80,6 +84,15 @@ impl CullPasses {
                 return Err(e);
             }
         };
+        let bin_modes = match [CULL_TILED, CULL_CLUSTERED].map(|m| bin.variant(ctx, &[m])) {
+            [Ok(t), Ok(c)] => [t, c],
+            [Err(e), _] | [_, Err(e)] => {
+                for p in [tile_bounds, occupancy, bin, scan] {
+                    p.destroy(ctx);
+                }
+                return Err(e);
+            }
+        };
         let refine = match ComputePass::new(ctx, shaders::REFINE_COMP, &[sb; 8], 4, "cull.refine") {
             Ok(p) => p,
             Err(e) => {
@@ -93,6 +106,7 @@ impl CullPasses {
             tile_bounds,
             occupancy,
             bin,
+            bin_modes,
             scan,
             refine,
         })
@@ -116,8 +130,8 @@ impl CullPasses {
 pub struct CullBuffers {
     /// Tiles across and down.
     pub tiles: [u32; 2],
-    /// Per tile: view-depth bounds (uvec2).
-    pub tile_bounds: Buffer,
+    /// Per tile: the bounding box of its surface points (`struct BlockBox`).
+    pub tile_boxes: Buffer,
     /// Per cluster: occupied flag.
     pub occupied: Buffer,
     /// Per (cell, kind): count.
@@ -149,11 +163,11 @@ impl CullBuffers {
         let slots = clusters * u64::from(CULLED_KINDS);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
-        let [tile_bounds, occupied, counts, offsets, list, boxes, refined, refined_counts] = ctx
+        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts] = ctx
             .create_buffers([
                 (
-                    "cull.tile_bounds",
-                    BufferDesc::gpu_only(tile_count * 8, storage),
+                    "cull.tile_boxes",
+                    BufferDesc::gpu_only(tile_count * 32, storage),
                 ),
                 ("cull.occupied", BufferDesc::gpu_only(clusters * 4, storage)),
                 ("cull.counts", BufferDesc::gpu_only(slots * 4, storage)),
@@ -187,7 +201,7 @@ impl CullBuffers {
             Ok(b) => b,
             Err(e) => {
                 for b in [
-                    tile_bounds,
+                    tile_boxes,
                     occupied,
                     counts,
                     offsets,
@@ -203,7 +217,7 @@ impl CullBuffers {
         };
         Ok(Self {
             tiles,
-            tile_bounds,
+            tile_boxes,
             occupied,
             counts,
             offsets,
@@ -270,7 +284,7 @@ impl CullBuffers {
     /// Destroys the buffers.
     pub fn destroy(self, ctx: &Context) {
         for b in [
-            self.tile_bounds,
+            self.tile_boxes,
             self.occupied,
             self.counts,
             self.offsets,
