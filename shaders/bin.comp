@@ -21,11 +21,12 @@ layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
 layout(std430, set = 0, binding = 6) readonly buffer Stats { CullStats stats; };
 
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
-layout(push_constant) uniform Push { uint pass; } push;
 
 // The frame's culling mode, fixed when the pipeline is built: llvmpipe would run the
 // code of both modes otherwise.
 layout(constant_id = 0) const uint MODE = CULL_CLUSTERED;
+// PASS_COUNT or PASS_FILL, likewise a constant so that neither runs the other's code.
+layout(constant_id = 1) const uint PASS = 0u;
 
 const uint PASS_COUNT = 0u;
 const uint CELLS_PER_INVOCATION = 32768u;
@@ -97,22 +98,21 @@ void main() {
     uint last = min(cells, first + CELLS_PER_INVOCATION);
     uint tiles = pc.tiles_x * pc.tiles_y;
     vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
+    // Cell j of the light's rectangle × slices, stepped rather than divided for
+    // (integer division is not vectorised on the CPU).
+    uint tx = tx0 + first % w;
+    uint ty = ty0 + (first / w) % h;
+    uint slice = s0 + first / (w * h);
     for (uint j = first; j < last; ++j) {
-        uint tx = tx0 + j % w;
-        uint ty = ty0 + (j / w) % h;
-        uint slice = s0 + j / (w * h);
         uint tile = ty * pc.tiles_x + tx;
         uint cell = slice * tiles + tile;
+        bool touches = true;
         if (MODE == CULL_TILED) {
             // Also false for a tile without geometry.
             BlockBox box = tile_boxes[tile];
-            if (!sphere_meets_box(c, r, box.lo.xyz, box.hi.xyz)) {
-                continue;
-            }
+            touches = sphere_meets_box(c, r, box.lo.xyz, box.hi.xyz);
         } else {
-            if (occupied[cell] == 0u) {
-                continue;
-            }
+            touches = occupied[cell] != 0u;
             // The sphere against the tile frustum's four side planes (x >= x0 w, ...):
             // a half-space test, so conservative also for spheres reaching behind the eye.
             vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;
@@ -123,17 +123,26 @@ void main() {
             vec4 right = n1.x * row3 - row0;
             vec4 top = row1 - n0.y * row3;
             vec4 bottom = n1.y * row3 - row1;
-            if (dot(left, sphere) < -r * length(left.xyz) || dot(right, sphere) < -r * length(right.xyz)
-                || dot(top, sphere) < -r * length(top.xyz) || dot(bottom, sphere) < -r * length(bottom.xyz)) {
-                continue;
+            touches = touches && dot(left, sphere) >= -r * length(left.xyz) && dot(right, sphere) >= -r * length(right.xyz)
+                && dot(top, sphere) >= -r * length(top.xyz) && dot(bottom, sphere) >= -r * length(bottom.xyz);
+        }
+        if (touches) {
+            uint slot = cell * CULLED_KINDS + kind;
+            if (PASS == PASS_COUNT) {
+                atomicAdd(counts[slot], 1u);
+            } else {
+                uint at = atomicAdd(counts[slot], 1u);
+                list[offsets[slot] + at] = i;
             }
         }
-        uint slot = cell * CULLED_KINDS + kind;
-        if (push.pass == PASS_COUNT) {
-            atomicAdd(counts[slot], 1u);
-        } else {
-            uint at = atomicAdd(counts[slot], 1u);
-            list[offsets[slot] + at] = i;
+        tx += 1u;
+        if (tx > tx1) {
+            tx = tx0;
+            ty += 1u;
+            if (ty > ty1) {
+                ty = ty0;
+                slice += 1u;
+            }
         }
     }
 }

@@ -19,7 +19,8 @@
 #include "lighting.glsl"
 #include "cull.glsl"
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+// One workgroup per block of BLOCK_SIZE^2 pixels.
+layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
 
 // What the frame needs, fixed when the pipeline is built (one pipeline per
 // combination in use): the code of an absent model, kind or culling is removed

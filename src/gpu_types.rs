@@ -157,6 +157,9 @@ pub const TILE_SIZE: u32 = 16;
 /// `BLOCK_SIZE` in `cull.glsl`: tiled shading refines a tile's list per block of
 /// `BLOCK_SIZE`² pixels.
 pub const BLOCK_SIZE: u32 = 8;
+// The shade pass finds a pixel's tile and block from its workgroup, which is one block.
+const _: () = assert!(TILE_SIZE % BLOCK_SIZE == 0);
+
 /// Blocks in a tile.
 pub const BLOCKS_PER_TILE: u32 = (TILE_SIZE / BLOCK_SIZE) * (TILE_SIZE / BLOCK_SIZE);
 

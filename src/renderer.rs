@@ -13,10 +13,10 @@ use crate::gpu::{
     Buffer, BufferDesc, Context, ContextOptions, DeviceInfo, Image, ImageDesc, ValidationLog,
 };
 use crate::gpu_types::{
-    GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, CULL_CLUSTERED, CULL_NONE,
-    CULL_TILED, NO_TEXTURE, TONEMAP_CLAMP, TONEMAP_REINHARD,
+    GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, BLOCK_SIZE, CULL_CLUSTERED,
+    CULL_NONE, CULL_TILED, NO_TEXTURE, TONEMAP_CLAMP, TONEMAP_REINHARD,
 };
-use crate::passes::compute::{self, ComputePass};
+use crate::passes::compute::ComputePass;
 use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
 use crate::passes::gbuffer::{self, Draw, GbufferPass};
 use crate::passes::{shade, tonemap};
@@ -1015,7 +1015,8 @@ impl Renderer {
         };
         // A light's cells are at most all of them.
         let bin_y = tiles * slices;
-        let bin_pipeline = cull_passes.bin_modes[usize::from(mode == CullMode::Clustered)];
+        // Count, then fill.
+        let bin_pipelines = cull_passes.bin_variants[usize::from(mode == CullMode::Clustered)];
 
         // Submission 1: G-buffer, then counting the lists.
         ctx.submit_and_wait("frame.gbuffer_and_count", |cmd| {
@@ -1061,13 +1062,15 @@ impl Renderer {
                     cull_passes.occupancy.dispatch_image(ctx, cmd, &[], w, h);
                     after_compute(cmd);
                 }
-                cull_passes.bin.dispatch_with(
-                    ctx,
-                    cmd,
-                    bin_pipeline,
-                    bytemuck::bytes_of(&0u32),
-                    bin_groups(bin_y),
-                );
+                if std::env::var("X_SKIP_COUNT").is_err() {
+                    cull_passes.bin.dispatch_with(
+                        ctx,
+                        cmd,
+                        bin_pipelines[0],
+                        &[],
+                        bin_groups(bin_y),
+                    );
+                }
                 after_compute(cmd);
                 cull_passes.scan.dispatch(ctx, cmd, &[], [1, 1, 1]);
                 let b = vk::MemoryBarrier::default()
@@ -1186,15 +1189,17 @@ impl Renderer {
             if culling {
                 unsafe { d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0) };
                 after_fill(cmd);
-                cull_passes.bin.dispatch_with(
-                    ctx,
-                    cmd,
-                    bin_pipeline,
-                    bytemuck::bytes_of(&1u32),
-                    bin_groups(bin_y),
-                );
+                if std::env::var("X_SKIP_FILL").is_err() {
+                    cull_passes.bin.dispatch_with(
+                        ctx,
+                        cmd,
+                        bin_pipelines[1],
+                        &[],
+                        bin_groups(bin_y),
+                    );
+                }
                 after_compute(cmd);
-                if mode == CullMode::Tiled {
+                if mode == CullMode::Tiled && std::env::var("X_SKIP_RF").is_err() {
                     // One invocation per (kind, block) and chunk of the shade dispatches.
                     let x = (cb.blocks * u64::from(cull_pass::CULLED_KINDS)).div_ceil(64);
                     cull_passes.refine.dispatch(
@@ -1236,11 +1241,7 @@ impl Renderer {
                     cmd,
                     passes.shade_pipeline,
                     bytemuck::bytes_of(&shade_push(k)),
-                    [
-                        group_count(w, compute::TILE),
-                        group_count(h, compute::TILE),
-                        1,
-                    ],
+                    [group_count(w, BLOCK_SIZE), group_count(h, BLOCK_SIZE), 1],
                 );
             }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 5);

@@ -10,10 +10,8 @@ use std::collections::HashMap;
 /// Workgroup edge of the image passes (`local_size_x/y` in the shaders).
 pub const TILE: u32 = 8;
 
-// The shade pass finds a pixel's culling tile from its workgroup, which is one block of
-// the tile (the unit its lists are refined for).
+// Tiles are made of whole workgroups of the image passes.
 const _: () = assert!(crate::gpu_types::TILE_SIZE % TILE == 0);
-const _: () = assert!(crate::gpu_types::BLOCK_SIZE == TILE);
 
 /// Specialized pipelines kept at most; beyond, the cache starts again.
 const MAX_VARIANTS: usize = 64;

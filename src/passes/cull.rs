@@ -34,8 +34,8 @@ pub struct CullPasses {
     pub occupancy: ComputePass,
     /// Count and fill.
     pub bin: ComputePass,
-    /// `bin` specialised for tiled and for clustered culling.
-    pub bin_modes: [vk::Pipeline; 2],
+    /// `bin` specialised per mode (tiled, clustered) and pass (count, fill).
+    pub bin_variants: [[vk::Pipeline; 2]; 2],
     /// Prefix sum.
     pub scan: ComputePass,
     /// Tiled: each block's share of its tile's list.
@@ -67,7 +67,7 @@ impl CullPasses {
                 return Err(e);
             }
         };
-        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 4, "cull.bin") {
+        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 0, "cull.bin") {
             Ok(p) => p,
             Err(e) => {
                 tile_bounds.destroy(ctx);
@@ -84,15 +84,20 @@ impl CullPasses {
                 return Err(e);
             }
         };
-        let bin_modes = match [CULL_TILED, CULL_CLUSTERED].map(|m| bin.variant(ctx, &[m])) {
-            [Ok(t), Ok(c)] => [t, c],
-            [Err(e), _] | [_, Err(e)] => {
-                for p in [tile_bounds, occupancy, bin, scan] {
-                    p.destroy(ctx);
+        let mut bin_variants = [[vk::Pipeline::null(); 2]; 2];
+        for (m, mode) in [CULL_TILED, CULL_CLUSTERED].into_iter().enumerate() {
+            for pass in 0..2 {
+                match bin.variant(ctx, &[mode, pass]) {
+                    Ok(p) => bin_variants[m][pass as usize] = p,
+                    Err(e) => {
+                        for p in [tile_bounds, occupancy, bin, scan] {
+                            p.destroy(ctx);
+                        }
+                        return Err(e);
+                    }
                 }
-                return Err(e);
             }
-        };
+        }
         let refine = match ComputePass::new(ctx, shaders::REFINE_COMP, &[sb; 8], 4, "cull.refine") {
             Ok(p) => p,
             Err(e) => {
@@ -106,7 +111,7 @@ impl CullPasses {
             tile_bounds,
             occupancy,
             bin,
-            bin_modes,
+            bin_variants,
             scan,
             refine,
         })

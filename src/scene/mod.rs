@@ -512,9 +512,30 @@ impl Scene {
             })
             .collect();
         let culled = |l: &GpuLight| cull && l.kind != LIGHT_DIRECTIONAL && l.range.is_finite();
-        // Stable: lights of one kind keep their order. Culled kinds are 0 (point),
-        // 2 (spot), 3 (smooth spot): their order matches the list segments.
-        lights.sort_by_key(|l| (culled(l), l.kind));
+        // Global lights keep their order within a kind. Culled kinds are 0 (point),
+        // 2 (spot), 3 (smooth spot), their order that of the list segments; within a
+        // kind, culled lights go in Morton order of their position, so that lights
+        // near each other in space are near each other in memory and in a culling
+        // pass's SIMD batch: neighbouring lanes then bin into similar cells, and the
+        // cells' lists read the light buffer with fewer cache misses.
+        let (lo, hi) = lights.iter().filter(|l| culled(l)).fold(
+            (Vec3::INFINITY, Vec3::NEG_INFINITY),
+            |(lo, hi), l| {
+                let p = Vec3::from_array(l.position);
+                (lo.min(p), hi.max(p))
+            },
+        );
+        let scale = 1023.0 / (hi - lo).max(Vec3::splat(1e-30));
+        lights.sort_by_cached_key(|l| {
+            let key = if culled(l) {
+                let q = ((Vec3::from_array(l.position) - lo) * scale)
+                    .clamp(Vec3::ZERO, Vec3::splat(1023.0));
+                morton3(q.x as u32, q.y as u32, q.z as u32)
+            } else {
+                0
+            };
+            (culled(l), l.kind, key)
+        });
         let global = lights.partition_point(|l| !culled(l));
         let (head, tail) = lights.split_at(global);
         let mut kind_end = [0u32; 4];
@@ -723,3 +744,16 @@ pub fn hue(h: f32) -> Vec3 {
 
 mod default_scene;
 pub use default_scene::BUILTIN_SCENES;
+
+/// Interleaves the low 10 bits of x, y and z (x lowest): the Morton code of a cell of
+/// a 1024³ grid.
+fn morton3(x: u32, y: u32, z: u32) -> u32 {
+    fn spread(v: u32) -> u32 {
+        let mut v = v & 0x3ff;
+        v = (v | (v << 16)) & 0x0300_00ff;
+        v = (v | (v << 8)) & 0x0300_f00f;
+        v = (v | (v << 4)) & 0x030c_30c3;
+        (v | (v << 2)) & 0x0924_9249
+    }
+    spread(x) | (spread(y) << 1) | (spread(z) << 2)
+}
