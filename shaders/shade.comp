@@ -14,7 +14,18 @@
 //
 // Tiled: a workgroup is one block of its tile (BLOCK_SIZE^2 pixels) and sums the
 // block's refined list (refine.comp: the tile's lights whose sphere meets the
-// bounding box of the block's surface points), with uniform loads.
+// bounding box of the block's surface points).
+//
+// Where a subgroup's invocations all sum the same lights (naive, and tiled), each
+// invocation loads a different one of the next gl_SubgroupSize lights and the
+// subgroup passes them round with shuffles: llvmpipe loads a buffer value inside a
+// loop lane by lane, so that one light loaded for all lanes costs as much as
+// gl_SubgroupSize lights loaded one per lane. Such loops need every invocation of
+// the subgroup active, so no invocation leaves early, and the choice of reflection
+// model is made per subgroup.
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_shuffle : require
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
@@ -69,14 +80,52 @@ void shading_frame(vec3 n, vec4 tangent, out vec3 x, out vec3 y) {
     }
 }
 
-// Lights [begin + chunk_begin, begin + chunk_end) ∩ [begin, end) of one kind.
-vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+// Invocation `lane`'s light, in every invocation of the subgroup.
+Light shuffle_light(Light l, uint lane) {
+    Light r;
+    r.position = subgroupShuffle(l.position, lane);
+    r.kind = subgroupShuffle(l.kind, lane);
+    r.direction = subgroupShuffle(l.direction, lane);
+    r.r_min = subgroupShuffle(l.r_min, lane);
+    r.intensity = subgroupShuffle(l.intensity, lane);
+    r.spot_exponent = subgroupShuffle(l.spot_exponent, lane);
+    r.cos_cutoff = subgroupShuffle(l.cos_cutoff, lane);
+    r.a1 = subgroupShuffle(l.a1, lane);
+    r.a2 = subgroupShuffle(l.a2, lane);
+    r.a3 = subgroupShuffle(l.a3, lane);
+    r.cos_inner = subgroupShuffle(l.cos_inner, lane);
+    r.inv_range = subgroupShuffle(l.inv_range, lane);
+    r.range = subgroupShuffle(l.range, lane);
+    r._pad2 = 0.0;
+    return r;
+}
+
+// Where a loop finds its light indices: the light buffer itself, or a list.
+const uint FROM_LIGHTS = 0u;
+const uint FROM_LIST = 1u;
+const uint FROM_REFINED = 2u;
+
+uint light_at(uint from, uint j) {
+    return from == FROM_LIGHTS ? j : (from == FROM_LIST ? list[j] : refined[j]);
+}
+
+// The lights at positions [begin, end) of `from`, one kind. begin and end are the
+// same in every invocation of the subgroup, and every invocation must be active.
+vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 s = vec3(0.0);
-    uint last = min(end, begin + pc.chunk_end);
-    for (uint i = begin + pc.chunk_begin; i < last; ++i) {
-        s += light_term(lights[i], kind, model, m, p, n, x, y, v);
+    for (uint j = begin; j < end; j += gl_SubgroupSize) {
+        Light own = lights[light_at(from, min(j + gl_SubgroupInvocationID, end - 1u))];
+        uint batch = min(gl_SubgroupSize, end - j);
+        for (uint k = 0u; k < batch; ++k) {
+            s += light_term(shuffle_light(own, k), kind, model, m, p, n, x, y, v);
+        }
     }
     return s;
+}
+
+// Lights [begin + chunk_begin, begin + chunk_end) ∩ [begin, end) of one kind.
+vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    return sum_shared(FROM_LIGHTS, kind, model, begin + pc.chunk_begin, min(end, begin + pc.chunk_end), m, p, n, x, y, v);
 }
 
 // Tiled: this workgroup's block, the number of blocks, and this dispatch's chunk.
@@ -98,10 +147,7 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
     if (CULLING == CULL_TILED) {
         uvec2 b = gl_WorkGroupID.xy % BLOCKS_PER_SIDE;
         uint at = offsets[slot] * BLOCKS_PER_TILE + (b.y * BLOCKS_PER_SIDE + b.x) * counts[slot] + pc.chunk_begin;
-        uint count = refined_count(k);
-        for (uint j = 0u; j < count; ++j) {
-            s += light_term(lights[refined[at + j]], kind, model, m, p, n, x, y, v);
-        }
+        s = sum_shared(FROM_REFINED, kind, model, at, at + refined_count(k), m, p, n, x, y, v);
     } else {
         uint base = offsets[slot];
         uint last = min(counts[slot], pc.chunk_end);
@@ -154,55 +200,84 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
     return s;
 }
 
-void main() {
-    // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so the
-    // tile is computed from the workgroup: the compiler then knows it is the same for
-    // every invocation, and so, tiled, is every list index, which llvmpipe then loads
-    // once per SIMD batch instead of once per lane.
-    uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
-    uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
-    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+// Pixel px's surface: position, normal, shading frame (x, y), view vector and
+// material; false (and a black surface of no model) where nothing covers it.
+bool load_surface(ivec2 px, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out vec3 v, out Material m) {
+    p = vec3(0.0);
+    n = vec3(0.0, 0.0, 1.0);
+    x = vec3(1.0, 0.0, 0.0);
+    y = vec3(0.0, 1.0, 0.0);
+    v = vec3(0.0, 0.0, 1.0);
+    m = Material(vec3(0.0), NO_MATERIAL, vec3(0.0), 1.0, vec3(0.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
     if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
-        return;
+        return false;
     }
     vec4 position = imageLoad(g_position, px);
     uint material_index = imageLoad(g_material, px).r;
     if (position.w == 0.0 || material_index >= pc.material_count) {
-        if (pc.chunk_begin == 0u) {
-            imageStore(hdr, px, vec4(pc.background, 0.0));
-        }
-        return;
+        return false;
     }
-    Material m = materials[material_index];
+    m = materials[material_index];
     // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
     vec3 albedo = imageLoad(g_albedo, px).rgb;
     m.diffuse *= albedo;
     m.ambient *= albedo;
-    vec3 p = position.xyz;
-    vec3 n = normalize(imageLoad(g_normal, px).xyz);
-    vec3 v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
-    vec3 x, y;
+    p = position.xyz;
+    n = normalize(imageLoad(g_normal, px).xyz);
+    v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
     shading_frame(n, imageLoad(g_tangent, px), x, y);
+    return true;
+}
+
+// Adds the lights' sum in `model` where the pixel's material has it; entered by
+// whole subgroups (sum_shared needs every invocation).
+void add_model(uint model, bool shaded, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout vec3 sum) {
+    if (HAS(USED_MODELS, model) && subgroupAny(shaded && m.model == model)) {
+        vec3 s = sum_lights(model, cell, m, p, n, x, y, v);
+        if (shaded && m.model == model) {
+            sum += s;
+        }
+    }
+}
+
+void main() {
+    // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so the
+    // tile is computed from the workgroup: the compiler then knows it is the same for
+    // every invocation, and so, tiled, is every list index.
+    uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
+    uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
+    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    vec3 p, n, x, y, v;
+    Material m;
+    bool shaded = load_surface(px, p, n, x, y, v, m);
 
     uint cell = tile;
-    if (CULLING == CULL_CLUSTERED) {
+    if (CULLING == CULL_CLUSTERED && shaded) {
         float z = max(dot(p - frame.eye, frame.forward), 1e-6);
         uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
         cell = slice * frame.tiles_x * frame.tiles_y + tile;
     }
     // Lights summed: the global ones (counted by the first dispatch) and the listed.
     float evaluated = CULLING != CULL_NONE ? listed(cell) : 0.0;
-    vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, float(pc.kind_end.w)) : imageLoad(hdr, px);
-    previous.a += evaluated;
-    vec3 sum = previous.rgb;
-    switch (m.model) {
-    case MODEL_PHONG: if (HAS(USED_MODELS, MODEL_PHONG)) { sum += sum_lights(MODEL_PHONG, cell, m, p, n, x, y, v); } break;
-    case MODEL_BLINN_PHONG: if (HAS(USED_MODELS, MODEL_BLINN_PHONG)) { sum += sum_lights(MODEL_BLINN_PHONG, cell, m, p, n, x, y, v); } break;
-    case MODEL_LAMBERT: if (HAS(USED_MODELS, MODEL_LAMBERT)) { sum += sum_lights(MODEL_LAMBERT, cell, m, p, n, x, y, v); } break;
-    case MODEL_COOK_TORRANCE_GGX: if (HAS(USED_MODELS, MODEL_COOK_TORRANCE_GGX)) { sum += sum_lights(MODEL_COOK_TORRANCE_GGX, cell, m, p, n, x, y, v); } break;
-    case MODEL_COOK_TORRANCE_BECKMANN: if (HAS(USED_MODELS, MODEL_COOK_TORRANCE_BECKMANN)) { sum += sum_lights(MODEL_COOK_TORRANCE_BECKMANN, cell, m, p, n, x, y, v); } break;
-    case MODEL_WARD: if (HAS(USED_MODELS, MODEL_WARD)) { sum += sum_lights(MODEL_WARD, cell, m, p, n, x, y, v); } break;
-    case MODEL_GLTF: if (HAS(USED_MODELS, MODEL_GLTF)) { sum += sum_lights(MODEL_GLTF, cell, m, p, n, x, y, v); } break;
+    vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, float(pc.kind_end.w)) : vec4(0.0);
+    if (shaded && pc.chunk_begin != 0u) {
+        previous = imageLoad(hdr, px);
     }
-    imageStore(hdr, px, vec4(sum, previous.a));
+    vec3 sum = previous.rgb;
+    // Written out, so that the model is a constant in each.
+    add_model(MODEL_PHONG, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_BLINN_PHONG, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_LAMBERT, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_COOK_TORRANCE_GGX, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_WARD, shaded, cell, m, p, n, x, y, v, sum);
+    add_model(MODEL_GLTF, shaded, cell, m, p, n, x, y, v, sum);
+    if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
+        return;
+    }
+    if (shaded) {
+        imageStore(hdr, px, vec4(sum, previous.a + evaluated));
+    } else if (pc.chunk_begin == 0u) {
+        imageStore(hdr, px, vec4(pc.background, 0.0));
+    }
 }

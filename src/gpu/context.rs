@@ -433,6 +433,9 @@ impl Context {
                 ),
             ));
         }
+        if let Some(why) = missing_subgroup_support(&instance, physical_device) {
+            return Err(Error::Unsupported(format!("the device has {why}")));
+        }
         let info = describe(
             &instance,
             physical_device,
@@ -618,6 +621,39 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
     }
 }
 
+/// What the shade pass needs of subgroups and this device lacks, if anything: vote
+/// and shuffle in compute shaders, and subgroups that tile its 64-invocation
+/// workgroups exactly (so every subgroup is full).
+fn missing_subgroup_support(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+) -> Option<String> {
+    let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut subgroup);
+    unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+    let needed = vk::SubgroupFeatureFlags::BASIC
+        | vk::SubgroupFeatureFlags::VOTE
+        | vk::SubgroupFeatureFlags::SHUFFLE;
+    if !subgroup
+        .supported_stages
+        .contains(vk::ShaderStageFlags::COMPUTE)
+    {
+        Some("no subgroup operations in compute shaders".into())
+    } else if !subgroup.supported_operations.contains(needed) {
+        Some(format!(
+            "no subgroup {:?} operations",
+            needed & !subgroup.supported_operations
+        ))
+    } else if subgroup.subgroup_size == 0 || 64 % subgroup.subgroup_size != 0 {
+        Some(format!(
+            "subgroups of {} invocations (lightsum needs a divisor of 64)",
+            subgroup.subgroup_size
+        ))
+    } else {
+        None
+    }
+}
+
 fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked> {
     let physicals =
         unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
@@ -649,6 +685,10 @@ fn pick_device(instance: &ash::Instance, filter: Option<&str>) -> Result<Picked>
             rejected.push(format!("{label}: no graphics+compute queue"));
             continue;
         };
+        if let Some(why) = missing_subgroup_support(instance, physical) {
+            rejected.push(format!("{label}: {why}"));
+            continue;
+        }
         candidates.push((physical, props, family as u32, families[family], label));
     }
     candidates.sort_by_key(|c| type_rank(c.1.device_type));

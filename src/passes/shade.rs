@@ -12,9 +12,10 @@ use crate::gpu_types::ShadePush;
 /// Positions of each of the shade pass's seven light loops (four global kinds, three
 /// list segments) that one dispatch covers. llvmpipe stops every shader after 65535
 /// loop iterations in total (`LP_MAX_TGSI_LOOP_ITERATIONS`), silently dropping the
-/// rest, so longer loops are split into dispatches that each add to the HDR image:
-/// 7 × 8192 < 65535.
-pub const LIGHTS_PER_DISPATCH: u32 = 8192;
+/// rest, so longer loops are split into dispatches that each add to the HDR image.
+/// A loop over n lights that the subgroup shares iterates n (1 + 1/8) times on
+/// llvmpipe (subgroups of 8): 7 × 7168 × 9/8 < 65535.
+pub const LIGHTS_PER_DISPATCH: u32 = 7168;
 
 /// HDR output format.
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
