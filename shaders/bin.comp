@@ -12,7 +12,7 @@
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
+layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
 layout(std430, set = 0, binding = 1) readonly buffer Tiles { BlockBox tile_boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[]; };
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
@@ -37,7 +37,7 @@ void main() {
         return;
     }
     uint kind = i < pc.culled_end.x ? 0u : (i < pc.culled_end.y ? 1u : 2u);
-    Light light = lights[i];
+    Light light = fetch_light(light_texels, i);
     vec3 c = light.position;
     float r = light.range;
     float zmin = uintBitsToFloat(stats.depth_min);

@@ -12,7 +12,7 @@
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Lights { Light lights[]; };
+layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
 layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockBox boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Offsets { uint offsets[]; };
@@ -48,7 +48,8 @@ void main() {
     uint kept = 0u;
     for (uint j = first; j < last; ++j) {
         uint i = list[base + j];
-        if (sphere_meets_box(lights[i].position, lights[i].range, lo, hi)) {
+        Light light = fetch_light(light_texels, i);
+        if (sphere_meets_box(light.position, light.range, lo, hi)) {
             refined[at + kept] = i;
             kept += 1u;
         }

@@ -51,8 +51,8 @@ layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
 layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
 layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
-layout(std430, set = 0, binding = 6) readonly buffer Materials { Material materials[]; };
-layout(std430, set = 0, binding = 7) readonly buffer Lights { Light lights[]; };
+layout(set = 0, binding = 6) uniform usamplerBuffer material_texels; // fetch_material
+layout(set = 0, binding = 7) uniform usamplerBuffer light_texels;    // fetch_light
 layout(std430, set = 0, binding = 8) readonly buffer List { uint list[]; };
 layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; };
 layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
@@ -114,7 +114,7 @@ uint light_at(uint from, uint j) {
 vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 s = vec3(0.0);
     for (uint j = begin; j < end; j += gl_SubgroupSize) {
-        Light own = lights[light_at(from, min(j + gl_SubgroupInvocationID, end - 1u))];
+        Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
         uint batch = min(gl_SubgroupSize, end - j);
         for (uint k = 0u; k < batch; ++k) {
             s += light_term(shuffle_light(own, k), kind, model, m, p, n, x, y, v);
@@ -152,7 +152,7 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
         uint base = offsets[slot];
         uint last = min(counts[slot], pc.chunk_end);
         for (uint j = pc.chunk_begin; j < last; ++j) {
-            s += light_term(lights[list[base + j]], kind, model, m, p, n, x, y, v);
+            s += light_term(fetch_light(light_texels, list[base + j]), kind, model, m, p, n, x, y, v);
         }
     }
     return s;
@@ -217,7 +217,7 @@ bool load_surface(ivec2 px, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out 
     if (position.w == 0.0 || material_index >= pc.material_count) {
         return false;
     }
-    m = materials[material_index];
+    m = fetch_material(material_texels, material_index);
     // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
     vec3 albedo = imageLoad(g_albedo, px).rgb;
     m.diffuse *= albedo;

@@ -59,6 +59,60 @@ struct Material {
     uint _pad2;
 };
 
+// Lights and materials are also read as texel buffers of RGBA32UI over the same
+// bytes (llvmpipe loads a texel for all lanes at once, a storage buffer value lane by
+// lane): LIGHT_TEXELS and MATERIAL_TEXELS texels each, the std430 layout above.
+const uint LIGHT_TEXELS = 5u;
+const uint MATERIAL_TEXELS = 5u;
+
+Light fetch_light(usamplerBuffer texels, uint i) {
+    int at = int(i * LIGHT_TEXELS);
+    uvec4 t0 = texelFetch(texels, at);
+    uvec4 t1 = texelFetch(texels, at + 1);
+    uvec4 t2 = texelFetch(texels, at + 2);
+    vec4 t3 = uintBitsToFloat(texelFetch(texels, at + 3));
+    vec4 t4 = uintBitsToFloat(texelFetch(texels, at + 4));
+    Light l;
+    l.position = uintBitsToFloat(t0.xyz);
+    l.kind = t0.w;
+    l.direction = uintBitsToFloat(t1.xyz);
+    l.r_min = uintBitsToFloat(t1.w);
+    l.intensity = uintBitsToFloat(t2.xyz);
+    l.spot_exponent = uintBitsToFloat(t2.w);
+    l.cos_cutoff = t3.x;
+    l.a1 = t3.y;
+    l.a2 = t3.z;
+    l.a3 = t3.w;
+    l.cos_inner = t4.x;
+    l.inv_range = t4.y;
+    l.range = t4.z;
+    l._pad2 = t4.w;
+    return l;
+}
+
+Material fetch_material(usamplerBuffer texels, uint i) {
+    int at = int(i * MATERIAL_TEXELS);
+    uvec4 t0 = texelFetch(texels, at);
+    vec4 t1 = uintBitsToFloat(texelFetch(texels, at + 1));
+    vec4 t2 = uintBitsToFloat(texelFetch(texels, at + 2));
+    vec4 t3 = uintBitsToFloat(texelFetch(texels, at + 3));
+    uvec4 t4 = texelFetch(texels, at + 4);
+    Material m;
+    m.emission = uintBitsToFloat(t0.xyz);
+    m.model = t0.w;
+    m.ambient = t1.xyz;
+    m.shininess = t1.w;
+    m.diffuse = t2.xyz;
+    m.roughness = t2.w;
+    m.specular = t3.xyz;
+    m.roughness_y = t3.w;
+    m.metallic = uintBitsToFloat(t4.x);
+    m._pad0 = t4.y;
+    m._pad1 = t4.z;
+    m._pad2 = t4.w;
+    return m;
+}
+
 struct Object {
     mat4 model;
     mat4 normal_matrix; // inverse-transpose of model's upper 3x3, in a mat4 for std430

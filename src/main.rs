@@ -347,6 +347,11 @@ fn run(cli: &Cli) -> Result<(), Error> {
                 i.max_storage_buffer_range,
                 i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
             );
+            println!(
+                "max texel buffer:  {} texels ({} lights)",
+                i.max_texel_buffer_elements,
+                i.max_texel_buffer_elements as usize / (lightsum::GPU_LIGHT_BYTES / 16)
+            );
             println!("max workgroups:    {:?}", i.max_compute_work_group_count);
             println!(
                 "max invocations:   {}",

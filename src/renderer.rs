@@ -6,7 +6,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::barrier::{image_barrier, memory_barrier, pipeline_barrier, Access};
-use crate::gpu::buffer::DynamicBuffer;
+use crate::gpu::buffer::{DynamicBuffer, TEXEL_BYTES};
 use crate::gpu::pipeline::group_count;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{
@@ -586,6 +586,13 @@ impl Renderer {
                 "{count} lights need {light_bytes} bytes of light buffer; this device binds at most {max_range}"
             )));
         }
+        let texels = light_bytes.div_ceil(TEXEL_BYTES);
+        let max_texels = u64::from(self.ctx.info().max_texel_buffer_elements);
+        if texels > max_texels {
+            return Err(Error::Unsupported(format!(
+                "{count} lights need {texels} texels of light buffer; this device's texel buffers hold at most {max_texels}"
+            )));
+        }
         Ok(())
     }
 
@@ -788,13 +795,15 @@ impl Renderer {
         // Written on the first draw, when the culling settings are known.
         let light_bytes =
             (scene.lights.len() * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
+        // Read as storage buffers, and as texel buffers where lanes read different ones.
+        let texels = storage | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let dynamic = ctx
-            .create_dynamic_buffer(&vec![0; light_bytes as usize], storage, "scene.lights")
+            .create_dynamic_buffer(&vec![0; light_bytes as usize], texels, "scene.lights")
             .and_then(|lights| {
                 let materials = scene.gpu_materials();
                 match ctx.create_dynamic_buffer(
                     bytemuck::cast_slice(&materials),
-                    storage,
+                    texels,
                     "scene.materials",
                 ) {
                     Ok(m) => Ok((lights, m)),
@@ -944,12 +953,13 @@ impl Renderer {
             &[],
             &[cb.counts.raw, cb.offsets.raw, cb.stats.raw, cb.frame.raw],
         );
+        let light_view = buffers.lights.view.expect("made with texel usage");
+        let material_view = buffers.materials.view.expect("made with texel usage");
         let bind_bin = |cb: &CullBuffers| {
-            cull_passes.bin.bind(
+            cull_passes.bin.bind_with_views(
                 ctx,
                 &[],
                 &[
-                    buffers.lights.buffer.raw,
                     cb.tile_boxes.raw,
                     cb.occupied.raw,
                     cb.counts.raw,
@@ -958,6 +968,7 @@ impl Renderer {
                     cb.stats.raw,
                     cb.frame.raw,
                 ],
+                &[light_view],
             )
         };
         bind_bin(cb);
@@ -1114,7 +1125,7 @@ impl Renderer {
         if mode == CullMode::Tiled {
             cb.ensure_refined_chunks(ctx, dispatches)?;
         }
-        shade_pass.bind(
+        shade_pass.bind_with_views(
             ctx,
             &[
                 t.gbuffer[POSITION].view,
@@ -1125,8 +1136,6 @@ impl Renderer {
                 t.hdr.view,
             ],
             &[
-                buffers.materials.buffer.raw,
-                buffers.lights.buffer.raw,
                 cb.list.raw,
                 cb.offsets.raw,
                 cb.counts.raw,
@@ -1135,13 +1144,13 @@ impl Renderer {
                 cb.refined.raw,
                 cb.refined_counts.raw,
             ],
+            &[material_view, light_view],
         );
         if mode == CullMode::Tiled {
-            cull_passes.refine.bind(
+            cull_passes.refine.bind_with_views(
                 ctx,
                 &[],
                 &[
-                    buffers.lights.buffer.raw,
                     cb.boxes.raw,
                     cb.counts.raw,
                     cb.offsets.raw,
@@ -1150,6 +1159,7 @@ impl Renderer {
                     cb.refined_counts.raw,
                     cb.frame.raw,
                 ],
+                &[light_view],
             );
         }
         tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);

@@ -249,13 +249,23 @@ impl Context {
     }
 }
 
+/// The format of a [`DynamicBuffer`]'s texel view: four 32-bit words, read as
+/// `uvec4` and reinterpreted, so that every bit pattern survives (a float format may
+/// flush denormals, which integer fields stored in float slots are).
+pub const TEXEL_FORMAT: vk::Format = vk::Format::R32G32B32A32_UINT;
+/// Bytes per texel of [`TEXEL_FORMAT`].
+pub const TEXEL_BYTES: u64 = 16;
+
 /// A device buffer rewritten between frames: its contents change in place and it
 /// is reallocated only when the data outgrows its capacity (then to twice the
 /// size). Where device memory is not host-visible, a staging buffer of the same
-/// capacity lives beside it.
+/// capacity lives beside it. With `UNIFORM_TEXEL_BUFFER` usage, a view of it as
+/// [`TEXEL_FORMAT`] texels comes with it.
 pub struct DynamicBuffer {
     /// The buffer the shaders read.
     pub buffer: Buffer,
+    /// The texel buffer view, where the usage asks for one.
+    pub view: Option<vk::BufferView>,
     staging: Option<Buffer>,
     usage: vk::BufferUsageFlags,
     name: String,
@@ -283,7 +293,8 @@ impl Context {
         usage: vk::BufferUsageFlags,
         name: &str,
     ) -> Result<DynamicBuffer> {
-        let size = capacity.max(4);
+        // Whole texels, so that a view covers all of it.
+        let size = capacity.max(TEXEL_BYTES).next_multiple_of(TEXEL_BYTES);
         let buffer = self.create_buffer(
             BufferDesc::gpu_only(size, usage | vk::BufferUsageFlags::TRANSFER_DST),
             name,
@@ -302,12 +313,32 @@ impl Context {
                 }
             }
         };
-        Ok(DynamicBuffer {
+        let mut d = DynamicBuffer {
             buffer,
+            view: None,
             staging,
             usage,
             name: name.to_string(),
-        })
+        };
+        if usage.contains(vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER) {
+            let texels = (size / TEXEL_BYTES).min(u64::from(self.info().max_texel_buffer_elements));
+            let info = vk::BufferViewCreateInfo::default()
+                .buffer(d.buffer.raw)
+                .format(TEXEL_FORMAT)
+                .offset(0)
+                .range(texels * TEXEL_BYTES);
+            match unsafe { self.device.create_buffer_view(&info, None) }.vk("vkCreateBufferView") {
+                Ok(v) => {
+                    self.set_name(v, &format!("{name}.view"));
+                    d.view = Some(v);
+                }
+                Err(e) => {
+                    self.destroy_dynamic_buffer(d);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(d)
     }
 
     /// Replaces the contents with `data`, growing the buffer if it must. Returns
@@ -341,8 +372,11 @@ impl Context {
         Ok(grown)
     }
 
-    /// Destroys a dynamic buffer and its staging buffer.
+    /// Destroys a dynamic buffer, its view and its staging buffer.
     pub fn destroy_dynamic_buffer(&self, d: DynamicBuffer) {
+        if let Some(v) = d.view {
+            unsafe { self.device.destroy_buffer_view(v, None) };
+        }
         self.destroy_buffer(d.buffer);
         if let Some(s) = d.staging {
             self.destroy_buffer(s);

@@ -120,6 +120,8 @@ pub struct DeviceInfo {
     pub max_image_dimension_2d: u32,
     /// Largest storage buffer range in bytes.
     pub max_storage_buffer_range: u32,
+    /// Largest texel buffer, in texels.
+    pub max_texel_buffer_elements: u32,
     /// Largest compute dispatch per dimension.
     pub max_compute_work_group_count: [u32; 3],
     /// Largest invocations per workgroup.
@@ -760,6 +762,7 @@ fn describe(
             && (limits.timestamp_compute_and_graphics == vk::TRUE),
         max_image_dimension_2d: limits.max_image_dimension2_d,
         max_storage_buffer_range: limits.max_storage_buffer_range,
+        max_texel_buffer_elements: limits.max_texel_buffer_elements,
         max_compute_work_group_count: limits.max_compute_work_group_count,
         max_compute_work_group_invocations: limits.max_compute_work_group_invocations,
         max_compute_shared_memory_size: limits.max_compute_shared_memory_size,

@@ -29,6 +29,12 @@ impl Binding {
         ty: vk::DescriptorType::STORAGE_BUFFER,
         stages: vk::ShaderStageFlags::VERTEX,
     };
+    /// A uniform texel buffer read by compute: a buffer read through a format, which
+    /// llvmpipe loads for all lanes at once rather than lane by lane.
+    pub const COMPUTE_TEXEL_BUFFER: Binding = Binding {
+        ty: vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
+        stages: vk::ShaderStageFlags::COMPUTE,
+    };
     /// A sampled image with its sampler, read by the fragment stage.
     pub const FRAGMENT_SAMPLER: Binding = Binding {
         ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
@@ -167,10 +173,13 @@ impl Context {
         images: &[vk::ImageView],
         buffers: &[vk::Buffer],
         samplers: &[(vk::ImageView, vk::Sampler)],
+        views: &[vk::BufferView],
     ) {
         let mut image_infos = Vec::new();
         let mut buffer_infos = Vec::new();
         let (mut next_image, mut next_buffer, mut next_sampler) = (0, 0, 0);
+        let mut next_view = 0;
+        let mut view_targets = Vec::new();
         let mut targets = Vec::new();
         for (i, b) in layout.bindings.iter().enumerate() {
             match b.ty {
@@ -189,6 +198,10 @@ impl Context {
                         .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]);
                     targets.push((i, true, image_infos.len() - 1));
                     next_sampler += 1;
+                }
+                vk::DescriptorType::UNIFORM_TEXEL_BUFFER => {
+                    view_targets.push((i, next_view));
+                    next_view += 1;
                 }
                 _ => {
                     buffer_infos.push([vk::DescriptorBufferInfo::default()
@@ -212,6 +225,13 @@ impl Context {
                     w.buffer_info(&buffer_infos[k])
                 }
             })
+            .chain(view_targets.iter().map(|&(i, k)| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(layout.set)
+                    .dst_binding(i as u32)
+                    .descriptor_type(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
+                    .texel_buffer_view(std::slice::from_ref(&views[k]))
+            }))
             .collect();
         unsafe { self.device.update_descriptor_sets(&writes, &[]) };
     }

@@ -79,7 +79,18 @@ impl ComputePass {
 
     /// Points the bindings at resources, storage images and buffers each in binding order.
     pub fn bind(&self, ctx: &Context, images: &[vk::ImageView], buffers: &[vk::Buffer]) {
-        ctx.write_descriptors(&self.layout, images, buffers, &[]);
+        self.bind_with_views(ctx, images, buffers, &[]);
+    }
+
+    /// [`ComputePass::bind`], with texel buffer views (in binding order) as well.
+    pub fn bind_with_views(
+        &self,
+        ctx: &Context,
+        images: &[vk::ImageView],
+        buffers: &[vk::Buffer],
+        views: &[vk::BufferView],
+    ) {
+        ctx.write_descriptors(&self.layout, images, buffers, &[], views);
     }
 
     /// Records a dispatch of `groups` workgroups with `push` as push constants.

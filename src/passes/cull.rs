@@ -67,7 +67,10 @@ impl CullPasses {
                 return Err(e);
             }
         };
-        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &[sb; 8], 0, "cull.bin") {
+        // Binding 0: the lights, as a texel buffer.
+        let texels = Binding::COMPUTE_TEXEL_BUFFER;
+        let lights_then = [texels, sb, sb, sb, sb, sb, sb, sb];
+        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &lights_then, 0, "cull.bin") {
             Ok(p) => p,
             Err(e) => {
                 tile_bounds.destroy(ctx);
@@ -98,15 +101,16 @@ impl CullPasses {
                 }
             }
         }
-        let refine = match ComputePass::new(ctx, shaders::REFINE_COMP, &[sb; 8], 4, "cull.refine") {
-            Ok(p) => p,
-            Err(e) => {
-                for p in [tile_bounds, occupancy, bin, scan] {
-                    p.destroy(ctx);
+        let refine =
+            match ComputePass::new(ctx, shaders::REFINE_COMP, &lights_then, 4, "cull.refine") {
+                Ok(p) => p,
+                Err(e) => {
+                    for p in [tile_bounds, occupancy, bin, scan] {
+                        p.destroy(ctx);
+                    }
+                    return Err(e);
                 }
-                return Err(e);
-            }
-        };
+            };
         Ok(Self {
             tile_bounds,
             occupancy,

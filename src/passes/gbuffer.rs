@@ -111,7 +111,7 @@ impl GbufferPass {
         textures: vk::ImageView,
         sampler: vk::Sampler,
     ) {
-        ctx.write_descriptors(&self.layout, &[], &[objects], &[(textures, sampler)]);
+        ctx.write_descriptors(&self.layout, &[], &[objects], &[(textures, sampler)], &[]);
     }
 
     /// Records the pass.

@@ -21,7 +21,7 @@ pub const LIGHTS_PER_DISPATCH: u32 = 7168;
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
 /// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
-/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights, 8 list, 9 offsets,
+/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights (texel buffers), 8 list, 9 offsets,
 /// 10 counts, 11 cull statistics, 12 cull frame, 13 refined lists, 14 refined list
 /// lengths (storage buffers).
 pub fn new(ctx: &Context) -> Result<ComputePass> {
@@ -35,8 +35,8 @@ pub fn new(ctx: &Context) -> Result<ComputePass> {
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_TEXEL_BUFFER,
+            Binding::COMPUTE_TEXEL_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
