@@ -1073,15 +1073,9 @@ impl Renderer {
                     cull_passes.occupancy.dispatch_image(ctx, cmd, &[], w, h);
                     after_compute(cmd);
                 }
-                if std::env::var("X_SKIP_COUNT").is_err() {
-                    cull_passes.bin.dispatch_with(
-                        ctx,
-                        cmd,
-                        bin_pipelines[0],
-                        &[],
-                        bin_groups(bin_y),
-                    );
-                }
+                cull_passes
+                    .bin
+                    .dispatch_with(ctx, cmd, bin_pipelines[0], &[], bin_groups(bin_y));
                 after_compute(cmd);
                 cull_passes.scan.dispatch(ctx, cmd, &[], [1, 1, 1]);
                 let b = vk::MemoryBarrier::default()
@@ -1199,17 +1193,11 @@ impl Renderer {
             if culling {
                 unsafe { d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0) };
                 after_fill(cmd);
-                if std::env::var("X_SKIP_FILL").is_err() {
-                    cull_passes.bin.dispatch_with(
-                        ctx,
-                        cmd,
-                        bin_pipelines[1],
-                        &[],
-                        bin_groups(bin_y),
-                    );
-                }
+                cull_passes
+                    .bin
+                    .dispatch_with(ctx, cmd, bin_pipelines[1], &[], bin_groups(bin_y));
                 after_compute(cmd);
-                if mode == CullMode::Tiled && std::env::var("X_SKIP_RF").is_err() {
+                if mode == CullMode::Tiled {
                     // One invocation per (kind, block) and chunk of the shade dispatches.
                     let x = (cb.blocks * u64::from(cull_pass::CULLED_KINDS)).div_ceil(64);
                     cull_passes.refine.dispatch(
