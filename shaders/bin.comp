@@ -13,10 +13,10 @@
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
-layout(std430, set = 0, binding = 1) readonly buffer Tiles { BlockBox tile_boxes[]; };
+layout(set = 0, binding = 1) uniform usamplerBuffer tile_box_texels; // struct BlockBox, two texels each
 layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[]; };
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
-layout(std430, set = 0, binding = 4) readonly buffer Offsets { uint offsets[]; };
+layout(set = 0, binding = 4) uniform usamplerBuffer offset_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
 layout(std430, set = 0, binding = 6) readonly buffer Stats { CullStats stats; };
 
@@ -109,8 +109,9 @@ void main() {
         bool touches = true;
         if (MODE == CULL_TILED) {
             // Also false for a tile without geometry.
-            BlockBox box = tile_boxes[tile];
-            touches = sphere_meets_box(c, r, box.lo.xyz, box.hi.xyz);
+            vec3 box_lo = uintBitsToFloat(texelFetch(tile_box_texels, int(2u * tile)).xyz);
+            vec3 box_hi = uintBitsToFloat(texelFetch(tile_box_texels, int(2u * tile + 1u)).xyz);
+            touches = sphere_meets_box(c, r, box_lo, box_hi);
         } else {
             touches = occupied[cell] != 0u;
             // The sphere against the tile frustum's four side planes (x >= x0 w, ...):
@@ -132,7 +133,7 @@ void main() {
                 atomicAdd(counts[slot], 1u);
             } else {
                 uint at = atomicAdd(counts[slot], 1u);
-                list[offsets[slot] + at] = i;
+                list[texelFetch(offset_texels, int(slot)).x + at] = i;
             }
         }
         tx += 1u;

@@ -16,7 +16,7 @@ layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
 layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockBox boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Offsets { uint offsets[]; };
-layout(std430, set = 0, binding = 4) readonly buffer List { uint list[]; };
+layout(set = 0, binding = 4) uniform usamplerBuffer list_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer Refined { uint refined[]; };
 // Per (chunk, kind, block): the length of the refined chunk.
 layout(std430, set = 0, binding = 6) writeonly buffer RefinedCounts { uint refined_counts[]; };
@@ -47,7 +47,7 @@ void main() {
     vec3 hi = boxes[block].hi.xyz;
     uint kept = 0u;
     for (uint j = first; j < last; ++j) {
-        uint i = list[base + j];
+        uint i = texelFetch(list_texels, int(base + j)).x;
         Light light = fetch_light(light_texels, i);
         if (sphere_meets_box(light.position, light.range, lo, hi)) {
             refined[at + kept] = i;

@@ -53,12 +53,12 @@ layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6) uniform usamplerBuffer material_texels; // fetch_material
 layout(set = 0, binding = 7) uniform usamplerBuffer light_texels;    // fetch_light
-layout(std430, set = 0, binding = 8) readonly buffer List { uint list[]; };
+layout(set = 0, binding = 8) uniform usamplerBuffer list_texels;
 layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; };
 layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
-layout(std430, set = 0, binding = 13) readonly buffer Refined { uint refined[]; };
+layout(set = 0, binding = 13) uniform usamplerBuffer refined_texels;
 layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
 
 layout(push_constant) uniform Push { ShadePush pc; };
@@ -106,7 +106,10 @@ const uint FROM_LIST = 1u;
 const uint FROM_REFINED = 2u;
 
 uint light_at(uint from, uint j) {
-    return from == FROM_LIGHTS ? j : (from == FROM_LIST ? list[j] : refined[j]);
+    if (from == FROM_LIGHTS) {
+        return j;
+    }
+    return from == FROM_LIST ? texelFetch(list_texels, int(j)).x : texelFetch(refined_texels, int(j)).x;
 }
 
 // The lights at positions [begin, end) of `from`, one kind. begin and end are the
@@ -152,7 +155,7 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
         uint base = offsets[slot];
         uint last = min(counts[slot], pc.chunk_end);
         for (uint j = pc.chunk_begin; j < last; ++j) {
-            s += light_term(fetch_light(light_texels, list[base + j]), kind, model, m, p, n, x, y, v);
+            s += light_term(fetch_light(light_texels, light_at(FROM_LIST, base + j)), kind, model, m, p, n, x, y, v);
         }
     }
     return s;

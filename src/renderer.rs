@@ -13,8 +13,8 @@ use crate::gpu::{
     Buffer, BufferDesc, Context, ContextOptions, DeviceInfo, Image, ImageDesc, ValidationLog,
 };
 use crate::gpu_types::{
-    GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, BLOCK_SIZE, CULL_CLUSTERED,
-    CULL_NONE, CULL_TILED, NO_TEXTURE, TONEMAP_CLAMP, TONEMAP_REINHARD,
+    GpuCullFrame, GpuCullStats, GpuVertex, ShadePush, TonemapPush, BLOCKS_PER_TILE, BLOCK_SIZE,
+    CULL_CLUSTERED, CULL_NONE, CULL_TILED, NO_TEXTURE, TONEMAP_CLAMP, TONEMAP_REINHARD,
 };
 use crate::passes::compute::ComputePass;
 use crate::passes::cull::{self as cull_pass, CullBuffers, CullPasses};
@@ -960,15 +960,13 @@ impl Renderer {
                 ctx,
                 &[],
                 &[
-                    cb.tile_boxes.raw,
                     cb.occupied.raw,
                     cb.counts.raw,
-                    cb.offsets.raw,
                     cb.list.raw,
                     cb.stats.raw,
                     cb.frame.raw,
                 ],
-                &[light_view],
+                &[light_view, cb.tile_boxes_view, cb.index_views.offsets],
             )
         };
         bind_bin(cb);
@@ -1110,6 +1108,14 @@ impl Renderer {
         let longest = longest_global.max(stats.max_count);
         let dispatches = longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1);
         if culling {
+            // The lists are read as texel buffers: each must fit the device's limit.
+            let refined = u64::from(stats.total) * u64::from(BLOCKS_PER_TILE);
+            let max_texels = u64::from(ctx.info().max_texel_buffer_elements);
+            if refined > max_texels {
+                return Err(Error::Unsupported(format!(
+                    "this frame's light lists need {refined} entries; this device's texel buffers hold at most {max_texels} (use fewer or smaller lights, or a lower resolution)"
+                )));
+            }
             let before = cb.list.raw;
             cb.ensure_list(ctx, u64::from(stats.total))?;
             if cb.list.raw != before {
@@ -1130,15 +1136,18 @@ impl Renderer {
                 t.hdr.view,
             ],
             &[
-                cb.list.raw,
                 cb.offsets.raw,
                 cb.counts.raw,
                 cb.stats.raw,
                 cb.frame.raw,
-                cb.refined.raw,
                 cb.refined_counts.raw,
             ],
-            &[material_view, light_view],
+            &[
+                material_view,
+                light_view,
+                cb.index_views.list,
+                cb.index_views.refined,
+            ],
         );
         if mode == CullMode::Tiled {
             cull_passes.refine.bind_with_views(
@@ -1148,12 +1157,11 @@ impl Renderer {
                     cb.boxes.raw,
                     cb.counts.raw,
                     cb.offsets.raw,
-                    cb.list.raw,
                     cb.refined.raw,
                     cb.refined_counts.raw,
                     cb.frame.raw,
                 ],
-                &[light_view],
+                &[light_view, cb.index_views.list],
             );
         }
         tonemap_pass.bind(ctx, &[t.hdr.view, t.ldr.view], &[]);

@@ -321,17 +321,8 @@ impl Context {
             name: name.to_string(),
         };
         if usage.contains(vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER) {
-            let texels = (size / TEXEL_BYTES).min(u64::from(self.info().max_texel_buffer_elements));
-            let info = vk::BufferViewCreateInfo::default()
-                .buffer(d.buffer.raw)
-                .format(TEXEL_FORMAT)
-                .offset(0)
-                .range(texels * TEXEL_BYTES);
-            match unsafe { self.device.create_buffer_view(&info, None) }.vk("vkCreateBufferView") {
-                Ok(v) => {
-                    self.set_name(v, &format!("{name}.view"));
-                    d.view = Some(v);
-                }
+            match self.create_texel_view(&d.buffer, &format!("{name}.view")) {
+                Ok(v) => d.view = Some(v),
                 Err(e) => {
                     self.destroy_dynamic_buffer(d);
                     return Err(e);
@@ -339,6 +330,38 @@ impl Context {
             }
         }
         Ok(d)
+    }
+
+    /// A [`TEXEL_FORMAT`] view of as much of `buffer` (made with `UNIFORM_TEXEL_BUFFER`
+    /// usage) as whole texels and the device's texel-buffer limit allow. Destroy with
+    /// `vkDestroyBufferView` before the buffer.
+    pub fn create_texel_view(&self, buffer: &Buffer, name: &str) -> Result<vk::BufferView> {
+        self.create_view(buffer, TEXEL_FORMAT, TEXEL_BYTES, name)
+    }
+
+    /// [`Context::create_texel_view`] with `R32_UINT` texels: a list of indices.
+    pub fn create_index_view(&self, buffer: &Buffer, name: &str) -> Result<vk::BufferView> {
+        self.create_view(buffer, vk::Format::R32_UINT, 4, name)
+    }
+
+    fn create_view(
+        &self,
+        buffer: &Buffer,
+        format: vk::Format,
+        texel_bytes: u64,
+        name: &str,
+    ) -> Result<vk::BufferView> {
+        let texels = (buffer.desc.size / texel_bytes)
+            .clamp(1, u64::from(self.info().max_texel_buffer_elements));
+        let info = vk::BufferViewCreateInfo::default()
+            .buffer(buffer.raw)
+            .format(format)
+            .offset(0)
+            .range(texels * texel_bytes);
+        let view =
+            unsafe { self.device.create_buffer_view(&info, None) }.vk("vkCreateBufferView")?;
+        self.set_name(view, name);
+        Ok(view)
     }
 
     /// Replaces the contents with `data`, growing the buffer if it must. Returns

@@ -69,8 +69,11 @@ impl CullPasses {
         };
         // Binding 0: the lights, as a texel buffer.
         let texels = Binding::COMPUTE_TEXEL_BUFFER;
-        let lights_then = [texels, sb, sb, sb, sb, sb, sb, sb];
-        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &lights_then, 0, "cull.bin") {
+        // Refine: the lights, and the list (binding 4).
+        let refine_bindings = [texels, sb, sb, sb, texels, sb, sb, sb];
+        // Binding 1 too: the tile boxes; and 4, the offsets.
+        let bin_bindings = [texels, texels, sb, sb, texels, sb, sb, sb];
+        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &bin_bindings, 0, "cull.bin") {
             Ok(p) => p,
             Err(e) => {
                 tile_bounds.destroy(ctx);
@@ -101,16 +104,21 @@ impl CullPasses {
                 }
             }
         }
-        let refine =
-            match ComputePass::new(ctx, shaders::REFINE_COMP, &lights_then, 4, "cull.refine") {
-                Ok(p) => p,
-                Err(e) => {
-                    for p in [tile_bounds, occupancy, bin, scan] {
-                        p.destroy(ctx);
-                    }
-                    return Err(e);
+        let refine = match ComputePass::new(
+            ctx,
+            shaders::REFINE_COMP,
+            &refine_bindings,
+            4,
+            "cull.refine",
+        ) {
+            Ok(p) => p,
+            Err(e) => {
+                for p in [tile_bounds, occupancy, bin, scan] {
+                    p.destroy(ctx);
                 }
-            };
+                return Err(e);
+            }
+        };
         Ok(Self {
             tile_bounds,
             occupancy,
@@ -135,12 +143,49 @@ impl CullPasses {
     }
 }
 
+/// R32_UINT views of the culling buffers read at indices that differ across lanes.
+pub struct IndexViews {
+    /// Of `offsets`.
+    pub offsets: vk::BufferView,
+    /// Of `list`.
+    pub list: vk::BufferView,
+    /// Of `refined`.
+    pub refined: vk::BufferView,
+}
+
+impl IndexViews {
+    fn new(ctx: &Context, offsets: &Buffer, list: &Buffer, refined: &Buffer) -> Result<Self> {
+        let [offsets, list, refined] = crate::gpu::buffer::make_all(
+            [
+                (offsets, "cull.offsets.view"),
+                (list, "cull.list.view"),
+                (refined, "cull.refined.view"),
+            ],
+            |(b, name)| ctx.create_index_view(b, name),
+            |v| unsafe { ctx.device.destroy_buffer_view(v, None) },
+        )?;
+        Ok(Self {
+            offsets,
+            list,
+            refined,
+        })
+    }
+
+    fn destroy(&self, ctx: &Context) {
+        for v in [self.offsets, self.list, self.refined] {
+            unsafe { ctx.device.destroy_buffer_view(v, None) };
+        }
+    }
+}
+
 /// The per-resolution culling buffers.
 pub struct CullBuffers {
     /// Tiles across and down.
     pub tiles: [u32; 2],
     /// Per tile: the bounding box of its surface points (`struct BlockBox`).
     pub tile_boxes: Buffer,
+    /// `tile_boxes` as a texel buffer (two texels per box), which the bin pass reads.
+    pub tile_boxes_view: vk::BufferView,
     /// Per cluster: occupied flag.
     pub occupied: Buffer,
     /// Per (cell, kind): count.
@@ -153,6 +198,9 @@ pub struct CullBuffers {
     pub boxes: Buffer,
     /// Tiled: each block's refined lists, [`BLOCKS_PER_TILE`] × the list's size.
     pub refined: Buffer,
+    /// `offsets`, `list` and `refined` as index texel buffers, which the passes that
+    /// read them lane by lane use.
+    pub index_views: IndexViews,
     /// Tiled: per (chunk, kind, block), the length of a refined list chunk.
     pub refined_counts: Buffer,
     /// Blocks across the tiles (`BLOCKS_PER_TILE` × tiles).
@@ -170,7 +218,9 @@ impl CullBuffers {
         let tile_count = u64::from(tiles[0]) * u64::from(tiles[1]);
         let clusters = tile_count * u64::from(CLUSTER_SLICES);
         let slots = clusters * u64::from(CULLED_KINDS);
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST
+            | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
         let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts] = ctx
             .create_buffers([
@@ -206,7 +256,26 @@ impl CullBuffers {
                 BufferDesc::upload(std::mem::size_of::<GpuCullFrame>() as u64, storage),
             ),
         ]);
-        let [stats, frame] = match extra {
+        let made = extra.and_then(|[stats, frame]| {
+            let views = ctx
+                .create_texel_view(&tile_boxes, "cull.tile_boxes.view")
+                .and_then(|v| match IndexViews::new(ctx, &offsets, &list, &refined) {
+                    Ok(i) => Ok((v, i)),
+                    Err(e) => {
+                        unsafe { ctx.device.destroy_buffer_view(v, None) };
+                        Err(e)
+                    }
+                });
+            match views {
+                Ok((view, index_views)) => Ok((stats, frame, view, index_views)),
+                Err(e) => {
+                    ctx.destroy_buffer(stats);
+                    ctx.destroy_buffer(frame);
+                    Err(e)
+                }
+            }
+        });
+        let (stats, frame, tile_boxes_view, index_views) = match made {
             Ok(b) => b,
             Err(e) => {
                 for b in [
@@ -227,12 +296,14 @@ impl CullBuffers {
         Ok(Self {
             tiles,
             tile_boxes,
+            tile_boxes_view,
             occupied,
             counts,
             offsets,
             list,
             boxes,
             refined,
+            index_views,
             refined_counts,
             blocks,
             stats,
@@ -261,6 +332,16 @@ impl CullBuffers {
                 return Err(e);
             }
         };
+        let views = match IndexViews::new(ctx, &self.offsets, &list, &refined) {
+            Ok(v) => v,
+            Err(e) => {
+                ctx.destroy_buffer(list);
+                ctx.destroy_buffer(refined);
+                return Err(e);
+            }
+        };
+        self.index_views.destroy(ctx);
+        self.index_views = views;
         ctx.destroy_buffer(std::mem::replace(&mut self.list, list));
         ctx.destroy_buffer(std::mem::replace(&mut self.refined, refined));
         Ok(())
@@ -292,6 +373,8 @@ impl CullBuffers {
 
     /// Destroys the buffers.
     pub fn destroy(self, ctx: &Context) {
+        unsafe { ctx.device.destroy_buffer_view(self.tile_boxes_view, None) };
+        self.index_views.destroy(ctx);
         for b in [
             self.tile_boxes,
             self.occupied,

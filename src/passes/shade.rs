@@ -21,9 +21,9 @@ pub const LIGHTS_PER_DISPATCH: u32 = 7168;
 pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
 
 /// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
-/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights (texel buffers), 8 list, 9 offsets,
-/// 10 counts, 11 cull statistics, 12 cull frame, 13 refined lists, 14 refined list
-/// lengths (storage buffers).
+/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights, 8 list (texel buffers),
+/// 9 offsets, 10 counts, 11 cull statistics, 12 cull frame (storage buffers), 13
+/// refined lists (texel buffer), 14 refined list lengths (storage buffer).
 pub fn new(ctx: &Context) -> Result<ComputePass> {
     ComputePass::new(
         ctx,
@@ -37,12 +37,12 @@ pub fn new(ctx: &Context) -> Result<ComputePass> {
             Binding::COMPUTE_STORAGE_IMAGE,
             Binding::COMPUTE_TEXEL_BUFFER,
             Binding::COMPUTE_TEXEL_BUFFER,
+            Binding::COMPUTE_TEXEL_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
+            Binding::COMPUTE_TEXEL_BUFFER,
             Binding::COMPUTE_STORAGE_BUFFER,
         ],
         std::mem::size_of::<ShadePush>() as u32,
