@@ -346,3 +346,44 @@ fn lights_covering_more_cells_than_one_invocation_visits() {
         }
     });
 }
+
+/// Pixels of two reflection models in one subgroup (the ball's silhouette against the
+/// ground, both models in most blocks along it): the shade pass runs each model's
+/// loop for the whole subgroup and keeps, per pixel, its own model's sum. The naive
+/// image matches the CPU reference, culled images stay within the bound of naive,
+/// and pixels of both models are lit.
+#[test]
+fn two_models_in_one_frame_match_the_reference_and_naive() {
+    with_renderer(|r| {
+        let mut scene = matte_stage();
+        scene.materials[1].model = lightsum::scene::ShadingModel::BlinnPhong;
+        scene.lights = point_lights(
+            2000,
+            7,
+            |g| Vec3::new(g.range(-3.0, 3.0), g.range(0.05, 2.5), g.range(-3.0, 3.0)),
+            0.01,
+        );
+        let epsilon = 1e-3;
+        let naive = render(r, &scene, CullMode::Naive, epsilon);
+        let gb = naive.gbuffer.as_ref().unwrap();
+        for material in [0, 1] {
+            let lit = (0..naive.hdr.len())
+                .filter(|&i| gb.position[i][3] != 0.0 && gb.material[i] == material)
+                .filter(|&i| naive.hdr[i][..3].iter().sum::<f32>() > 0.01)
+                .count();
+            assert!(lit > 200, "material {material}: {lit} lit pixels");
+        }
+        let reference = reference::shade_gbuffer(&scene, gb, W, H);
+        assert_matches_reference("two_models/naive", &naive, &reference);
+        for mode in [CullMode::Tiled, CullMode::Clustered] {
+            let culled = render(r, &scene, mode, epsilon);
+            assert_within_epsilon_bound(
+                &format!("two_models/{}", mode.name()),
+                &scene,
+                &naive,
+                &culled,
+                epsilon,
+            );
+        }
+    });
+}
