@@ -37,6 +37,19 @@ struct BlockBox {
 // The largest finite float: the bounds of an empty box.
 const float FLOAT_MAX = 3.40282347e+38;
 
+// Where the refined lists live (refine.comp writes them, shade.comp reads them):
+// chunk c of block `within` (of BLOCKS_PER_TILE in its tile) of a (tile, kind) slot
+// with offsets[slot] = offset and counts[slot] = count starts at
+// offset * BLOCKS_PER_TILE + within * count + c * chunk_size, and its length is
+// refined_counts[refined_count_index(c, kind, blocks, block)].
+uint refined_begin(uint offset, uint count, uint within, uint chunk_begin) {
+    return offset * BLOCKS_PER_TILE + within * count + chunk_begin;
+}
+
+uint refined_count_index(uint chunk, uint kind, uint blocks, uint block) {
+    return (chunk * CULLED_KINDS + kind) * blocks + block;
+}
+
 // Whether a sphere meets a box (false for an empty box).
 bool sphere_meets_box(vec3 c, float r, vec3 lo, vec3 hi) {
     vec3 d = max(max(lo - c, c - hi), vec3(0.0));

@@ -5,8 +5,7 @@
 // list order. One invocation per (kind, block, chunk of push.chunk list positions),
 // so that the shade pass's dispatch k reads what chunk k kept, and no invocation
 // loops more than push.chunk times (llvmpipe ends a shader's loops after 65535
-// iterations). Chunk c of the (block, kind) refined list starts at
-// offsets[slot] * BLOCKS_PER_TILE + (block within the tile) * counts[slot] + c * push.chunk.
+// iterations). Where each chunk goes: refined_begin in cull.glsl.
 #include "types.glsl"
 #include "cull.glsl"
 
@@ -42,7 +41,7 @@ void main() {
     uint base = offsets[slot];
     uint first = chunk * push.chunk;
     uint last = min(count, first + push.chunk);
-    uint at = base * BLOCKS_PER_TILE + within * count + first;
+    uint at = refined_begin(base, count, within, first);
     vec3 lo = boxes[block].lo.xyz;
     vec3 hi = boxes[block].hi.xyz;
     uint kept = 0u;
@@ -54,5 +53,5 @@ void main() {
             kept += 1u;
         }
     }
-    refined_counts[(chunk * CULLED_KINDS + kind) * blocks + block] = kept;
+    refined_counts[refined_count_index(chunk, kind, blocks, block)] = kept;
 }

@@ -131,15 +131,11 @@ vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, 
     return sum_shared(FROM_LIGHTS, kind, model, begin + pc.chunk_begin, min(end, begin + pc.chunk_end), m, p, n, x, y, v);
 }
 
-// Tiled: this workgroup's block, the number of blocks, and this dispatch's chunk.
-uint block_index() {
-    return gl_WorkGroupID.y * frame.tiles_x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
-}
-
+// Tiled: the length of this dispatch's chunk of segment k of the workgroup's block.
 uint refined_count(uint k) {
     uint blocks = frame.tiles_x * frame.tiles_y * BLOCKS_PER_TILE;
-    uint chunk = pc.chunk_begin / (pc.chunk_end - pc.chunk_begin);
-    return refined_counts[(chunk * CULLED_KINDS + k) * blocks + block_index()];
+    uint block = gl_WorkGroupID.y * frame.tiles_x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
+    return refined_counts[refined_count_index(pc.chunk, k, blocks, block)];
 }
 
 // One segment of a cell's light list: tiled, the workgroup's refined list; clustered,
@@ -149,7 +145,7 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
     uint slot = cell * CULLED_KINDS + k;
     if (CULLING == CULL_TILED) {
         uvec2 b = gl_WorkGroupID.xy % BLOCKS_PER_SIDE;
-        uint at = offsets[slot] * BLOCKS_PER_TILE + (b.y * BLOCKS_PER_SIDE + b.x) * counts[slot] + pc.chunk_begin;
+        uint at = refined_begin(offsets[slot], counts[slot], b.y * BLOCKS_PER_SIDE + b.x, pc.chunk_begin);
         s = sum_shared(FROM_REFINED, kind, model, at, at + refined_count(k), m, p, n, x, y, v);
     } else {
         uint base = offsets[slot];
@@ -244,9 +240,7 @@ void add_model(uint model, bool shaded, uint cell, Material m, vec3 p, vec3 n, v
 }
 
 void main() {
-    // A workgroup lies inside one tile (TILE_SIZE is a multiple of its size), so the
-    // tile is computed from the workgroup: the compiler then knows it is the same for
-    // every invocation, and so, tiled, is every list index.
+    // A workgroup is one block, inside one tile (TILE_SIZE is a multiple of its size).
     uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
     uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);

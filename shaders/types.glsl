@@ -141,8 +141,8 @@ struct ShadePush {
     uint width;
     uint height;
     uint chunk_begin;    // 0 also writes I_e + rho_a I_a (later dispatches add to it)
+    uint chunk;          // this dispatch's index: chunk_begin = chunk * (chunk_end - chunk_begin)
     uint _pad0;
-    uint _pad1;
     uvec4 kind_end;      // one past the last light of each kind
     vec3 view_direction; // unit, camera to target
     uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)

@@ -111,7 +111,8 @@ pub struct ShadePush {
     pub width: u32,
     pub height: u32,
     pub chunk_begin: u32,
-    pub _pad: [u32; 2],
+    pub chunk: u32,
+    pub _pad: u32,
     pub kind_end: [u32; 4],
     pub view_direction: [f32; 3],
     pub orthographic: u32,
@@ -228,6 +229,7 @@ const _: () = {
     assert!(offset_of!(ShadePush, width) == 44);
     assert!(offset_of!(ShadePush, height) == 48);
     assert!(offset_of!(ShadePush, chunk_begin) == 52);
+    assert!(offset_of!(ShadePush, chunk) == 56);
 
     assert!(size_of::<TonemapPush>() == 16);
     assert!(size_of::<GpuCullFrame>() == 144);
@@ -347,7 +349,8 @@ mod layout_probe {
             width: seq.u(),
             height: seq.u(),
             chunk_begin: seq.u(),
-            _pad: [u32::MAX; 2],
+            chunk: seq.u(),
+            _pad: u32::MAX,
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
             view_direction: seq.v3(),
             orthographic: seq.u(),
@@ -416,7 +419,12 @@ mod layout_probe {
         put_f(&mut expected, &shade_push.ambient);
         expected.push(shade_push.material_count);
         put_f(&mut expected, &shade_push.background);
-        expected.extend([shade_push.width, shade_push.height, shade_push.chunk_begin]);
+        expected.extend([
+            shade_push.width,
+            shade_push.height,
+            shade_push.chunk_begin,
+            shade_push.chunk,
+        ]);
         expected.extend(shade_push.kind_end);
         put_f(&mut expected, &shade_push.view_direction);
         expected.push(shade_push.orthographic);
