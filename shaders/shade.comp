@@ -269,12 +269,10 @@ void main() {
     add_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, cell, m, p, n, x, y, v, sum);
     add_model(MODEL_WARD, shaded, cell, m, p, n, x, y, v, sum);
     add_model(MODEL_GLTF, shaded, cell, m, p, n, x, y, v, sum);
-    if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
-        return;
-    }
-    if (shaded) {
-        imageStore(hdr, px, vec4(sum, previous.a + evaluated));
-    } else if (pc.chunk_begin == 0u) {
-        imageStore(hdr, px, vec4(pc.background, 0.0));
+    // One store for both cases: llvmpipe writes an RGBA32F texel as four lane-by-lane
+    // loops, one per channel, at every imageStore in the code.
+    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    if (inside && (shaded || pc.chunk_begin == 0u)) {
+        imageStore(hdr, px, shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0));
     }
 }
