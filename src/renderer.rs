@@ -745,12 +745,15 @@ impl Renderer {
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
         let mut ranges = Vec::with_capacity(scene.meshes.len());
+        // Per mesh: its index range and, where closed and wound outward, its box.
+        let mut closed = Vec::with_capacity(scene.meshes.len());
         for mesh in &scene.meshes {
             ranges.push((
                 indices.len() as u32,
                 mesh.indices.len() as u32,
                 vertices.len() as i32,
             ));
+            closed.push(mesh.bounds().filter(|_| mesh.is_closed_outward()));
             vertices.extend(mesh.vertices.iter().map(|v| GpuVertex {
                 position: v.position.to_array(),
                 normal: v.normal.to_array(),
@@ -773,6 +776,7 @@ impl Renderer {
                     vertex_offset,
                     object: i as u32,
                     textured: objects[i].texture != NO_TEXTURE,
+                    closed_bounds: closed[o.mesh].and_then(|b| gbuffer::world_box(b, o.transform)),
                 }
             })
             .filter(|d| d.index_count > 0)
@@ -1044,7 +1048,8 @@ impl Renderer {
                 buffers.vertices.raw,
                 buffers.indices.raw,
                 &buffers.draws,
-                camera.view_proj(aspect),
+                camera,
+                aspect,
             );
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
             if culling {

@@ -3,12 +3,21 @@
 //!
 //! Reads: vertex/index buffers, the object storage buffer. Writes: the G-buffer
 //! images, left in `GENERAL` layout for the compute passes.
+//!
+//! Surfaces are two-sided (the fragment shader flips the normal of back faces), but
+//! an object whose mesh is closed and wound outward is drawn with back faces culled
+//! while its bounding box lies wholly beyond the near plane: every view ray then
+//! starts outside the mesh and meets a front face before any back face, so culling
+//! changes no pixel and saves llvmpipe the setup and binning of half the triangles
+//! (a third of the pass at 960×540 on the default scene).
 
 use crate::error::{Result, VkResultExt};
 use crate::gpu::pipeline::{Binding, PipelineLayout};
 use crate::gpu::{shaders, Context, Image};
 use crate::gpu_types::{GbufferPush, GpuVertex, NO_MATERIAL};
+use crate::scene::Camera;
 use ash::vk;
+use glam::Vec3;
 use std::mem::{offset_of, size_of};
 
 /// World-space position (w = 1 where covered).
@@ -39,16 +48,39 @@ pub struct Draw {
     pub object: u32,
     /// Whether the object samples a base-colour texture.
     pub textured: bool,
+    /// The object's world-space bounding box where its back faces may be culled: the
+    /// mesh is closed and wound outward ([`crate::scene::Mesh::is_closed_outward`]) and
+    /// the transform is affine and keeps orientation. `None`: always two-sided.
+    pub closed_bounds: Option<(Vec3, Vec3)>,
+}
+
+impl Draw {
+    /// Whether this draw culls back faces seen from `camera`: its mesh is closed and
+    /// its box lies wholly beyond the near plane (with a margin for rounding), so no
+    /// view ray starts inside it and the near plane cuts nothing open.
+    pub fn culls_back_faces(&self, camera: &Camera) -> bool {
+        let Some((lo, hi)) = self.closed_bounds else {
+            return false;
+        };
+        let eye = camera.position.as_dvec3();
+        let forward = (camera.target - camera.position).as_dvec3().normalize();
+        let near = f64::from(camera.near);
+        let nearest = box_corners(lo, hi)
+            .map(|c| (c.as_dvec3() - eye).dot(forward))
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        nearest.is_finite() && nearest > near * (1.0 + 1e-4) + 1e-6 * (hi - lo).max_element() as f64
+    }
 }
 
 /// The pass's pipeline and render pass.
 pub struct GbufferPass {
     render_pass: vk::RenderPass,
     layout: PipelineLayout,
-    /// Without and with the base-colour texture lookup (`gbuffer.frag`'s `TEXTURED`):
-    /// llvmpipe runs both sides of a branch, so untextured objects would pay for the
-    /// sample otherwise.
-    pipelines: [vk::Pipeline; 2],
+    /// Indexed by [`pipeline_index`]: without and with the base-colour texture lookup
+    /// (`gbuffer.frag`'s `TEXTURED`: llvmpipe runs both sides of a branch, so untextured
+    /// objects would pay for the sample otherwise), two-sided and culling back faces.
+    pipelines: [vk::Pipeline; 4],
 }
 
 impl GbufferPass {
@@ -70,11 +102,11 @@ impl GbufferPass {
         let mut pass = Self {
             render_pass,
             layout,
-            pipelines: [vk::Pipeline::null(); 2],
+            pipelines: [vk::Pipeline::null(); 4],
         };
-        for textured in [false, true] {
-            match create_pipeline(ctx, render_pass, pass.layout.layout, textured) {
-                Ok(p) => pass.pipelines[usize::from(textured)] = p,
+        for (textured, cull) in [(false, false), (true, false), (false, true), (true, true)] {
+            match create_pipeline(ctx, render_pass, pass.layout.layout, textured, cull) {
+                Ok(p) => pass.pipelines[pipeline_index(textured, cull)] = p,
                 Err(e) => {
                     pass.destroy(ctx);
                     return Err(e);
@@ -125,8 +157,10 @@ impl GbufferPass {
         vertices: vk::Buffer,
         indices: vk::Buffer,
         draws: &[Draw],
-        view_proj: glam::Mat4,
+        camera: &Camera,
+        aspect: f32,
     ) {
+        let view_proj = camera.view_proj(aspect);
         let d = &ctx.device;
         let clear = [
             vk::ClearValue {
@@ -186,10 +220,11 @@ impl GbufferPass {
             d.cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
             let mut bound = None;
             for draw in draws {
-                if bound != Some(draw.textured) {
-                    let pipeline = self.pipelines[usize::from(draw.textured)];
+                let index = pipeline_index(draw.textured, draw.culls_back_faces(camera));
+                if bound != Some(index) {
+                    let pipeline = self.pipelines[index];
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
-                    bound = Some(draw.textured);
+                    bound = Some(index);
                 }
                 let push = GbufferPush {
                     view_proj: view_proj.to_cols_array_2d(),
@@ -307,11 +342,43 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
     Ok(rp)
 }
 
+/// The world-space box of a mesh's object-space box `(lo, hi)` under `transform`, where
+/// the transform is affine and keeps orientation (a mirror swaps the winding of front
+/// and back faces): `None` otherwise.
+pub fn world_box((lo, hi): (Vec3, Vec3), transform: glam::Mat4) -> Option<(Vec3, Vec3)> {
+    let affine = transform.row(3) == glam::Vec4::W;
+    let det = transform.determinant();
+    if !affine || det.is_nan() || det <= 0.0 {
+        return None;
+    }
+    let corners = box_corners(lo, hi).map(|c| transform.transform_point3(c));
+    let (lo, hi) = corners
+        .into_iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        });
+    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+}
+
+/// The eight corners of the box `[lo, hi]`.
+fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|i| {
+        Vec3::select(glam::BVec3::new(i & 1 != 0, i & 2 != 0, i & 4 != 0), hi, lo)
+    })
+}
+
+/// Where the pipeline for a draw that is (or is not) textured and culls (or does not
+/// cull) back faces sits in [`GbufferPass::pipelines`].
+fn pipeline_index(textured: bool, cull: bool) -> usize {
+    usize::from(textured) | usize::from(cull) << 1
+}
+
 fn create_pipeline(
     ctx: &Context,
     render_pass: vk::RenderPass,
     layout: vk::PipelineLayout,
     textured: bool,
+    cull: bool,
 ) -> Result<vk::Pipeline> {
     let vert = ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?;
     let frag = match ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag") {
@@ -381,10 +448,15 @@ fn create_pipeline(
     let viewport = vk::PipelineViewportStateCreateInfo::default()
         .viewport_count(1)
         .scissor_count(1);
-    // Two-sided: the fragment shader flips the normal of back faces.
+    // Two-sided (the fragment shader flips the normal of back faces), or culling back
+    // faces for closed meshes seen from outside.
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
-        .cull_mode(vk::CullModeFlags::NONE)
+        .cull_mode(if cull {
+            vk::CullModeFlags::BACK
+        } else {
+            vk::CullModeFlags::NONE
+        })
         .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
         .line_width(1.0);
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()
@@ -420,13 +492,95 @@ fn create_pipeline(
         ctx.device.destroy_shader_module(frag, None);
     }
     let pipeline = result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0];
-    ctx.set_name(
-        pipeline,
-        if textured != 0 {
-            "gbuffer.pipeline.textured"
-        } else {
-            "gbuffer.pipeline"
-        },
-    );
+    let name = match (textured != 0, cull) {
+        (false, false) => "gbuffer.pipeline",
+        (true, false) => "gbuffer.pipeline.textured",
+        (false, true) => "gbuffer.pipeline.cull",
+        (true, true) => "gbuffer.pipeline.textured.cull",
+    };
+    ctx.set_name(pipeline, name);
     Ok(pipeline)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Mat4, Vec3};
+
+    fn draw(closed_bounds: Option<(Vec3, Vec3)>) -> Draw {
+        Draw {
+            first_index: 0,
+            index_count: 3,
+            vertex_offset: 0,
+            object: 0,
+            textured: false,
+            closed_bounds,
+        }
+    }
+
+    #[test]
+    fn back_faces_are_culled_only_for_closed_boxes_wholly_beyond_the_near_plane() {
+        let unit = (Vec3::splat(-1.0), Vec3::splat(1.0));
+        let at = |z: f32| Camera::look_at(Vec3::new(0.0, 0.0, z), Vec3::ZERO);
+        // Near plane 0.05 from the eye: the box's nearest face is at z = 1.
+        assert!(draw(Some(unit)).culls_back_faces(&at(5.0)));
+        assert!(draw(Some(unit)).culls_back_faces(&at(1.06)));
+        assert!(
+            !draw(Some(unit)).culls_back_faces(&at(1.04)),
+            "the near plane cuts it"
+        );
+        assert!(
+            !draw(Some(unit)).culls_back_faces(&at(0.5)),
+            "the eye is inside"
+        );
+        let away = Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::new(0.0, 0.0, 10.0));
+        assert!(!draw(Some(unit)).culls_back_faces(&away), "behind the eye");
+        assert!(
+            !draw(None).culls_back_faces(&at(5.0)),
+            "open meshes are two-sided"
+        );
+        // The default scene's camera sees its spheres from outside.
+        let scene = crate::Scene::default_scene();
+        let sphere = scene
+            .meshes
+            .iter()
+            .position(|m| m.is_closed_outward())
+            .expect("a closed mesh");
+        let culled = scene
+            .objects
+            .iter()
+            .filter(|o| o.mesh == sphere)
+            .filter(|o| {
+                let bounds = world_box(scene.meshes[sphere].bounds().unwrap(), o.transform);
+                draw(bounds).culls_back_faces(&scene.camera)
+            })
+            .count();
+        assert_eq!(culled, 15);
+    }
+
+    #[test]
+    fn world_boxes_follow_the_transform_and_refuse_mirrors_and_projections() {
+        let unit = (Vec3::splat(-1.0), Vec3::splat(1.0));
+        let moved = Mat4::from_scale_rotation_translation(
+            Vec3::new(2.0, 1.0, 1.0),
+            glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
+            Vec3::new(10.0, 0.0, 0.0),
+        );
+        let (lo, hi) = world_box(unit, moved).unwrap();
+        assert!(
+            (lo - Vec3::new(9.0, -1.0, -2.0)).abs().max_element() < 1e-5,
+            "{lo}"
+        );
+        assert!(
+            (hi - Vec3::new(11.0, 1.0, 2.0)).abs().max_element() < 1e-5,
+            "{hi}"
+        );
+        assert_eq!(
+            world_box(unit, Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))),
+            None
+        );
+        assert_eq!(world_box(unit, Mat4::from_scale(Vec3::ZERO)), None);
+        let projective = Mat4::perspective_rh(1.0, 1.0, 0.1, 10.0);
+        assert_eq!(world_box(unit, projective), None);
+    }
 }

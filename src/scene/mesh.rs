@@ -1,6 +1,7 @@
 //! Indexed triangle meshes and the built-in primitives.
 
 use glam::{Vec2, Vec3, Vec4};
+use std::collections::HashMap;
 use std::f32::consts::{PI, TAU};
 
 /// A vertex: position and unit normal, in the mesh's object space.
@@ -140,6 +141,106 @@ impl Mesh {
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+
+    /// Whether the triangles form closed surfaces wound counter-clockwise seen from
+    /// outside: after welding positions that agree to within 2⁻²⁰ of the mesh's extent
+    /// (UV seams and poles repeat positions), every edge is crossed as often in one
+    /// direction as in the other, and every connected part encloses a positive volume.
+    /// Seen from outside such a mesh's bounding box, each back-facing triangle lies
+    /// behind a front-facing one (unless the surface passes through itself and turns
+    /// inside out), so the G-buffer pass may cull back faces without changing a pixel.
+    /// Triangles that welding makes degenerate are ignored. `false` for an empty mesh,
+    /// one that is open (a plane), or one wound the other way.
+    pub fn is_closed_outward(&self) -> bool {
+        let Some((lo, hi)) = self.bounds() else {
+            return false;
+        };
+        let extent = (hi - lo).max_element();
+        if self.indices.len() % 3 != 0 || extent <= 0.0 || !extent.is_finite() {
+            return false;
+        }
+        let cell = f64::from(extent) / f64::from(1u32 << 20);
+        let mut welded: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut id_of_vertex = Vec::with_capacity(self.vertices.len());
+        for v in &self.vertices {
+            let key = v
+                .position
+                .to_array()
+                .map(|c| (f64::from(c) / cell).round() as i64);
+            let next = welded.len() as u32;
+            id_of_vertex.push(*welded.entry(key).or_insert(next));
+        }
+        // Per undirected edge: uses in one direction minus uses in the other.
+        let mut balance: HashMap<(u32, u32), i32> = HashMap::new();
+        let mut parts = UnionFind::new(welded.len());
+        let mut triangles = Vec::with_capacity(self.indices.len() / 3);
+        for t in self.indices.chunks_exact(3) {
+            let Some(&[a, b, c]) = t
+                .iter()
+                .map(|&i| id_of_vertex.get(i as usize).copied())
+                .collect::<Option<Vec<u32>>>()
+                .as_deref()
+            else {
+                return false; // an index past the vertices
+            };
+            if a == b || b == c || c == a {
+                continue;
+            }
+            for (u, v) in [(a, b), (b, c), (c, a)] {
+                *balance.entry((u.min(v), u.max(v))).or_insert(0) += if u < v { 1 } else { -1 };
+            }
+            parts.join(a, b);
+            parts.join(a, c);
+            triangles.push((a, t));
+        }
+        if triangles.is_empty() || balance.values().any(|&b| b != 0) {
+            return false;
+        }
+        // Six times the signed volume of each part, about the box's centre.
+        let centre = ((lo + hi) * 0.5).as_dvec3();
+        let mut volume: HashMap<u32, f64> = HashMap::new();
+        for (a, t) in triangles {
+            let [p, q, r] =
+                [t[0], t[1], t[2]].map(|i| self.vertices[i as usize].position.as_dvec3() - centre);
+            *volume.entry(parts.root(a)).or_insert(0.0) += p.dot(q.cross(r));
+        }
+        volume.values().all(|&v| v > 0.0)
+    }
+
+    /// The axis-aligned box of the vertices, `None` without vertices.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let first = self.vertices.first()?.position;
+        Some(self.vertices.iter().fold((first, first), |(lo, hi), v| {
+            (lo.min(v.position), hi.max(v.position))
+        }))
+    }
+}
+
+/// Disjoint sets of welded vertices (the connected parts of a mesh).
+struct UnionFind {
+    parent: Vec<u32>,
+}
+
+impl UnionFind {
+    fn new(n: usize) -> Self {
+        Self {
+            parent: (0..n as u32).collect(),
+        }
+    }
+
+    fn root(&mut self, mut x: u32) -> u32 {
+        while self.parent[x as usize] != x {
+            let up = self.parent[self.parent[x as usize] as usize];
+            self.parent[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+
+    fn join(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.root(a), self.root(b));
+        self.parent[ra as usize] = rb;
+    }
 }
 
 #[cfg(test)]
@@ -196,5 +297,70 @@ mod tests {
             .iter()
             .fold(Vec3::ZERO, |m, v| m.max(v.position.abs()));
         assert_eq!(max, Vec3::new(1.0, 2.0, 3.0));
+    }
+
+    #[test]
+    fn closed_outward_meshes_are_told_from_open_and_inverted_ones() {
+        // Closed and outward: spheres (seams and poles weld), the cuboid, two disjoint
+        // spheres in one mesh.
+        for segments in [3, 16, 64] {
+            assert!(Mesh::uv_sphere(segments, segments / 2 + 1).is_closed_outward());
+        }
+        let cube = Mesh::cuboid(Vec3::new(1.0, 2.0, 3.0));
+        assert!(cube.is_closed_outward());
+        let two = |second: &Mesh, shift: Vec3| {
+            let mut m = Mesh::uv_sphere(16, 8);
+            let base = m.vertices.len() as u32;
+            m.vertices.extend(second.vertices.iter().map(|v| Vertex {
+                position: v.position + shift,
+                ..*v
+            }));
+            m.indices.extend(second.indices.iter().map(|i| i + base));
+            m
+        };
+        assert!(two(&Mesh::uv_sphere(16, 8), Vec3::X * 3.0).is_closed_outward());
+
+        // Open: the plane, a sphere missing one triangle, a sphere beside a plane.
+        assert!(!Mesh::plane(2.0).is_closed_outward());
+        let mut holed = Mesh::uv_sphere(16, 8);
+        holed.indices.truncate(holed.indices.len() - 3);
+        assert!(!holed.is_closed_outward());
+        assert!(!two(&Mesh::plane(1.0), Vec3::X * 3.0).is_closed_outward());
+
+        // Wound the other way (inside out), alone or beside an outward sphere (whose
+        // volume is larger: the total is positive, one part's is not).
+        let mut inverted = Mesh::uv_sphere(16, 8);
+        for t in inverted.indices.chunks_exact_mut(3) {
+            t.swap(1, 2);
+        }
+        assert!(!inverted.is_closed_outward());
+        let small_inverted = Mesh {
+            vertices: inverted
+                .vertices
+                .iter()
+                .map(|v| Vertex {
+                    position: v.position * 0.5,
+                    ..*v
+                })
+                .collect(),
+            ..inverted.clone()
+        };
+        assert!(!two(&small_inverted, Vec3::X * 3.0).is_closed_outward());
+
+        // Inconsistently wound: one triangle of the cube flipped.
+        let mut flipped = cube.clone();
+        flipped.indices.swap(1, 2);
+        assert!(!flipped.is_closed_outward());
+
+        // Degenerate input.
+        let empty = Mesh {
+            name: "empty".into(),
+            vertices: Vec::new(),
+            indices: Vec::new(),
+        };
+        assert!(!empty.is_closed_outward());
+        let mut out_of_range = Mesh::uv_sphere(8, 4);
+        out_of_range.indices[0] = u32::MAX;
+        assert!(!out_of_range.is_closed_outward());
     }
 }
