@@ -39,6 +39,7 @@ layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) i
 // global lights of kind k; bits 0..2 of LIST_KINDS: the list segments of culled
 // points, spots and smooth spots; CULLING: CULL_NONE, CULL_TILED or CULL_CLUSTERED
 // (the frame's mode). The defaults (everything, clustered) render any frame.
+// constant_id 4 is lighting.glsl's EARLY_OUT.
 layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
 layout(constant_id = 1) const uint GLOBAL_KINDS = 0xfu;
 layout(constant_id = 2) const uint LIST_KINDS = 0x7u;

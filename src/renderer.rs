@@ -551,9 +551,10 @@ impl Renderer {
     }
 
     /// The shade pass's specialization constants for the uploaded scene: the models
-    /// its materials use, the kinds of global lights and of culled lists it has, and
-    /// whether it culls (see `shade.comp`).
-    fn shade_constants(&self, mode: CullMode) -> [u32; 4] {
+    /// its materials use, the kinds of global lights and of culled lists it has,
+    /// whether it culls (see `shade.comp`), and whether a light's term returns early
+    /// where it is zero (on GPUs, not on CPU devices: `lighting.glsl`'s `EARLY_OUT`).
+    fn shade_constants(&self, mode: CullMode) -> [u32; 5] {
         let culling = mode != CullMode::Naive;
         let r = self.resident.as_ref().expect("checked by draw");
         let e = r.kind_end;
@@ -575,6 +576,7 @@ impl Renderer {
             global,
             lists,
             cull_mode_constant(mode),
+            u32::from(!self.ctx.info().is_cpu()),
         ]
     }
 

@@ -137,6 +137,11 @@ pub struct DeviceInfo {
 }
 
 impl DeviceInfo {
+    /// Whether the device runs on the CPU (lavapipe, SwiftShader).
+    pub fn is_cpu(&self) -> bool {
+        self.device_type == device_type_name(vk::PhysicalDeviceType::CPU)
+    }
+
     /// Opens the device `options` choose and describes it, without building any
     /// pipeline (for `lightsum info`).
     pub fn query(options: &ContextOptions) -> Result<DeviceInfo> {
