@@ -133,7 +133,8 @@ pub struct Report {
     pub vulkan: String,
     /// lightsum version and build profile.
     pub build: String,
-    /// The FMA kernel's GFLOP/s on this device.
+    /// The FMA kernel's GFLOP/s on this device: the higher of two measurements, before
+    /// and after the sweep.
     pub roofline_gflops: f64,
     /// FLOPs counted per light-pixel pair.
     pub flops_per_pair: f64,

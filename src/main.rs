@@ -592,6 +592,19 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    // The roofline is the most the device showed: measured again after the sweep, the
+    // higher figure is the one efficiencies are quoted against (a shared machine can
+    // be slowed for a while by others' work).
+    let again = renderer.measure_roofline(3)?;
+    if again > roofline {
+        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s (used)");
+        report.roofline_gflops = again;
+        for r in &mut report.records {
+            r.roofline_efficiency = r.shade_gflops / again;
+        }
+    } else {
+        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
+    }
     let write = |path: &PathBuf, text: String| {
         std::fs::write(path, text).map_err(|e| Error::Output {
             path: path.display().to_string(),

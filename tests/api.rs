@@ -224,3 +224,20 @@ fn other_entry_points_validate_their_input() {
         assert!(e.to_string().contains("exposure"), "{e}");
     });
 }
+
+/// GPU timestamps bracket the work between them also after a frame has been drawn:
+/// llvmpipe takes a timestamp when the raster batch holding it is flushed, and a
+/// compute-only submission after a frame used to read back as a few microseconds
+/// (a roofline of 10⁵–10⁶ GFLOP/s).
+#[test]
+fn the_roofline_measured_after_a_frame_matches_the_one_before() {
+    with_renderer(|r| {
+        let before = r.measure_roofline(3).expect("roofline");
+        r.render(&scene(), &tiled(64, 48)).expect("render");
+        let after = r.measure_roofline(3).expect("roofline");
+        assert!(
+            after < 4.0 * before && after > before / 4.0,
+            "roofline {before:.1} GFLOP/s before a frame, {after:.1} after"
+        );
+    });
+}

@@ -1,10 +1,18 @@
 //! GPU timestamp queries: one pool of N stamps per frame, read back as durations.
+//!
+//! Each stamp is followed by a second, discarded one at the bottom of the pipe. A
+//! driver flushes its pending work before a bottom-of-pipe timestamp, and lavapipe's
+//! llvmpipe records a timestamp only when the batch holding it is rasterised, that is
+//! at the next flush: without the second stamp, each stamp took the time at which
+//! the following pass had finished (where that pass did not itself flush, as a
+//! compute dispatch on buffers the raster batch does not use), and a pass's time was
+//! booked to its neighbour or lost.
 
 use super::Context;
 use crate::error::{Result, VkResultExt};
 use ash::vk;
 
-/// A query pool of `count` timestamps.
+/// A query pool of `count` timestamps (and as many flushing ones).
 pub struct Timestamps {
     pool: vk::QueryPool,
     count: u32,
@@ -19,7 +27,7 @@ impl Timestamps {
         }
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
-            .query_count(count);
+            .query_count(2 * count);
         let pool = unsafe { ctx.device.create_query_pool(&info, None) }.vk("vkCreateQueryPool")?;
         ctx.set_name(pool, name);
         Ok(Some(Self {
@@ -33,11 +41,11 @@ impl Timestamps {
     pub fn reset(&self, ctx: &Context, cmd: vk::CommandBuffer) {
         unsafe {
             ctx.device
-                .cmd_reset_query_pool(cmd, self.pool, 0, self.count)
+                .cmd_reset_query_pool(cmd, self.pool, 0, 2 * self.count)
         };
     }
 
-    /// Writes stamp `index` once all prior work reaches `stage`.
+    /// Writes stamp `index` once all prior work reaches `stage`, then the flushing one.
     pub fn write(
         &self,
         ctx: &Context,
@@ -45,13 +53,19 @@ impl Timestamps {
         stage: vk::PipelineStageFlags,
         index: u32,
     ) {
-        unsafe { ctx.device.cmd_write_timestamp(cmd, stage, self.pool, index) };
+        let bottom = vk::PipelineStageFlags::BOTTOM_OF_PIPE;
+        unsafe {
+            ctx.device
+                .cmd_write_timestamp(cmd, stage, self.pool, 2 * index);
+            ctx.device
+                .cmd_write_timestamp(cmd, bottom, self.pool, 2 * index + 1);
+        }
     }
 
     /// Milliseconds between consecutive stamps (`count - 1` values), after the work
     /// that wrote them has finished.
     pub fn read_intervals_ms(&self, ctx: &Context) -> Result<Vec<f64>> {
-        let mut ticks = vec![0u64; self.count as usize];
+        let mut ticks = vec![0u64; 2 * self.count as usize];
         unsafe {
             ctx.device.get_query_pool_results(
                 self.pool,
@@ -61,7 +75,8 @@ impl Timestamps {
             )
         }
         .vk("vkGetQueryPoolResults")?;
-        Ok(ticks
+        let stamps: Vec<u64> = ticks.iter().step_by(2).copied().collect();
+        Ok(stamps
             .windows(2)
             .map(|w| w[1].saturating_sub(w[0]) as f64 * self.period_ns * 1e-6)
             .collect())
