@@ -201,32 +201,35 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
 }
 
 // Pixel px's surface: position, normal, shading frame (x, y), view vector and
-// material; false (and a black surface of no model) where nothing covers it.
+// material; false (and a black surface of no model) where nothing covers it. Loaded
+// and computed for every invocation (at a pixel clamped into the image) and replaced
+// by the black surface once at the end rather than returned early: llvmpipe runs
+// every lane through the whole function anyway, and each early return costs a blend
+// of every output.
 bool load_surface(ivec2 px, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out vec3 v, out Material m) {
-    p = vec3(0.0);
-    n = vec3(0.0, 0.0, 1.0);
-    x = vec3(1.0, 0.0, 0.0);
-    y = vec3(0.0, 1.0, 0.0);
-    v = vec3(0.0, 0.0, 1.0);
-    m = Material(vec3(0.0), NO_MATERIAL, vec3(0.0), 1.0, vec3(0.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
-    if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
-        return false;
-    }
-    vec4 position = imageLoad(g_position, px);
-    uint material_index = imageLoad(g_material, px).r;
-    if (position.w == 0.0 || material_index >= pc.material_count) {
-        return false;
-    }
-    m = fetch_material(material_texels, material_index);
+    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
+    vec4 position = imageLoad(g_position, at);
+    uint material_index = imageLoad(g_material, at).r;
+    bool covered = inside && position.w != 0.0 && material_index < pc.material_count;
+    m = fetch_material(material_texels, min(material_index, max(pc.material_count, 1u) - 1u));
     // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
-    vec3 albedo = imageLoad(g_albedo, px).rgb;
+    vec3 albedo = imageLoad(g_albedo, at).rgb;
     m.diffuse *= albedo;
     m.ambient *= albedo;
     p = position.xyz;
-    n = normalize(imageLoad(g_normal, px).xyz);
+    n = normalize(imageLoad(g_normal, at).xyz);
     v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
-    shading_frame(n, imageLoad(g_tangent, px), x, y);
-    return true;
+    shading_frame(n, imageLoad(g_tangent, at), x, y);
+    if (!covered) {
+        p = vec3(0.0);
+        n = vec3(0.0, 0.0, 1.0);
+        x = vec3(1.0, 0.0, 0.0);
+        y = vec3(0.0, 1.0, 0.0);
+        v = vec3(0.0, 0.0, 1.0);
+        m = Material(vec3(0.0), NO_MATERIAL, vec3(0.0), 1.0, vec3(0.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
+    }
+    return covered;
 }
 
 // Adds the lights' sum in `model` where the pixel's material has it; entered by
