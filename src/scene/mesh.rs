@@ -1,7 +1,6 @@
 //! Indexed triangle meshes and the built-in primitives.
 
 use glam::{Vec2, Vec3, Vec4};
-use std::collections::HashMap;
 use std::f32::consts::{PI, TAU};
 
 /// A vertex: position and unit normal, in the mesh's object space.
@@ -160,19 +159,33 @@ impl Mesh {
             return false;
         }
         let cell = f64::from(extent) / f64::from(1u32 << 20);
-        let mut welded: HashMap<[i64; 3], u32> = HashMap::new();
-        let mut id_of_vertex = Vec::with_capacity(self.vertices.len());
-        for v in &self.vertices {
-            let key = v
-                .position
-                .to_array()
-                .map(|c| (f64::from(c) / cell).round() as i64);
-            let next = welded.len() as u32;
-            id_of_vertex.push(*welded.entry(key).or_insert(next));
+        // Welding and edge balancing by sorting rather than hashing: a million-triangle
+        // mesh takes a fraction of a second.
+        let mut keyed: Vec<([i64; 3], u32)> = self
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let key = v
+                    .position
+                    .to_array()
+                    .map(|c| (f64::from(c) / cell).round() as i64);
+                (key, i as u32)
+            })
+            .collect();
+        keyed.sort_unstable();
+        let mut id_of_vertex = vec![0u32; self.vertices.len()];
+        let mut welded = 0u32;
+        for (k, &(key, vertex)) in keyed.iter().enumerate() {
+            if k > 0 && keyed[k - 1].0 != key {
+                welded += 1;
+            }
+            id_of_vertex[vertex as usize] = welded;
         }
-        // Per undirected edge: uses in one direction minus uses in the other.
-        let mut balance: HashMap<(u32, u32), i32> = HashMap::new();
-        let mut parts = UnionFind::new(welded.len());
+        let welded = welded as usize + 1;
+        // Each use of an undirected edge, +1 one way round and -1 the other.
+        let mut uses: Vec<(u64, i32)> = Vec::with_capacity(self.indices.len());
+        let mut parts = UnionFind::new(welded);
         let mut triangles = Vec::with_capacity(self.indices.len() / 3);
         for t in self.indices.chunks_exact(3) {
             let Some(&[a, b, c]) = t
@@ -187,24 +200,35 @@ impl Mesh {
                 continue;
             }
             for (u, v) in [(a, b), (b, c), (c, a)] {
-                *balance.entry((u.min(v), u.max(v))).or_insert(0) += if u < v { 1 } else { -1 };
+                let key = u64::from(u.min(v)) << 32 | u64::from(u.max(v));
+                uses.push((key, if u < v { 1 } else { -1 }));
             }
             parts.join(a, b);
             parts.join(a, c);
             triangles.push((a, t));
         }
-        if triangles.is_empty() || balance.values().any(|&b| b != 0) {
+        uses.sort_unstable_by_key(|&(key, _)| key);
+        let balanced = uses
+            .chunk_by(|x, y| x.0 == y.0)
+            .all(|edge| edge.iter().map(|&(_, s)| s).sum::<i32>() == 0);
+        if triangles.is_empty() || !balanced {
             return false;
         }
         // Six times the signed volume of each part, about the box's centre.
         let centre = ((lo + hi) * 0.5).as_dvec3();
-        let mut volume: HashMap<u32, f64> = HashMap::new();
+        let mut volume = vec![0.0f64; welded];
+        let mut is_root = vec![false; welded];
         for (a, t) in triangles {
             let [p, q, r] =
                 [t[0], t[1], t[2]].map(|i| self.vertices[i as usize].position.as_dvec3() - centre);
-            *volume.entry(parts.root(a)).or_insert(0.0) += p.dot(q.cross(r));
+            let root = parts.root(a) as usize;
+            volume[root] += p.dot(q.cross(r));
+            is_root[root] = true;
         }
-        volume.values().all(|&v| v > 0.0)
+        volume
+            .iter()
+            .zip(&is_root)
+            .all(|(&v, &part)| !part || v > 0.0)
     }
 
     /// The axis-aligned box of the vertices, `None` without vertices.
