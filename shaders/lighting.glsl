@@ -14,6 +14,14 @@ float attenuation(Light light, float d) {
     return window / (light.a1 + light.a2 * d + light.a3 * r * r);
 }
 
+// Whether light_term returns as soon as its term is known to be zero (a light at the
+// surface point has no direction; a light facing away, or outside a hard cone, adds
+// nothing): on a GPU a subgroup whose invocations all return skips the rest. On a CPU
+// device (false) every lane runs the whole function anyway and each early return
+// costs a blend of every live value, so such lanes are selected out once at the end
+// (naive shading on llvmpipe: 11 % faster).
+layout(constant_id = 4) const bool EARLY_OUT = true;
+
 // pow() is undefined for x <= 0 in GLSL; every caller has y >= 0.
 float safe_pow(float x, float y) {
     return x > 0.0 ? pow(x, y) : (y == 0.0 ? 1.0 : 0.0);
@@ -23,14 +31,6 @@ float safe_pow(float x, float y) {
 // light of the given kind and a material of the given model. Callers pass both as
 // constants: after inlining, the optimiser folds every branch on them away, which
 // matters on llvmpipe, where both sides of a branch run (masked) whatever the data.
-// Whether light_term returns as soon as its term is known to be zero (a light at the
-// surface point has no direction; a light facing away, or outside a hard cone, adds
-// nothing): on a GPU a subgroup whose invocations all return skips the rest. On a CPU
-// device (false) every lane runs the whole function anyway and each early return
-// costs a blend of every live value, so such lanes are selected out once at the end
-// (naive shading on llvmpipe: 11 % faster).
-layout(constant_id = 4) const bool EARLY_OUT = true;
-
 vec3 light_term(Light light, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     bool lit = true;
     vec3 l;

@@ -2,11 +2,11 @@
 //!
 //! Each stamp is followed by a second, discarded one at the bottom of the pipe. A
 //! driver flushes its pending work before a bottom-of-pipe timestamp, and lavapipe's
-//! llvmpipe records a timestamp only when the batch holding it is rasterised, that is
-//! at the next flush: without the second stamp, each stamp took the time at which
-//! the following pass had finished (where that pass did not itself flush, as a
-//! compute dispatch on buffers the raster batch does not use), and a pass's time was
-//! booked to its neighbour or lost.
+//! llvmpipe records a timestamp only when the raster batch holding it is flushed:
+//! without the second stamp, a stamp could be taken after work recorded behind it
+//! that does not flush (a compute dispatch on buffers the batch does not use). Seen
+//! in a compute-only submission after a frame, whose stamps all came at its end (the
+//! roofline measured after a frame read 10⁵–10⁶ GFLOP/s).
 
 use super::Context;
 use crate::error::{Result, VkResultExt};
