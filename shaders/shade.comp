@@ -200,14 +200,13 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
     return s;
 }
 
-// Pixel px's surface: position, normal, shading frame (x, y), view vector and
-// material; false (and a black surface of no model) where nothing covers it. Loaded
-// and computed for every invocation (at a pixel clamped into the image) and replaced
-// by the black surface once at the end rather than returned early: llvmpipe runs
-// every lane through the whole function anyway, and each early return costs a blend
-// of every output.
-bool load_surface(ivec2 px, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out vec3 v, out Material m) {
-    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+// Pixel px's surface (`inside`: px lies in the image): position, normal, shading
+// frame (x, y), view vector and material; false (and a black surface of no model)
+// where nothing covers it. Loaded and computed for every invocation (at a pixel
+// clamped into the image) and replaced by the black surface once at the end rather
+// than returned early: llvmpipe runs every lane through the whole function anyway,
+// and each early return costs a blend of every output.
+bool load_surface(ivec2 px, bool inside, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out vec3 v, out Material m) {
     ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
     vec4 position = imageLoad(g_position, at);
     uint material_index = imageLoad(g_material, at).r;
@@ -250,7 +249,8 @@ void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     vec3 p, n, x, y, v;
     Material m;
-    bool shaded = load_surface(px, p, n, x, y, v, m);
+    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    bool shaded = load_surface(px, inside, p, n, x, y, v, m);
 
     uint cell = tile;
     if (CULLING == CULL_CLUSTERED && shaded) {
@@ -275,7 +275,6 @@ void main() {
     add_model(MODEL_GLTF, shaded, cell, m, p, n, x, y, v, sum);
     // One store for both cases: llvmpipe writes an RGBA32F texel as four lane-by-lane
     // loops, one per channel, at every imageStore in the code.
-    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
     if (inside && (shaded || pc.chunk_begin == 0u)) {
         imageStore(hdr, px, shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0));
     }
