@@ -1,12 +1,18 @@
 #version 460
 // Bins culled lights into the cells their bounding sphere touches: pass COUNT
 // counts per (cell, kind), pass FILL writes light indices at the offsets the scan
-// computed. One invocation per (light, chunk of its cells): a light's cells are
+// computed. Tiled, a light is listed in the tiles of its screen rectangle whose
+// surface points' bounding box its sphere meets; clustered, in the occupied clusters
+// of its rectangle and depth interval whose frustum's side planes it is not wholly
+// outside of.
+//
+// COUNT runs one invocation per (light, chunk of its cells): a light's cells are
 // split into chunks so no invocation loops more than CELLS_PER_INVOCATION times
-// (llvmpipe ends a shader's loops after 65535 iterations). Tiled, a light is listed
-// in the tiles of its screen rectangle whose surface points' bounding box its sphere
-// meets; clustered, in the occupied clusters of its rectangle and depth interval
-// whose frustum's side planes it is not wholly outside of.
+// (llvmpipe ends a shader's loops after 65535 iterations). Its chunk-0 invocation
+// appends the light and its cell range to the survivor list when the light may be
+// listed anywhere: it touched a cell of its first chunk, or it has more than one.
+// FILL runs one invocation per (survivor, chunk) and repeats only the cell tests:
+// most lights of a large scene touch no cell, and their projection is not redone.
 #include "types.glsl"
 #include "cull.glsl"
 
@@ -18,9 +24,12 @@ layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[];
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
 layout(set = 0, binding = 4) uniform usamplerBuffer offset_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
-layout(std430, set = 0, binding = 6) readonly buffer Stats { CullStats stats; };
+layout(std430, set = 0, binding = 6) buffer Stats { CullStats stats; };
 
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
+// Per survivor: the light, its chunk-0 flag word (see survivor_entry) and its tiles.
+layout(std430, set = 0, binding = 8) writeonly buffer Survivors { uvec4 survivors[]; };
+layout(set = 0, binding = 9) uniform usamplerBuffer survivor_texels;
 
 // The frame's culling mode, fixed when the pipeline is built: llvmpipe would run the
 // code of both modes otherwise.
@@ -31,19 +40,44 @@ layout(constant_id = 1) const uint PASS = 0u;
 const uint PASS_COUNT = 0u;
 const uint CELLS_PER_INVOCATION = 32768u;
 
-void main() {
-    uint i = pc.culled_begin + gl_GlobalInvocationID.x;
-    if (i >= pc.culled_end.z) {
-        return;
-    }
-    uint kind = i < pc.culled_end.x ? 0u : (i < pc.culled_end.y ? 1u : 2u);
-    Light light = fetch_light(light_texels, i);
-    vec3 c = light.position;
-    float r = light.range;
+// The cells a light may touch: tiles [t0.x, t1.x] × [t0.y, t1.y], slices [s.x, s.y].
+struct CellRange {
+    uvec2 t0;
+    uvec2 t1;
+    uvec2 s;
+};
+
+uint kind_of(uint i) {
+    return i < pc.culled_end.x ? 0u : (i < pc.culled_end.y ? 1u : 2u);
+}
+
+uint cell_count(CellRange cr) {
+    return (cr.t1.x - cr.t0.x + 1u) * (cr.t1.y - cr.t0.y + 1u) * (cr.s.y - cr.s.x + 1u);
+}
+
+// A survivor: x the light, y its slices (s.x | s.y << 16), z and w its tiles
+// (t0.x | t1.x << 16, t0.y | t1.y << 16): tile and slice indices stay below 2^16.
+uvec4 survivor_entry(uint i, CellRange cr) {
+    return uvec4(i, cr.s.x | (cr.s.y << 16u), cr.t0.x | (cr.t1.x << 16u), cr.t0.y | (cr.t1.y << 16u));
+}
+
+CellRange survivor_range(uvec4 e) {
+    CellRange cr;
+    cr.s = uvec2(e.y & 0xffffu, e.y >> 16u);
+    cr.t0 = uvec2(e.z & 0xffffu, e.w & 0xffffu);
+    cr.t1 = uvec2(e.z >> 16u, e.w >> 16u);
+    return cr;
+}
+
+// The cells the sphere of light i may touch; false where it lights nothing on screen.
+bool cell_range(vec3 c, float r, out CellRange cr) {
+    cr.t0 = uvec2(0u);
+    cr.t1 = uvec2(0u);
+    cr.s = uvec2(0u);
     float zmin = uintBitsToFloat(stats.depth_min);
     float zmax = uintBitsToFloat(stats.depth_max);
     if (zmin > zmax) {
-        return; // nothing on screen
+        return false; // nothing on screen
     }
 
     // The sphere's view-depth interval; outside the frame's depth range it lights nothing.
@@ -51,7 +85,7 @@ void main() {
     float z0 = zc - r;
     float z1 = zc + r;
     if (z1 < zmin || z0 > zmax) {
-        return;
+        return false;
     }
     // Screen rectangle. Clip x, y and w are affine in the point, so over the sphere
     // each lies within its value at the centre ± r × the length of its row's xyz;
@@ -78,31 +112,39 @@ void main() {
         lo = max(lo, (nlo * 0.5 + 0.5) * size);
         hi = min(hi, (nhi * 0.5 + 0.5) * size);
         if (lo.x >= hi.x || lo.y >= hi.y) {
-            return; // off screen
+            return false; // off screen
         }
     }
-    uint tx0 = uint(clamp(floor(lo.x / float(TILE_SIZE)), 0.0, float(pc.tiles_x - 1u)));
-    uint ty0 = uint(clamp(floor(lo.y / float(TILE_SIZE)), 0.0, float(pc.tiles_y - 1u)));
-    uint tx1 = uint(clamp(floor(hi.x / float(TILE_SIZE)), 0.0, float(pc.tiles_x - 1u)));
-    uint ty1 = uint(clamp(floor(hi.y / float(TILE_SIZE)), 0.0, float(pc.tiles_y - 1u)));
-    uint s0 = 0u;
-    uint s1 = 0u;
+    vec2 last = vec2(float(pc.tiles_x - 1u), float(pc.tiles_y - 1u));
+    cr.t0 = uvec2(clamp(floor(lo / float(TILE_SIZE)), vec2(0.0), last));
+    cr.t1 = uvec2(clamp(floor(hi / float(TILE_SIZE)), vec2(0.0), last));
     if (MODE == CULL_CLUSTERED) {
-        s0 = depth_slice(max(z0, zmin), zmin, zmax, pc.slices);
-        s1 = depth_slice(min(z1, zmax), zmin, zmax, pc.slices);
+        cr.s = uvec2(depth_slice(max(z0, zmin), zmin, zmax, pc.slices), depth_slice(min(z1, zmax), zmin, zmax, pc.slices));
     }
-    uint w = tx1 - tx0 + 1u;
-    uint h = ty1 - ty0 + 1u;
-    uint cells = w * h * (s1 - s0 + 1u);
-    uint first = gl_GlobalInvocationID.y * CELLS_PER_INVOCATION;
-    uint last = min(cells, first + CELLS_PER_INVOCATION);
+    return true;
+}
+
+// Tests (and counts or lists light i in) the cells of `chunk` of its range; returns
+// how many it touched.
+uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
+    uint kind = kind_of(i);
+    uint w = cr.t1.x - cr.t0.x + 1u;
+    uint h = cr.t1.y - cr.t0.y + 1u;
+    uint first = chunk * CELLS_PER_INVOCATION;
+    uint last = min(cell_count(cr), first + CELLS_PER_INVOCATION);
     uint tiles = pc.tiles_x * pc.tiles_y;
     vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
+    mat4 m = pc.view_proj;
+    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
+    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
+    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 sphere = vec4(c, 1.0);
     // Cell j of the light's rectangle × slices, stepped rather than divided for
     // (integer division is not vectorised on the CPU).
-    uint tx = tx0 + first % w;
-    uint ty = ty0 + (first / w) % h;
-    uint slice = s0 + first / (w * h);
+    uint tx = cr.t0.x + first % w;
+    uint ty = cr.t0.y + (first / w) % h;
+    uint slice = cr.s.x + first / (w * h);
+    uint touched = 0u;
     for (uint j = first; j < last; ++j) {
         uint tile = ty * pc.tiles_x + tx;
         uint cell = slice * tiles + tile;
@@ -128,6 +170,7 @@ void main() {
                 && dot(top, sphere) >= -r * length(top.xyz) && dot(bottom, sphere) >= -r * length(bottom.xyz);
         }
         if (touches) {
+            touched += 1u;
             uint slot = cell * CULLED_KINDS + kind;
             if (PASS == PASS_COUNT) {
                 atomicAdd(counts[slot], 1u);
@@ -137,13 +180,41 @@ void main() {
             }
         }
         tx += 1u;
-        if (tx > tx1) {
-            tx = tx0;
+        if (tx > cr.t1.x) {
+            tx = cr.t0.x;
             ty += 1u;
-            if (ty > ty1) {
-                ty = ty0;
+            if (ty > cr.t1.y) {
+                ty = cr.t0.y;
                 slice += 1u;
             }
         }
+    }
+    return touched;
+}
+
+void main() {
+    uint chunk = gl_GlobalInvocationID.y;
+    if (PASS == PASS_COUNT) {
+        uint i = pc.culled_begin + gl_GlobalInvocationID.x;
+        if (i >= pc.culled_end.z) {
+            return;
+        }
+        Light light = fetch_light(light_texels, i);
+        CellRange cr;
+        if (!cell_range(light.position, light.range, cr)) {
+            return;
+        }
+        uint touched = visit_cells(i, light.position, light.range, cr, chunk);
+        if (chunk == 0u && (touched != 0u || cell_count(cr) > CELLS_PER_INVOCATION)) {
+            survivors[atomicAdd(stats.survivors, 1u)] = survivor_entry(i, cr);
+        }
+    } else {
+        uint k = gl_GlobalInvocationID.x;
+        if (k >= stats.survivors) {
+            return;
+        }
+        uvec4 e = texelFetch(survivor_texels, int(k));
+        Light light = fetch_light(light_texels, e.x);
+        visit_cells(e.x, light.position, light.range, survivor_range(e), chunk);
     }
 }

@@ -26,6 +26,7 @@ struct CullStats {
     uint depth_max;
     uint total;       // list entries over all cells
     uint max_count;   // longest (cell, kind) segment
+    uint survivors;   // entries of the bin pass's survivor list (see bin.comp)
 };
 
 // A block's world-space bounding box (w unused); FLOAT_MAX..-FLOAT_MAX where nothing covers it.

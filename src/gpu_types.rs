@@ -137,7 +137,7 @@ pub struct GpuCullFrame {
     pub culled_end: [u32; 4],
 }
 
-/// `struct CullStats` (std430, 16 bytes), written by the culling passes.
+/// `struct CullStats` (std430, 20 bytes), written by the culling passes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuCullStats {
@@ -145,6 +145,7 @@ pub struct GpuCullStats {
     pub depth_max: u32,
     pub total: u32,
     pub max_count: u32,
+    pub survivors: u32,
 }
 
 /// `CULL_*` in `cull.glsl`.
@@ -239,7 +240,8 @@ const _: () = {
     assert!(offset_of!(GpuCullFrame, tiles_x) == 96);
     assert!(offset_of!(GpuCullFrame, culled_begin) == 112);
     assert!(offset_of!(GpuCullFrame, culled_end) == 128);
-    assert!(size_of::<GpuCullStats>() == 16);
+    assert!(size_of::<GpuCullStats>() == 20);
+    assert!(offset_of!(GpuCullStats, survivors) == 16);
     assert!(offset_of!(GpuLight, range) == 72);
     assert!(size_of::<GpuVertex>() == 64);
     assert!(offset_of!(GpuVertex, uv) == 40);

@@ -971,10 +971,19 @@ impl Renderer {
                     cb.list.raw,
                     cb.stats.raw,
                     cb.frame.raw,
+                    cb.survivors.raw,
                 ],
-                &[light_view, cb.tile_boxes_view, cb.index_views.offsets],
+                &[
+                    light_view,
+                    cb.tile_boxes_view,
+                    cb.index_views.offsets,
+                    cb.survivors_view,
+                ],
             )
         };
+        if culling {
+            cb.ensure_survivors(ctx, culled_count)?;
+        }
         bind_bin(cb);
 
         let stamps = passes.timestamps;
@@ -1021,9 +1030,11 @@ impl Renderer {
                 )
             };
         };
-        let bin_groups = |cells: u32| {
+        // Count: one invocation per (culled light, chunk of cells); fill: per
+        // (survivor, chunk).
+        let bin_groups = |lights: u32, cells: u32| {
             [
-                culled_count.div_ceil(64).max(1),
+                lights.div_ceil(64).max(1),
                 cells.div_ceil(cull_pass::CELLS_PER_INVOCATION).max(1),
                 1,
             ]
@@ -1078,9 +1089,13 @@ impl Renderer {
                     cull_passes.occupancy.dispatch_image(ctx, cmd, &[], w, h);
                     after_compute(cmd);
                 }
-                cull_passes
-                    .bin
-                    .dispatch_with(ctx, cmd, bin_pipelines[0], &[], bin_groups(bin_y));
+                cull_passes.bin.dispatch_with(
+                    ctx,
+                    cmd,
+                    bin_pipelines[0],
+                    &[],
+                    bin_groups(culled_count, bin_y),
+                );
                 after_compute(cmd);
                 cull_passes.scan.dispatch(ctx, cmd, &[], [1, 1, 1]);
                 let b = vk::MemoryBarrier::default()
@@ -1209,9 +1224,13 @@ impl Renderer {
             if culling {
                 unsafe { d.cmd_fill_buffer(cmd, cb.counts.raw, 0, u64::from(slots) * 4, 0) };
                 after_fill(cmd);
-                cull_passes
-                    .bin
-                    .dispatch_with(ctx, cmd, bin_pipelines[1], &[], bin_groups(bin_y));
+                cull_passes.bin.dispatch_with(
+                    ctx,
+                    cmd,
+                    bin_pipelines[1],
+                    &[],
+                    bin_groups(stats.survivors, bin_y),
+                );
                 after_compute(cmd);
                 if mode == CullMode::Tiled {
                     // One invocation per (kind, block) and chunk of the shade dispatches.

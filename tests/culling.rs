@@ -4,9 +4,9 @@
 mod common;
 
 use common::*;
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Mat4, Vec3};
 use lightsum::reference;
-use lightsum::scene::{Attenuation, Light, LightKind, Material, SplitMix64};
+use lightsum::scene::{Attenuation, Camera, Light, LightKind, Material, Mesh, Object, SplitMix64};
 use lightsum::{CullMode, Culling, Frame, RenderSettings, Renderer, Scene};
 
 const W: u32 = 80;
@@ -344,6 +344,90 @@ fn lights_covering_more_cells_than_one_invocation_visits() {
                 mode.name()
             );
         }
+    });
+}
+
+/// A light with more cells than one binning invocation visits, none of whose first
+/// invocation's cells holds geometry, is still listed where its later cells do: the
+/// fill pass visits only the lights the count pass kept, and it must keep this one.
+/// A small ball near the camera sets the nearest depth, a wall 80 away the farthest;
+/// the big light's depth interval starts at about 9.6 (slice 11 of 24), so its first
+/// 32,768 cells (96 × 60 tiles × 5.7 slices) lie in empty space in front of the wall.
+#[test]
+fn a_light_whose_first_cells_are_empty_is_listed_in_its_later_ones() {
+    with_renderer(|r| {
+        let matte = Material::plastic("matte", Vec3::splat(0.5), 0.0, 8.0);
+        let scene = Scene {
+            meshes: vec![Mesh::uv_sphere(16, 8), Mesh::plane(200.0)],
+            objects: vec![
+                Object {
+                    mesh: 0,
+                    transform: Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0))
+                        * Mat4::from_scale(Vec3::splat(0.3)),
+                    material: 0,
+                },
+                Object {
+                    mesh: 1,
+                    transform: Mat4::from_translation(Vec3::new(0.0, 0.0, -80.0))
+                        * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
+                    material: 0,
+                },
+            ],
+            materials: vec![matte],
+            lights: vec![
+                // Index 0, so that a list entry left unwritten (zero) names a light
+                // that does not reach the wall.
+                Light::point(
+                    Vec3::new(0.4, 0.4, -1.4),
+                    Vec3::splat(0.5),
+                    Attenuation::Windowed {
+                        r_min: 0.05,
+                        range: 1.0,
+                    },
+                ),
+                Light::point(
+                    Vec3::new(0.0, 0.0, -60.0),
+                    Vec3::splat(400.0),
+                    Attenuation::Windowed {
+                        r_min: 0.1,
+                        range: 50.4,
+                    },
+                ),
+            ],
+            camera: Camera::look_at(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0)),
+            ambient: Vec3::ZERO,
+            background: Vec3::ZERO,
+            textures: Vec::new(),
+        };
+        let (w, h) = (1536, 960);
+        let mut frame = |mode| {
+            let settings = RenderSettings {
+                culling: Culling {
+                    mode,
+                    epsilon: 1e-9,
+                },
+                ..RenderSettings::new(w, h)
+            };
+            r.render(&scene, &settings).unwrap()
+        };
+        let naive = frame(CullMode::Naive);
+        let clustered = frame(CullMode::Clustered);
+        let mut lit = 0;
+        for (i, (a, b)) in naive.hdr.iter().zip(&clustered.hdr).enumerate() {
+            for c in 0..3 {
+                assert!(
+                    (a[c] - b[c]).abs() <= 1e-5 * a[c].abs().max(1.0),
+                    "pixel ({}, {}) channel {c}: naive {} clustered {}",
+                    i % w as usize,
+                    i / w as usize,
+                    a[c],
+                    b[c]
+                );
+            }
+            lit += usize::from(a[0] > 0.02);
+        }
+        // Most of the wall is in the big light's range.
+        assert!(lit > (w * h / 2) as usize, "only {lit} pixels lit");
     });
 }
 

@@ -11,6 +11,7 @@
 
 use super::compute::ComputePass;
 use crate::error::Result;
+use crate::gpu::buffer::TEXEL_BYTES;
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{shaders, Buffer, BufferDesc, Context};
 use crate::gpu_types::{
@@ -71,8 +72,8 @@ impl CullPasses {
         let texels = Binding::COMPUTE_TEXEL_BUFFER;
         // Refine: the lights, and the list (binding 4).
         let refine_bindings = [texels, sb, sb, sb, texels, sb, sb, sb];
-        // Binding 1 too: the tile boxes; and 4, the offsets.
-        let bin_bindings = [texels, texels, sb, sb, texels, sb, sb, sb];
+        // Binding 1 too: the tile boxes; 4, the offsets; 9, the survivors.
+        let bin_bindings = [texels, texels, sb, sb, texels, sb, sb, sb, sb, texels];
         let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &bin_bindings, 0, "cull.bin") {
             Ok(p) => p,
             Err(e) => {
@@ -205,6 +206,10 @@ pub struct CullBuffers {
     pub refined_counts: Buffer,
     /// Blocks across the tiles (`BLOCKS_PER_TILE` × tiles).
     pub blocks: u64,
+    /// Count's survivor list (`uvec4` per light; see `bin.comp`), which fill reads.
+    pub survivors: Buffer,
+    /// `survivors` as a texel buffer.
+    pub survivors_view: vk::BufferView,
     /// [`GpuCullStats`], read back by the host.
     pub stats: Buffer,
     /// [`GpuCullFrame`], written by the host each frame.
@@ -222,8 +227,8 @@ impl CullBuffers {
             | vk::BufferUsageFlags::TRANSFER_DST
             | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
-        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts] = ctx
-            .create_buffers([
+        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts, survivors] =
+            ctx.create_buffers([
                 (
                     "cull.tile_boxes",
                     BufferDesc::gpu_only(tile_count * 32, storage),
@@ -241,6 +246,7 @@ impl CullBuffers {
                     "cull.refined_counts",
                     BufferDesc::gpu_only(blocks * u64::from(CULLED_KINDS) * 4, storage),
                 ),
+                ("cull.survivors", BufferDesc::gpu_only(4096, storage)),
             ])?;
         let extra = ctx.create_buffers([
             (
@@ -287,13 +293,14 @@ impl CullBuffers {
                     boxes,
                     refined,
                     refined_counts,
+                    survivors,
                 ] {
                     ctx.destroy_buffer(b);
                 }
                 return Err(e);
             }
         };
-        Ok(Self {
+        let mut buffers = Self {
             tiles,
             tile_boxes,
             tile_boxes_view,
@@ -306,9 +313,41 @@ impl CullBuffers {
             index_views,
             refined_counts,
             blocks,
+            survivors,
+            survivors_view: vk::BufferView::null(),
             stats,
             frame,
-        })
+        };
+        match ctx.create_texel_view(&buffers.survivors, "cull.survivors.view") {
+            Ok(v) => buffers.survivors_view = v,
+            Err(e) => {
+                buffers.destroy(ctx);
+                return Err(e);
+            }
+        }
+        Ok(buffers)
+    }
+
+    /// Makes `survivors` hold an entry for each of `lights` culled lights (contents
+    /// are not kept).
+    pub fn ensure_survivors(&mut self, ctx: &Context, lights: u32) -> Result<()> {
+        let bytes = (u64::from(lights) * TEXEL_BYTES).max(4096);
+        if self.survivors.desc.size >= bytes {
+            return Ok(());
+        }
+        let desc = BufferDesc::gpu_only(bytes, self.survivors.desc.usage);
+        let survivors = ctx.create_buffer(desc, "cull.survivors")?;
+        let view = match ctx.create_texel_view(&survivors, "cull.survivors.view") {
+            Ok(v) => v,
+            Err(e) => {
+                ctx.destroy_buffer(survivors);
+                return Err(e);
+            }
+        };
+        unsafe { ctx.device.destroy_buffer_view(self.survivors_view, None) };
+        self.survivors_view = view;
+        ctx.destroy_buffer(std::mem::replace(&mut self.survivors, survivors));
+        Ok(())
     }
 
     /// Makes `list` hold at least `entries` indices and `refined` as many per block of
@@ -361,7 +400,10 @@ impl CullBuffers {
 
     /// The statistics the last culling passes wrote.
     pub fn read_stats(&self) -> GpuCullStats {
-        bytemuck::pod_read_unaligned(&self.stats.mapped().expect("readback memory is mapped")[..16])
+        bytemuck::pod_read_unaligned(
+            &self.stats.mapped().expect("readback memory is mapped")
+                [..std::mem::size_of::<GpuCullStats>()],
+        )
     }
 
     /// Writes this frame's parameters.
@@ -373,7 +415,10 @@ impl CullBuffers {
 
     /// Destroys the buffers.
     pub fn destroy(self, ctx: &Context) {
-        unsafe { ctx.device.destroy_buffer_view(self.tile_boxes_view, None) };
+        unsafe {
+            ctx.device.destroy_buffer_view(self.tile_boxes_view, None);
+            ctx.device.destroy_buffer_view(self.survivors_view, None);
+        }
         self.index_views.destroy(ctx);
         for b in [
             self.tile_boxes,
@@ -384,6 +429,7 @@ impl CullBuffers {
             self.boxes,
             self.refined,
             self.refined_counts,
+            self.survivors,
             self.stats,
             self.frame,
         ] {
