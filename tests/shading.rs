@@ -324,15 +324,15 @@ fn resources_are_released() {
             .unwrap();
         }
         // Eight render targets persist (five G-buffer colour images, depth, HDR, LDR),
-        // the ten culling buffers made with them (tile bounds, occupancy, counts,
-        // offsets, list, block boxes, refined lists and their lengths, statistics,
-        // frame), the HDR and LDR readback buffers and
+        // the eleven culling buffers made with them (tile bounds, occupancy, counts,
+        // offsets, list, block boxes, refined lists and their lengths, survivors,
+        // statistics, frame), the HDR and LDR readback buffers and
         // the five G-buffer readback buffers; and the scene's vertices, indices,
         // objects, materials, lights and textures. A resize or a new scene replaces
         // its set; nothing accumulates.
-        assert_eq!(r.live_allocations(), before + 8 + 10 + 2 + 5 + 6);
+        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 5 + 6);
         r.render(&scene, &RenderSettings::new(48, 16)).unwrap();
-        assert_eq!(r.live_allocations(), before + 8 + 10 + 2 + 5 + 6);
+        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 5 + 6);
     });
 }
 
