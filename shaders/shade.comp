@@ -39,11 +39,14 @@ layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) i
 // global lights of kind k; bits 0..2 of LIST_KINDS: the list segments of culled
 // points, spots and smooth spots; CULLING: CULL_NONE, CULL_TILED or CULL_CLUSTERED
 // (the frame's mode). The defaults (everything, clustered) render any frame.
-// constant_id 4 is lighting.glsl's EARLY_OUT.
+// constant_id 4 is lighting.glsl's EARLY_OUT. LEAN: the G-buffer was drawn lean
+// (gbuffer.rs): its tangent and albedo attachments are undefined, and every surface
+// has no tangent (no model in use reads the frame) and a white albedo.
 layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
 layout(constant_id = 1) const uint GLOBAL_KINDS = 0xfu;
 layout(constant_id = 2) const uint LIST_KINDS = 0x7u;
 layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
+layout(constant_id = 5) const bool LEAN = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
@@ -213,13 +216,15 @@ bool load_surface(ivec2 px, bool inside, out vec3 p, out vec3 n, out vec3 x, out
     bool covered = inside && position.w != 0.0 && material_index < pc.material_count;
     m = fetch_material(material_texels, min(material_index, max(pc.material_count, 1u) - 1u));
     // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
-    vec3 albedo = imageLoad(g_albedo, at).rgb;
-    m.diffuse *= albedo;
-    m.ambient *= albedo;
+    if (!LEAN) {
+        vec3 albedo = imageLoad(g_albedo, at).rgb;
+        m.diffuse *= albedo;
+        m.ambient *= albedo;
+    }
     p = position.xyz;
     n = normalize(imageLoad(g_normal, at).xyz);
     v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
-    shading_frame(n, imageLoad(g_tangent, at), x, y);
+    shading_frame(n, LEAN ? vec4(0.0) : imageLoad(g_tangent, at), x, y);
     if (!covered) {
         p = vec3(0.0);
         n = vec3(0.0, 0.0, 1.0);

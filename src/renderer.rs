@@ -261,7 +261,7 @@ struct Targets {
     depth: Image,
     hdr: Image,
     ldr: Image,
-    framebuffer: vk::Framebuffer,
+    framebuffers: gbuffer::Framebuffers,
     cull: Option<CullBuffers>,
     readback: Option<Readback>,
 }
@@ -286,6 +286,17 @@ struct Resident {
     kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
     culled_end: [u32; 3],
+    /// Every drawn vertex's colour is white.
+    white_vertices: bool,
+}
+
+impl Resident {
+    /// Whether a frame that does not read the G-buffer back may draw it lean
+    /// (`gbuffer.rs`): [`Scene::needs_tangent_or_albedo`] is false (the vertex
+    /// colours checked once, at upload).
+    fn lean(&self) -> bool {
+        self.white_vertices && !self.scene.materials_need_tangent_or_albedo()
+    }
 }
 
 /// Host-visible copies of the results, kept with the targets.
@@ -361,6 +372,8 @@ struct Passes<'a> {
     shade: &'a ComputePass,
     /// The variant of `shade` for this frame.
     shade_pipeline: vk::Pipeline,
+    /// Whether this frame draws the G-buffer lean (and `shade_pipeline` reads it so).
+    lean: bool,
     tonemap: &'a ComputePass,
     cull: &'a CullPasses,
     timestamps: Option<&'a Timestamps>,
@@ -492,7 +505,8 @@ impl Renderer {
     /// Replaces the uploaded scene's materials; every object's material index must
     /// stay in range and every texture index must name an uploaded texture.
     pub fn update_materials(&mut self, materials: &[Material]) -> Result<()> {
-        let r = self.resident_mut()?;
+        self.resident_mut()?;
+        let (ctx, r) = (&self.ctx, self.resident.as_mut().expect("checked"));
         crate::scene::check_material_count(materials.len())?;
         crate::scene::check_materials(materials, r.scene.textures.len())?;
         if let Some((i, o)) = r
@@ -511,9 +525,35 @@ impl Renderer {
                 ),
             ));
         }
+        let textures_before: Vec<Option<usize>> = r
+            .scene
+            .objects
+            .iter()
+            .map(|o| r.scene.materials[o.material].texture)
+            .collect();
         r.scene.materials.clear();
         r.scene.materials.extend_from_slice(materials);
         r.materials_stale = true;
+        let retextured = r
+            .scene
+            .objects
+            .iter()
+            .zip(&textures_before)
+            .any(|(o, &before)| r.scene.materials[o.material].texture != before);
+        if retextured {
+            // The object buffer holds each object's texture layer, and the draws
+            // choose their pipeline by it.
+            let objects = r.scene.gpu_objects();
+            let [buffer] = ctx.create_buffers_with_data([(
+                "scene.objects",
+                bytemuck::cast_slice(&objects),
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            )])?;
+            ctx.destroy_buffer(std::mem::replace(&mut r.objects, buffer));
+            for d in &mut r.draws {
+                d.textured = objects[d.object as usize].texture != NO_TEXTURE;
+            }
+        }
         Ok(())
     }
 
@@ -533,6 +573,11 @@ impl Renderer {
     }
 
     /// Renders the uploaded scene and reads the result back.
+    ///
+    /// Where no surface needs the tangent or albedo attachment
+    /// ([`Scene::needs_tangent_or_albedo`]) and `settings.read_gbuffer` is false, the
+    /// frame leaves both out of the G-buffer pass (about a quarter of that pass on
+    /// llvmpipe, which is memory bound); the image is the same.
     pub fn draw(&mut self, settings: &RenderSettings) -> Result<Frame> {
         settings.validate_for(self.ctx.info())?;
         self.resident_mut()?;
@@ -541,20 +586,22 @@ impl Renderer {
             self.ensure_gbuffer_readback()?;
         }
         self.write_scene_updates(&settings.culling)?;
-        let constants = self.shade_constants(settings.culling.mode);
+        let lean = !settings.read_gbuffer && self.resident.as_ref().is_some_and(Resident::lean);
+        let constants = self.shade_constants(settings.culling.mode, lean);
         let shade_pipeline = self
             .shade
             .as_mut()
             .expect("built")
             .variant(&self.ctx, &constants)?;
-        self.run_frame(settings, shade_pipeline)
+        self.run_frame(settings, shade_pipeline, lean)
     }
 
     /// The shade pass's specialization constants for the uploaded scene: the models
     /// its materials use, the kinds of global lights and of culled lists it has,
-    /// whether it culls (see `shade.comp`), and whether a light's term returns early
-    /// where it is zero (on GPUs, not on CPU devices: `lighting.glsl`'s `EARLY_OUT`).
-    fn shade_constants(&self, mode: CullMode) -> [u32; 5] {
+    /// whether it culls (see `shade.comp`), whether a light's term returns early
+    /// where it is zero (on GPUs, not on CPU devices: `lighting.glsl`'s `EARLY_OUT`),
+    /// and whether the G-buffer is drawn lean.
+    fn shade_constants(&self, mode: CullMode, lean: bool) -> [u32; 6] {
         let culling = mode != CullMode::Naive;
         let r = self.resident.as_ref().expect("checked by draw");
         let e = r.kind_end;
@@ -577,6 +624,7 @@ impl Renderer {
             lists,
             cull_mode_constant(mode),
             u32::from(!self.ctx.info().is_cpu()),
+            u32::from(lean),
         ]
     }
 
@@ -664,7 +712,7 @@ impl Renderer {
                 ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
             ])?;
         let pass = self.gbuffer.as_ref().expect("built in new");
-        let framebuffer = pass.create_framebuffer(
+        let framebuffers = pass.create_framebuffers(
             ctx,
             [&position, &normal, &material, &tangent, &albedo, &depth],
         );
@@ -675,11 +723,11 @@ impl Renderer {
             depth,
             hdr,
             ldr,
-            framebuffer: vk::Framebuffer::null(),
+            framebuffers: gbuffer::Framebuffers::default(),
             cull: None,
             readback: None,
         };
-        let framebuffer = match framebuffer {
+        let framebuffers = match framebuffers {
             Ok(f) => f,
             Err(e) => {
                 self.destroy_targets(targets);
@@ -687,7 +735,7 @@ impl Renderer {
             }
         };
         let targets = Targets {
-            framebuffer,
+            framebuffers,
             ..targets
         };
         let cull = match CullBuffers::new(ctx, width, height) {
@@ -749,6 +797,8 @@ impl Renderer {
         let mut ranges = Vec::with_capacity(scene.meshes.len());
         // Per mesh: its index range and, where closed and wound outward, its box.
         let mut closed = Vec::with_capacity(scene.meshes.len());
+        // Per mesh: whether its vertices are all white.
+        let mut white = Vec::with_capacity(scene.meshes.len());
         for mesh in &scene.meshes {
             ranges.push((
                 indices.len() as u32,
@@ -756,6 +806,7 @@ impl Renderer {
                 vertices.len() as i32,
             ));
             closed.push(mesh.bounds().filter(|_| mesh.is_closed_outward()));
+            white.push(mesh.is_white());
             vertices.extend(mesh.vertices.iter().map(|v| GpuVertex {
                 position: v.position.to_array(),
                 normal: v.normal.to_array(),
@@ -783,6 +834,7 @@ impl Renderer {
             })
             .filter(|d| d.index_count > 0)
             .collect();
+        let white_vertices = scene.objects.iter().all(|o| white[o.mesh]);
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
         let [vertices, indices, objects] = ctx.create_buffers_with_data([
             (
@@ -854,6 +906,7 @@ impl Renderer {
             lights_written: None,
             kind_end: [0; 4],
             culled_end: [0; 3],
+            white_vertices,
         })
     }
 
@@ -861,6 +914,7 @@ impl Renderer {
         &mut self,
         settings: &RenderSettings,
         shade_pipeline: vk::Pipeline,
+        lean: bool,
     ) -> Result<Frame> {
         let ctx = &self.ctx;
         let t = self.targets.as_mut().expect("ensured");
@@ -873,6 +927,7 @@ impl Renderer {
                 gbuffer: self.gbuffer.as_ref().expect("built"),
                 shade: self.shade.as_ref().expect("built"),
                 shade_pipeline,
+                lean,
                 tonemap: self.tonemap.as_ref().expect("built"),
                 cull: self.cull.as_ref().expect("built"),
                 timestamps: self.timestamps.as_ref(),
@@ -1053,7 +1108,7 @@ impl Renderer {
             gbuffer_pass.record(
                 ctx,
                 cmd,
-                t.framebuffer,
+                t.framebuffers,
                 vk::Extent2D {
                     width: w,
                     height: h,
@@ -1063,7 +1118,20 @@ impl Renderer {
                 &buffers.draws,
                 camera,
                 aspect,
+                passes.lean,
             );
+            if passes.lean {
+                // The shade pass's bindings include the two attachments a lean frame
+                // leaves out; it does not read them, but they must be in its layout.
+                let unused = [TANGENT, ALBEDO].map(|i| {
+                    let after = Access {
+                        stage: vk::PipelineStageFlags::TRANSFER | compute,
+                        ..Access::NONE
+                    };
+                    image_barrier(t.gbuffer[i].raw, color, after, Access::COMPUTE_READ)
+                });
+                pipeline_barrier(d, cmd, transfer | compute, compute, &[], &unused);
+            }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 1);
             if culling {
                 unsafe {
@@ -1299,7 +1367,10 @@ impl Renderer {
                     Access::TRANSFER_READ,
                 ),
             ];
-            if readback.gbuffer.is_some() {
+            // Copied only when asked for (a lean frame leaves two attachments as
+            // they were).
+            let gbuffer_readback = readback.gbuffer.as_ref().filter(|_| settings.read_gbuffer);
+            if gbuffer_readback.is_some() {
                 for image in &t.gbuffer {
                     to_copy.push(image_barrier(
                         image.raw,
@@ -1332,7 +1403,7 @@ impl Renderer {
             };
             copy(&t.hdr, &readback.hdr);
             copy(&t.ldr, &readback.ldr);
-            if let Some(buffers) = &readback.gbuffer {
+            if let Some(buffers) = gbuffer_readback {
                 for (image, buffer) in t.gbuffer.iter().zip(buffers) {
                     copy(image, buffer);
                 }
@@ -1364,13 +1435,17 @@ impl Renderer {
         fn read(b: &Buffer) -> &[u8] {
             b.mapped().expect("readback memory is mapped")
         }
-        let gbuffer = readback.gbuffer.as_ref().map(|b| GBuffer {
-            position: bytemuck::pod_collect_to_vec(read(&b[POSITION])),
-            normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
-            material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
-            tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
-            albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
-        });
+        let gbuffer = readback
+            .gbuffer
+            .as_ref()
+            .filter(|_| settings.read_gbuffer)
+            .map(|b| GBuffer {
+                position: bytemuck::pod_collect_to_vec(read(&b[POSITION])),
+                normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
+                material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
+                tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
+                albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
+            });
         Ok(Frame {
             width: w,
             height: h,
@@ -1392,9 +1467,7 @@ impl Renderer {
     }
 
     fn destroy_targets(&self, t: Targets) {
-        if t.framebuffer != vk::Framebuffer::null() {
-            unsafe { self.ctx.device.destroy_framebuffer(t.framebuffer, None) };
-        }
+        t.framebuffers.destroy(&self.ctx);
         for i in t.gbuffer.into_iter().chain([t.depth, t.hdr, t.ldr]) {
             self.ctx.destroy_image(i);
         }

@@ -241,3 +241,107 @@ fn the_roofline_measured_after_a_frame_matches_the_one_before() {
         );
     });
 }
+
+/// A 4×4 checker of two colours (sRGB bytes).
+fn checker() -> lightsum::scene::Texture {
+    let rgba = (0..16)
+        .flat_map(|i| {
+            if (i % 4 + i / 4) % 2 == 0 {
+                [230, 40, 40, 255]
+            } else {
+                [40, 200, 60, 255]
+            }
+        })
+        .collect();
+    lightsum::scene::Texture {
+        name: "checker".into(),
+        width: 4,
+        height: 4,
+        rgba,
+    }
+}
+
+/// A material update that gives an object a texture, or takes it away, draws what a
+/// fresh upload of the updated scene draws (the object buffer holds the texture and
+/// the draws pick their pipeline by it).
+#[test]
+fn a_material_given_or_losing_a_texture_draws_what_a_fresh_upload_draws() {
+    with_renderer(|r| {
+        let mut s = scene();
+        s.textures = vec![checker()];
+        r.set_scene(&s).unwrap();
+        let plain = r.draw(&tiled(40, 30)).unwrap();
+        s.materials[1].texture = Some(0);
+        r.update_materials(&s.materials).unwrap();
+        let textured = r.draw(&tiled(40, 30)).unwrap();
+        assert_ne!(textured.hdr, plain.hdr, "the texture changed nothing");
+        let fresh = r.render(&s, &tiled(40, 30)).unwrap();
+        assert_close(&textured.hdr, &fresh.hdr, "textured");
+        r.set_scene(&s).unwrap();
+        s.materials[1].texture = None;
+        r.update_materials(&s.materials).unwrap();
+        let untextured = r.draw(&tiled(40, 30)).unwrap();
+        assert_close(&untextured.hdr, &plain.hdr, "texture taken away");
+    });
+}
+
+/// A frame that does not read the G-buffer back leaves the tangent and albedo
+/// attachments out where no surface needs them (the default scene), and keeps them
+/// where one does (a texture, vertex colours, Ward's anisotropic lobe): either way
+/// the image is the one a frame that reads the G-buffer back renders.
+#[test]
+fn frames_without_g_buffer_readback_render_the_same_image() {
+    let default = Scene::default_scene();
+    assert!(!default.needs_tangent_or_albedo());
+    let mut textured = scene();
+    textured.textures = vec![checker()];
+    textured.materials[1].texture = Some(0);
+    let mut coloured = scene();
+    for (i, v) in coloured.meshes[1].vertices.iter_mut().enumerate() {
+        v.color = glam::Vec4::new(1.0, 0.5 + 0.5 * (i % 2) as f32, 0.3, 1.0);
+    }
+    let mut ward = scene();
+    ward.materials[1] = Material::ward("brushed", Vec3::splat(0.2), Vec3::splat(0.6), 0.1, 0.5);
+    for s in [&textured, &coloured, &ward] {
+        assert!(s.needs_tangent_or_albedo());
+    }
+    with_renderer(|r| {
+        for (name, s) in [
+            ("default", &default),
+            ("textured", &textured),
+            ("vertex colours", &coloured),
+            ("ward", &ward),
+        ] {
+            for mode in [CullMode::Naive, CullMode::Tiled] {
+                let settings = RenderSettings {
+                    culling: Culling {
+                        mode,
+                        ..Culling::default()
+                    },
+                    ..RenderSettings::new(64, 48)
+                };
+                let without = r.render(s, &settings).unwrap();
+                assert!(without.gbuffer.is_none());
+                let with = r
+                    .render(
+                        s,
+                        &RenderSettings {
+                            read_gbuffer: true,
+                            ..settings
+                        },
+                    )
+                    .unwrap();
+                assert!(
+                    with.hdr
+                        .iter()
+                        .filter(|p| p[0] + p[1] + p[2] > 0.05)
+                        .count()
+                        > 500,
+                    "{name}: too little is lit"
+                );
+                assert_close(&without.hdr, &with.hdr, name);
+                assert_eq!(without.ldr, with.ldr, "{name}");
+            }
+        }
+    });
+}

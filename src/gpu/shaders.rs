@@ -8,8 +8,12 @@ macro_rules! spirv {
 
 /// G-buffer vertex shader.
 pub const GBUFFER_VERT: &[u8] = spirv!("gbuffer.vert");
+/// `gbuffer.vert` passing on position, normal and material only.
+pub const GBUFFER_LEAN_VERT: &[u8] = spirv!("gbuffer_lean.vert");
 /// G-buffer fragment shader.
 pub const GBUFFER_FRAG: &[u8] = spirv!("gbuffer.frag");
+/// `gbuffer.frag` without the tangent and albedo outputs.
+pub const GBUFFER_LEAN_FRAG: &[u8] = spirv!("gbuffer_lean.frag");
 /// Brute-force lighting sum.
 pub const SHADE_COMP: &[u8] = spirv!("shade.comp");
 /// Culling: tile depth bounds.

@@ -10,6 +10,13 @@
 //! starts outside the mesh and meets a front face before any back face, so culling
 //! changes no pixel and saves llvmpipe the setup and binning of half the triangles
 //! (a third of the pass at 960×540 on the default scene).
+//!
+//! A frame whose surfaces need neither the tangent frame nor an albedo (no material
+//! reads the tangent, no object is textured or has vertex colours other than white)
+//! and whose G-buffer is not read back is drawn lean: a render pass without the
+//! tangent and albedo attachments (neither cleared nor written), and the shade pass
+//! uses the values they would hold (no tangent, white). On llvmpipe the pass is memory bound,
+//! so this saves about a quarter of it (and of the shade pass's fixed cost).
 
 use crate::error::{Result, VkResultExt};
 use crate::gpu::pipeline::{Binding, PipelineLayout};
@@ -73,20 +80,50 @@ impl Draw {
     }
 }
 
-/// The pass's pipeline and render pass.
+/// The pass's framebuffers over one set of attachments.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Framebuffers {
+    /// Every attachment.
+    pub full: vk::Framebuffer,
+    /// Position, normal, material and depth: a lean frame's.
+    pub lean: vk::Framebuffer,
+}
+
+impl Framebuffers {
+    /// Destroys both (either may be null).
+    pub fn destroy(self, ctx: &Context) {
+        for fb in [self.full, self.lean] {
+            if fb != vk::Framebuffer::null() {
+                unsafe { ctx.device.destroy_framebuffer(fb, None) };
+            }
+        }
+    }
+}
+
+/// The pass's pipelines and render passes.
 pub struct GbufferPass {
     render_pass: vk::RenderPass,
+    /// Position, normal, material and depth only.
+    lean_render_pass: vk::RenderPass,
     layout: PipelineLayout,
     /// Indexed by [`pipeline_index`]: without and with the base-colour texture lookup
     /// (`gbuffer.frag`'s `TEXTURED`: llvmpipe runs both sides of a branch, so untextured
-    /// objects would pay for the sample otherwise), two-sided and culling back faces.
-    pipelines: [vk::Pipeline; 4],
+    /// objects would pay for the sample otherwise), two-sided and culling back faces,
+    /// writing every attachment or (lean, untextured only) not the tangent and albedo.
+    pipelines: [vk::Pipeline; 8],
 }
 
 impl GbufferPass {
-    /// Creates the render pass and graphics pipeline.
+    /// Creates the render passes and graphics pipelines.
     pub fn new(ctx: &Context) -> Result<Self> {
-        let render_pass = create_render_pass(ctx)?;
+        let render_pass = create_render_pass(ctx, false)?;
+        let lean_render_pass = match create_render_pass(ctx, true) {
+            Ok(r) => r,
+            Err(e) => {
+                unsafe { ctx.device.destroy_render_pass(render_pass, None) };
+                return Err(e);
+            }
+        };
         let layout = match ctx.create_pipeline_layout(
             &[Binding::VERTEX_STORAGE_BUFFER, Binding::FRAGMENT_SAMPLER],
             size_of::<GbufferPush>() as u32,
@@ -95,18 +132,27 @@ impl GbufferPass {
         ) {
             Ok(l) => l,
             Err(e) => {
-                unsafe { ctx.device.destroy_render_pass(render_pass, None) };
+                unsafe {
+                    ctx.device.destroy_render_pass(render_pass, None);
+                    ctx.device.destroy_render_pass(lean_render_pass, None);
+                }
                 return Err(e);
             }
         };
         let mut pass = Self {
             render_pass,
+            lean_render_pass,
             layout,
-            pipelines: [vk::Pipeline::null(); 4],
+            pipelines: [vk::Pipeline::null(); 8],
         };
-        for (textured, cull) in [(false, false), (true, false), (false, true), (true, true)] {
-            match create_pipeline(ctx, render_pass, pass.layout.layout, textured, cull) {
-                Ok(p) => pass.pipelines[pipeline_index(textured, cull)] = p,
+        for i in 0..8 {
+            let (textured, cull, lean) = (i & 1 != 0, i & 2 != 0, i & 4 != 0);
+            if textured && lean {
+                continue; // a textured object needs the albedo attachment
+            }
+            let rp = if lean { lean_render_pass } else { render_pass };
+            match create_pipeline(ctx, rp, pass.layout.layout, textured, cull, lean) {
+                Ok(p) => pass.pipelines[pipeline_index(textured, cull, lean)] = p,
                 Err(e) => {
                     pass.destroy(ctx);
                     return Err(e);
@@ -116,23 +162,35 @@ impl GbufferPass {
         Ok(pass)
     }
 
-    /// A framebuffer over the attachments, in the order position, normal, material,
-    /// tangent, albedo, depth.
-    pub fn create_framebuffer(
+    /// The framebuffers over the attachments, in the order position, normal,
+    /// material, tangent, albedo, depth.
+    pub fn create_framebuffers(
         &self,
         ctx: &Context,
         attachments: [&Image; 6],
-    ) -> Result<vk::Framebuffer> {
+    ) -> Result<Framebuffers> {
+        let create = |render_pass, views: &[vk::ImageView], name| {
+            let info = vk::FramebufferCreateInfo::default()
+                .render_pass(render_pass)
+                .attachments(views)
+                .width(attachments[0].desc.width)
+                .height(attachments[0].desc.height)
+                .layers(1);
+            let fb =
+                unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
+            ctx.set_name(fb, name);
+            Ok(fb)
+        };
         let views = attachments.map(|i| i.view);
-        let info = vk::FramebufferCreateInfo::default()
-            .render_pass(self.render_pass)
-            .attachments(&views)
-            .width(attachments[0].desc.width)
-            .height(attachments[0].desc.height)
-            .layers(1);
-        let fb = unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
-        ctx.set_name(fb, "gbuffer.framebuffer");
-        Ok(fb)
+        let full = create(self.render_pass, &views, "gbuffer.framebuffer")?;
+        let lean = [views[0], views[1], views[2], views[5]];
+        match create(self.lean_render_pass, &lean, "gbuffer.framebuffer.lean") {
+            Ok(lean) => Ok(Framebuffers { full, lean }),
+            Err(e) => {
+                unsafe { ctx.device.destroy_framebuffer(full, None) };
+                Err(e)
+            }
+        }
     }
 
     /// Points the bindings at the object buffer and the base-colour texture array.
@@ -146,23 +204,32 @@ impl GbufferPass {
         ctx.write_descriptors(&self.layout, &[], &[objects], &[(textures, sampler)], &[]);
     }
 
-    /// Records the pass.
+    /// Records the pass; `lean`: without the tangent and albedo attachments, which
+    /// are then left as they were (no draw may be textured).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
-        framebuffer: vk::Framebuffer,
+        framebuffers: Framebuffers,
         extent: vk::Extent2D,
         vertices: vk::Buffer,
         indices: vk::Buffer,
         draws: &[Draw],
         camera: &Camera,
         aspect: f32,
+        lean: bool,
     ) {
+        debug_assert!(!lean || draws.iter().all(|d| !d.textured));
         let view_proj = camera.view_proj(aspect);
         let d = &ctx.device;
-        let clear = [
+        let depth_clear = vk::ClearValue {
+            depth_stencil: vk::ClearDepthStencilValue {
+                depth: 1.0,
+                stencil: 0,
+            },
+        };
+        let mut clear = [
             vk::ClearValue {
                 color: vk::ClearColorValue { float32: [0.0; 4] },
             },
@@ -180,22 +247,26 @@ impl GbufferPass {
             vk::ClearValue {
                 color: vk::ClearColorValue { float32: [0.0; 4] },
             },
-            vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: 1.0,
-                    stencil: 0,
-                },
-            },
+            depth_clear,
         ];
+        // Lean: position, normal, material, depth.
+        if lean {
+            clear[3] = depth_clear;
+        }
         let area = vk::Rect2D {
             offset: vk::Offset2D { x: 0, y: 0 },
             extent,
         };
+        let (render_pass, framebuffer, clear) = if lean {
+            (self.lean_render_pass, framebuffers.lean, &clear[..4])
+        } else {
+            (self.render_pass, framebuffers.full, &clear[..])
+        };
         let begin = vk::RenderPassBeginInfo::default()
-            .render_pass(self.render_pass)
+            .render_pass(render_pass)
             .framebuffer(framebuffer)
             .render_area(area)
-            .clear_values(&clear);
+            .clear_values(clear);
         unsafe {
             d.cmd_begin_render_pass(cmd, &begin, vk::SubpassContents::INLINE);
             let viewport = vk::Viewport {
@@ -220,7 +291,7 @@ impl GbufferPass {
             d.cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
             let mut bound = None;
             for draw in draws {
-                let index = pipeline_index(draw.textured, draw.culls_back_faces(camera));
+                let index = pipeline_index(draw.textured, draw.culls_back_faces(camera), lean);
                 if bound != Some(index) {
                     let pipeline = self.pipelines[index];
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
@@ -259,11 +330,15 @@ impl GbufferPass {
             }
         }
         ctx.destroy_pipeline_layout(self.layout);
-        unsafe { ctx.device.destroy_render_pass(self.render_pass, None) };
+        unsafe {
+            ctx.device.destroy_render_pass(self.render_pass, None);
+            ctx.device.destroy_render_pass(self.lean_render_pass, None);
+        }
     }
 }
 
-fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
+/// `lean`: without the tangent and albedo attachments.
+fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
     let color = |format| {
         vk::AttachmentDescription::default()
             .format(format)
@@ -275,12 +350,16 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
             .initial_layout(vk::ImageLayout::UNDEFINED)
             .final_layout(vk::ImageLayout::GENERAL)
     };
-    let attachments = [
+    let mut attachments = vec![
         color(POSITION_FORMAT),
         color(NORMAL_FORMAT),
         color(MATERIAL_FORMAT),
-        color(TANGENT_FORMAT),
-        color(ALBEDO_FORMAT),
+    ];
+    if !lean {
+        attachments.extend([color(TANGENT_FORMAT), color(ALBEDO_FORMAT)]);
+    }
+    let colors = attachments.len() as u32;
+    attachments.push(
         vk::AttachmentDescription::default()
             .format(DEPTH_FORMAT)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -290,14 +369,16 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
             .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
             .initial_layout(vk::ImageLayout::UNDEFINED)
             .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
-    ];
-    let color_refs = [0, 1, 2, 3, 4].map(|i| {
-        vk::AttachmentReference::default()
-            .attachment(i)
-            .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-    });
+    );
+    let color_refs: Vec<_> = (0..colors)
+        .map(|i| {
+            vk::AttachmentReference::default()
+                .attachment(i)
+                .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        })
+        .collect();
     let depth_ref = vk::AttachmentReference::default()
-        .attachment(5)
+        .attachment(colors)
         .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
     let subpasses = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
@@ -338,7 +419,14 @@ fn create_render_pass(ctx: &Context) -> Result<vk::RenderPass> {
         .subpasses(&subpasses)
         .dependencies(&dependencies);
     let rp = unsafe { ctx.device.create_render_pass(&info, None) }.vk("vkCreateRenderPass")?;
-    ctx.set_name(rp, "gbuffer.render_pass");
+    ctx.set_name(
+        rp,
+        if lean {
+            "gbuffer.render_pass.lean"
+        } else {
+            "gbuffer.render_pass"
+        },
+    );
     Ok(rp)
 }
 
@@ -367,10 +455,10 @@ fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
     })
 }
 
-/// Where the pipeline for a draw that is (or is not) textured and culls (or does not
-/// cull) back faces sits in [`GbufferPass::pipelines`].
-fn pipeline_index(textured: bool, cull: bool) -> usize {
-    usize::from(textured) | usize::from(cull) << 1
+/// Where the pipeline for a draw that is (or is not) textured, culls (or does not
+/// cull) back faces and is lean (or not) sits in [`GbufferPass::pipelines`].
+fn pipeline_index(textured: bool, cull: bool, lean: bool) -> usize {
+    usize::from(textured) | usize::from(cull) << 1 | usize::from(lean) << 2
 }
 
 fn create_pipeline(
@@ -379,9 +467,19 @@ fn create_pipeline(
     layout: vk::PipelineLayout,
     textured: bool,
     cull: bool,
+    lean: bool,
 ) -> Result<vk::Pipeline> {
-    let vert = ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?;
-    let frag = match ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag") {
+    let vert = if lean {
+        ctx.create_shader_module(shaders::GBUFFER_LEAN_VERT, "gbuffer_lean.vert")?
+    } else {
+        ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?
+    };
+    let frag = if lean {
+        ctx.create_shader_module(shaders::GBUFFER_LEAN_FRAG, "gbuffer_lean.frag")
+    } else {
+        ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag")
+    };
+    let frag = match frag {
         Ok(f) => f,
         Err(e) => {
             unsafe { ctx.device.destroy_shader_module(vert, None) };
@@ -440,9 +538,10 @@ fn create_pipeline(
             .format(vk::Format::R32G32B32A32_SFLOAT)
             .offset(offset_of!(GpuVertex, color) as u32),
     ];
+    // Lean: position and normal only.
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
-        .vertex_attribute_descriptions(&attributes);
+        .vertex_attribute_descriptions(&attributes[..if lean { 2 } else { 5 }]);
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
         .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
     let viewport = vk::PipelineViewportStateCreateInfo::default()
@@ -465,9 +564,12 @@ fn create_pipeline(
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
+    // Lean: no tangent and albedo attachments.
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
         .color_write_mask(vk::ColorComponentFlags::RGBA); 5];
-    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let colors = if lean { 3 } else { 5 };
+    let blend =
+        vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments[..colors]);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let info = [vk::GraphicsPipelineCreateInfo::default()
@@ -492,13 +594,13 @@ fn create_pipeline(
         ctx.device.destroy_shader_module(frag, None);
     }
     let pipeline = result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0];
-    let name = match (textured != 0, cull) {
-        (false, false) => "gbuffer.pipeline",
-        (true, false) => "gbuffer.pipeline.textured",
-        (false, true) => "gbuffer.pipeline.cull",
-        (true, true) => "gbuffer.pipeline.textured.cull",
-    };
-    ctx.set_name(pipeline, name);
+    let name = format!(
+        "gbuffer.pipeline{}{}{}",
+        if textured != 0 { ".textured" } else { "" },
+        if cull { ".cull" } else { "" },
+        if lean { ".lean" } else { "" }
+    );
+    ctx.set_name(pipeline, &name);
     Ok(pipeline)
 }
 

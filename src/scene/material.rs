@@ -40,6 +40,12 @@ impl ShadingModel {
     pub fn is_physically_based(self) -> bool {
         !matches!(self, ShadingModel::Phong | ShadingModel::BlinnPhong)
     }
+
+    /// True for the models that read the tangent frame (the shading normal alone
+    /// decides the others).
+    pub fn reads_tangent_frame(self) -> bool {
+        self == ShadingModel::Ward
+    }
 }
 
 /// A material. Reflection constants are linear RGB in [0, 1].

@@ -231,6 +231,13 @@ impl Mesh {
             .all(|(&v, &part)| !part || v > 0.0)
     }
 
+    /// Whether every vertex colour is white (in RGB: alpha multiplies nothing).
+    pub fn is_white(&self) -> bool {
+        self.vertices
+            .iter()
+            .all(|v| v.color.truncate() == Vec3::ONE)
+    }
+
     /// The axis-aligned box of the vertices, `None` without vertices.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         let first = self.vertices.first()?.position;

@@ -555,6 +555,24 @@ impl Scene {
         }
     }
 
+    /// Whether some object's surface needs the G-buffer's tangent or albedo: its
+    /// material reads the tangent frame or has a base-colour texture, or its mesh has
+    /// a vertex colour other than white. Frames of a scene that needs neither, and
+    /// that do not read the G-buffer back, leave both attachments out (drawn "lean",
+    /// see [`crate::Renderer::draw`]).
+    pub fn needs_tangent_or_albedo(&self) -> bool {
+        self.materials_need_tangent_or_albedo()
+            || self.objects.iter().any(|o| !self.meshes[o.mesh].is_white())
+    }
+
+    /// [`Scene::needs_tangent_or_albedo`] for the materials alone.
+    pub(crate) fn materials_need_tangent_or_albedo(&self) -> bool {
+        self.objects.iter().any(|o| {
+            let m = &self.materials[o.material];
+            m.texture.is_some() || m.model.reads_tangent_frame()
+        })
+    }
+
     /// Bit `MODEL_*` set for every model the scene's materials use.
     pub(crate) fn used_models_mask(&self) -> u32 {
         self.materials

@@ -1,0 +1,45 @@
+// The G-buffer vertex shader, included by gbuffer.vert and, with LEAN defined, by
+// gbuffer_lean.vert, which feeds gbuffer_lean.frag: position, normal and material
+// only (so neither reads nor passes on the tangent, uv, colour and texture).
+#ifndef LIGHTSUM_GBUFFER_VERT_GLSL
+#define LIGHTSUM_GBUFFER_VERT_GLSL
+#include "types.glsl"
+
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in vec3 in_normal;
+#ifndef LEAN
+layout(location = 2) in vec4 in_tangent;
+layout(location = 3) in vec2 in_uv;
+layout(location = 4) in vec4 in_color;
+#endif
+
+layout(std430, set = 0, binding = 0) readonly buffer Objects { Object objects[]; };
+layout(push_constant) uniform Push { GbufferPush pc; };
+
+layout(location = 0) out vec3 world_position;
+layout(location = 1) out vec3 world_normal;
+layout(location = 2) flat out uint material;
+#ifndef LEAN
+layout(location = 3) out vec4 world_tangent;
+layout(location = 4) out vec2 uv;
+layout(location = 5) out vec4 color;
+layout(location = 6) flat out uint texture_layer;
+#endif
+
+void main() {
+    Object o = objects[pc.object];
+    vec4 wp = o.model * vec4(in_position, 1.0);
+    world_position = wp.xyz;
+    world_normal = mat3(o.normal_matrix) * in_normal;
+    material = o.material;
+#ifndef LEAN
+    uv = in_uv;
+    color = in_color;
+    texture_layer = o.texture;
+    // Tangents lie in the surface: they transform with the model matrix itself.
+    world_tangent = vec4(mat3(o.model) * in_tangent.xyz, in_tangent.w);
+#endif
+    gl_Position = pc.view_proj * wp;
+}
+
+#endif
