@@ -525,30 +525,31 @@ impl Renderer {
                 ),
             ));
         }
-        let textures_before: Vec<Option<usize>> = r
-            .scene
-            .objects
-            .iter()
-            .map(|o| r.scene.materials[o.material].texture)
-            .collect();
-        r.scene.materials.clear();
-        r.scene.materials.extend_from_slice(materials);
-        r.materials_stale = true;
+        // The object buffer holds each object's texture layer, and the draws choose
+        // their pipeline by it: a change of texture rewrites both, allocated before
+        // anything changes so that a failure leaves the scene as it was.
         let retextured = r
             .scene
             .objects
             .iter()
-            .zip(&textures_before)
-            .any(|(o, &before)| r.scene.materials[o.material].texture != before);
-        if retextured {
-            // The object buffer holds each object's texture layer, and the draws
-            // choose their pipeline by it.
+            .any(|o| materials[o.material].texture != r.scene.materials[o.material].texture);
+        let rewritten = if retextured {
+            let old = std::mem::replace(&mut r.scene.materials, materials.to_vec());
             let objects = r.scene.gpu_objects();
+            r.scene.materials = old;
             let [buffer] = ctx.create_buffers_with_data([(
                 "scene.objects",
                 bytemuck::cast_slice(&objects),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
             )])?;
+            Some((buffer, objects))
+        } else {
+            None
+        };
+        r.scene.materials.clear();
+        r.scene.materials.extend_from_slice(materials);
+        r.materials_stale = true;
+        if let Some((buffer, objects)) = rewritten {
             ctx.destroy_buffer(std::mem::replace(&mut r.objects, buffer));
             for d in &mut r.draws {
                 d.textured = objects[d.object as usize].texture != NO_TEXTURE;
