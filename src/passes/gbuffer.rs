@@ -15,8 +15,9 @@
 //! reads the tangent, no object is textured or has vertex colours other than white)
 //! and whose G-buffer is not read back is drawn lean: a render pass without the
 //! tangent and albedo attachments (neither cleared nor written), and the shade pass
-//! uses the values they would hold (no tangent, white). On llvmpipe the pass is memory bound,
-//! so this saves about a quarter of it (and of the shade pass's fixed cost).
+//! uses the values they would hold (no tangent, white). On llvmpipe the pass is
+//! bound by the bytes it writes as well as by triangle setup, so this saves about a
+//! quarter of it.
 
 use crate::error::{Result, VkResultExt};
 use crate::gpu::pipeline::{Binding, PipelineLayout};
