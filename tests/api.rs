@@ -287,8 +287,9 @@ fn a_material_given_or_losing_a_texture_draws_what_a_fresh_upload_draws() {
 
 /// A frame that does not read the G-buffer back leaves the tangent and albedo
 /// attachments out where no surface needs them (the default scene), and keeps them
-/// where one does (a texture, vertex colours, Ward's anisotropic lobe): either way
-/// the image is the one a frame that reads the G-buffer back renders.
+/// where one does (a texture, vertex colours, Ward's anisotropic lobe): either way,
+/// and in every culling mode (the culling passes read the lean G-buffer too), the
+/// image is the one a frame that reads the G-buffer back renders.
 #[test]
 fn frames_without_g_buffer_readback_render_the_same_image() {
     let default = Scene::default_scene();
@@ -312,7 +313,7 @@ fn frames_without_g_buffer_readback_render_the_same_image() {
             ("vertex colours", &coloured),
             ("ward", &ward),
         ] {
-            for mode in [CullMode::Naive, CullMode::Tiled] {
+            for mode in [CullMode::Naive, CullMode::Tiled, CullMode::Clustered] {
                 let settings = RenderSettings {
                     culling: Culling {
                         mode,
