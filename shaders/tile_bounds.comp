@@ -23,6 +23,7 @@ void main() {
     }
     uvec2 t = uvec2(tile % pc.tiles_x, tile / pc.tiles_x);
     uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
+    ivec2 last = ivec2(int(pc.width) - 1, int(pc.height) - 1);
     float zlo = uintBitsToFloat(EMPTY_MIN);
     float zhi = 0.0;
     vec3 tile_lo = vec3(FLOAT_MAX);
@@ -32,17 +33,17 @@ void main() {
         vec3 lo = vec3(FLOAT_MAX);
         vec3 hi = vec3(-FLOAT_MAX);
         for (uint k = 0u; k < BLOCK_SIZE * BLOCK_SIZE; ++k) {
+            // Loaded at a pixel clamped into the image, and selected out beyond its
+            // edge or where nothing covers it, without a branch: llvmpipe runs both
+            // sides of one, blending every value they assign.
             ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(k % BLOCK_SIZE, k / BLOCK_SIZE));
-            if (px.x < int(pc.width) && px.y < int(pc.height)) {
-                vec4 p = imageLoad(g_position, px);
-                if (p.w != 0.0) {
-                    float z = max(dot(p.xyz - pc.eye, pc.forward), 1e-6);
-                    zlo = min(zlo, z);
-                    zhi = max(zhi, z);
-                    lo = min(lo, p.xyz);
-                    hi = max(hi, p.xyz);
-                }
-            }
+            vec4 p = imageLoad(g_position, min(px, last));
+            bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
+            float z = max(dot(p.xyz - pc.eye, pc.forward), 1e-6);
+            zlo = covered ? min(zlo, z) : zlo;
+            zhi = covered ? max(zhi, z) : zhi;
+            lo = covered ? min(lo, p.xyz) : lo;
+            hi = covered ? max(hi, p.xyz) : hi;
         }
         boxes[block.y * blocks_x + block.x] = BlockBox(vec4(lo, 0.0), vec4(hi, 0.0));
         tile_lo = min(tile_lo, lo);
