@@ -27,7 +27,7 @@ layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
 layout(std430, set = 0, binding = 6) buffer Stats { CullStats stats; };
 
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
-// Per survivor: the light, its chunk-0 flag word (see survivor_entry) and its tiles.
+// Per survivor: the light, its slices and its tiles (see survivor_entry).
 layout(std430, set = 0, binding = 8) writeonly buffer Survivors { uvec4 survivors[]; };
 layout(set = 0, binding = 9) uniform usamplerBuffer survivor_texels;
 
@@ -69,6 +69,12 @@ CellRange survivor_range(uvec4 e) {
     return cr;
 }
 
+// Row k of the view-projection matrix: clip coordinate k = dot(row, (p, 1)).
+vec4 clip_row(int k) {
+    mat4 m = pc.view_proj;
+    return vec4(m[0][k], m[1][k], m[2][k], m[3][k]);
+}
+
 // The cells the sphere of light i may touch; false where it lights nothing on screen.
 bool cell_range(vec3 c, float r, out CellRange cr) {
     cr.t0 = uvec2(0u);
@@ -91,10 +97,9 @@ bool cell_range(vec3 c, float r, out CellRange cr) {
     // each lies within its value at the centre ± r × the length of its row's xyz;
     // where w stays positive, x/w and y/w over those intervals bound the projection.
     // Where the sphere reaches behind the camera, the whole screen.
-    mat4 m = pc.view_proj;
-    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
-    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
-    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 row0 = clip_row(0);
+    vec4 row1 = clip_row(1);
+    vec4 row3 = clip_row(3);
     vec4 sphere = vec4(c, 1.0);
     vec2 lo = vec2(0.0);
     vec2 hi = vec2(float(pc.width), float(pc.height));
@@ -134,10 +139,9 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
     uint last = min(cell_count(cr), first + CELLS_PER_INVOCATION);
     uint tiles = pc.tiles_x * pc.tiles_y;
     vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
-    mat4 m = pc.view_proj;
-    vec4 row0 = vec4(m[0][0], m[1][0], m[2][0], m[3][0]);
-    vec4 row1 = vec4(m[0][1], m[1][1], m[2][1], m[3][1]);
-    vec4 row3 = vec4(m[0][3], m[1][3], m[2][3], m[3][3]);
+    vec4 row0 = clip_row(0);
+    vec4 row1 = clip_row(1);
+    vec4 row3 = clip_row(3);
     vec4 sphere = vec4(c, 1.0);
     // Cell j of the light's rectangle × slices, stepped rather than divided for
     // (integer division is not vectorised on the CPU).

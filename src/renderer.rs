@@ -534,9 +534,7 @@ impl Renderer {
             .iter()
             .any(|o| materials[o.material].texture != r.scene.materials[o.material].texture);
         let rewritten = if retextured {
-            let old = std::mem::replace(&mut r.scene.materials, materials.to_vec());
-            let objects = r.scene.gpu_objects();
-            r.scene.materials = old;
+            let objects = r.scene.gpu_objects_with(materials);
             let [buffer] = ctx.create_buffers_with_data([(
                 "scene.objects",
                 bytemuck::cast_slice(&objects),

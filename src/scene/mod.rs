@@ -626,6 +626,12 @@ impl Scene {
 
     /// Objects as the vertex shader reads them.
     pub(crate) fn gpu_objects(&self) -> Vec<GpuObject> {
+        self.gpu_objects_with(&self.materials)
+    }
+
+    /// [`Scene::gpu_objects`] with `materials` in place of the scene's (which give
+    /// each object its texture layer).
+    pub(crate) fn gpu_objects_with(&self, materials: &[Material]) -> Vec<GpuObject> {
         self.objects
             .iter()
             .map(|o| {
@@ -634,7 +640,7 @@ impl Scene {
                     model: o.transform.to_cols_array_2d(),
                     normal_matrix: normal.to_cols_array_2d(),
                     material: o.material as u32,
-                    texture: self.materials[o.material]
+                    texture: materials[o.material]
                         .texture
                         .map_or(NO_TEXTURE, |t| t as u32),
                     _pad: [0; 2],
