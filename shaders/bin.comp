@@ -18,18 +18,18 @@
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
-layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
-layout(set = 0, binding = 1) uniform usamplerBuffer tile_box_texels; // struct BlockBox, two texels each
+layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
+layout(set = 0, binding = 1) uniform utextureBuffer tile_box_texels; // struct BlockBox, two texels each
 layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[]; };
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
-layout(set = 0, binding = 4) uniform usamplerBuffer offset_texels;
+layout(set = 0, binding = 4) uniform utextureBuffer offset_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
 layout(std430, set = 0, binding = 6) buffer Stats { CullStats stats; };
 
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
 // Per survivor: the light, its slices and its tiles (see survivor_entry).
 layout(std430, set = 0, binding = 8) writeonly buffer Survivors { uvec4 survivors[]; };
-layout(set = 0, binding = 9) uniform usamplerBuffer survivor_texels;
+layout(set = 0, binding = 9) uniform utextureBuffer survivor_texels;
 
 // The frame's culling mode, fixed when the pipeline is built: llvmpipe would run the
 // code of both modes otherwise.

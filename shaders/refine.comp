@@ -11,11 +11,11 @@
 
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
-layout(set = 0, binding = 0) uniform usamplerBuffer light_texels; // fetch_light
+layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
 layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockBox boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Offsets { uint offsets[]; };
-layout(set = 0, binding = 4) uniform usamplerBuffer list_texels;
+layout(set = 0, binding = 4) uniform utextureBuffer list_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer Refined { uint refined[]; };
 // Per (chunk, kind, block): the length of the refined chunk.
 layout(std430, set = 0, binding = 6) writeonly buffer RefinedCounts { uint refined_counts[]; };

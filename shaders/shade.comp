@@ -55,14 +55,14 @@ layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
 layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
 layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
-layout(set = 0, binding = 6) uniform usamplerBuffer material_texels; // fetch_material
-layout(set = 0, binding = 7) uniform usamplerBuffer light_texels;    // fetch_light
-layout(set = 0, binding = 8) uniform usamplerBuffer list_texels;
+layout(set = 0, binding = 6) uniform utextureBuffer material_texels; // fetch_material
+layout(set = 0, binding = 7) uniform utextureBuffer light_texels;    // fetch_light
+layout(set = 0, binding = 8) uniform utextureBuffer list_texels;
 layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; };
 layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
-layout(set = 0, binding = 13) uniform usamplerBuffer refined_texels;
+layout(set = 0, binding = 13) uniform utextureBuffer refined_texels;
 layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
 
 layout(push_constant) uniform Push { ShadePush pc; };

@@ -3,6 +3,10 @@
 #ifndef LIGHTSUM_TYPES_GLSL
 #define LIGHTSUM_TYPES_GLSL
 
+// texelFetch on a texture buffer without a sampler (a combined sampler of a buffer
+// image is deprecated SPIR-V, which newer drivers warn about).
+#extension GL_EXT_samplerless_texture_functions : require
+
 const uint LIGHT_POINT = 0u;
 const uint LIGHT_DIRECTIONAL = 1u;
 const uint LIGHT_SPOT = 2u;        // the seed's cone: cos^k(theta) inside theta_L, 0 outside
@@ -65,7 +69,7 @@ struct Material {
 const uint LIGHT_TEXELS = 5u;
 const uint MATERIAL_TEXELS = 5u;
 
-Light fetch_light(usamplerBuffer texels, uint i) {
+Light fetch_light(utextureBuffer texels, uint i) {
     int at = int(i * LIGHT_TEXELS);
     uvec4 t0 = texelFetch(texels, at);
     uvec4 t1 = texelFetch(texels, at + 1);
@@ -90,7 +94,7 @@ Light fetch_light(usamplerBuffer texels, uint i) {
     return l;
 }
 
-Material fetch_material(usamplerBuffer texels, uint i) {
+Material fetch_material(utextureBuffer texels, uint i) {
     int at = int(i * MATERIAL_TEXELS);
     uvec4 t0 = texelFetch(texels, at);
     vec4 t1 = uintBitsToFloat(texelFetch(texels, at + 1));
