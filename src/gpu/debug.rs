@@ -94,9 +94,13 @@ unsafe extern "system" fn callback(
             .to_string_lossy()
             .into_owned()
     };
-    // The loader's general warnings are about manifests on the host, not our API use.
+    // The loader's general warnings are about manifests on the host, not our API use;
+    // a driver's (a shader it finds fault with, say) are kept.
+    let from_loader = !data.p_message_id_name.is_null()
+        && CStr::from_ptr(data.p_message_id_name).to_bytes() == b"Loader Message";
     if ty == vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
         && severity != vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+        && from_loader
     {
         return vk::FALSE;
     }
