@@ -3,8 +3,8 @@
 #ifndef LIGHTSUM_TYPES_GLSL
 #define LIGHTSUM_TYPES_GLSL
 
-// texelFetch on a texture buffer without a sampler (a combined sampler of a buffer
-// image is deprecated SPIR-V, which newer drivers warn about).
+// texelFetch on a texture buffer without a sampler (SPIR-V 1.6 does not allow a
+// sampled image of a buffer, and newer drivers warn about one in older versions).
 #extension GL_EXT_samplerless_texture_functions : require
 
 const uint LIGHT_POINT = 0u;

@@ -13,7 +13,8 @@ pub struct ValidationLog {
 }
 
 impl ValidationLog {
-    /// Every warning and error the validation layer reported so far.
+    /// Every warning and error the validation layer or the driver reported so far
+    /// (the loader's general warnings about host manifests aside).
     pub fn messages(&self) -> Vec<String> {
         self.messages
             .lock()
