@@ -5,15 +5,9 @@
 #define LIGHTSUM_GBUFFER_FRAG_GLSL
 #include "types.glsl"
 
-layout(location = 0) in vec3 world_position;
-layout(location = 1) in vec3 world_normal;
-layout(location = 2) flat in uint material;
-#ifndef LEAN
-layout(location = 3) in vec4 world_tangent;
-layout(location = 4) in vec2 uv;
-layout(location = 5) in vec4 color;
-layout(location = 6) flat in uint texture_layer;
-#endif
+#define VARYING in
+#include "gbuffer_varyings.glsl"
+#undef VARYING
 
 // Base-colour textures, one layer each (sRGB: sampling returns linear values).
 layout(set = 0, binding = 1) uniform sampler2DArray textures;

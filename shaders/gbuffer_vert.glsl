@@ -16,15 +16,9 @@ layout(location = 4) in vec4 in_color;
 layout(std430, set = 0, binding = 0) readonly buffer Objects { Object objects[]; };
 layout(push_constant) uniform Push { GbufferPush pc; };
 
-layout(location = 0) out vec3 world_position;
-layout(location = 1) out vec3 world_normal;
-layout(location = 2) flat out uint material;
-#ifndef LEAN
-layout(location = 3) out vec4 world_tangent;
-layout(location = 4) out vec2 uv;
-layout(location = 5) out vec4 color;
-layout(location = 6) flat out uint texture_layer;
-#endif
+#define VARYING out
+#include "gbuffer_varyings.glsl"
+#undef VARYING
 
 void main() {
     Object o = objects[pc.object];
