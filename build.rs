@@ -2,6 +2,9 @@
 //! `OUT_DIR`, resolving `#include "..."` against `shaders/`. A shader error fails the
 //! build with glslang's message, which names the file and line.
 
+// Links the system's glslang where the system's shaderc needs it (its build script).
+extern crate lightsum_glslang_link as _;
+
 use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -2,13 +2,22 @@
 # Installs what lightsum needs on Debian 12 (run as root). Idempotent: packages
 # already present are skipped, and a Rust toolchain already on PATH is kept.
 #   - Vulkan loader, lavapipe (Mesa's CPU Vulkan driver), validation layers, vulkaninfo
-#   - cmake, python3, g++, git: shaderc's `build-from-source` builds glslang with them
+#   - Debian's shaderc, glslang and SPIRV-Tools (libshaderc-dev, glslang-dev,
+#     spirv-tools), which build.rs links to compile the shaders in seconds; g++ for its
+#     C++ runtime
+#   - with LIGHTSUM_SHADERC_FROM_SOURCE=1, cmake, python3 and git instead, for cargo's
+#     `--features shaderc-from-source` build of glslang (about 7 minutes on 2 cores)
 set -euo pipefail
 
 packages=(
   libvulkan1 mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-  cmake python3 g++ git pkg-config ca-certificates curl
+  g++ pkg-config ca-certificates curl
 )
+if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
+  packages+=(cmake python3 git)
+else
+  packages+=(libshaderc-dev glslang-dev spirv-tools)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -5,4 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 export PATH="$HOME/.cargo/bin:$PATH"
-cargo run --release -- render "$@"
+# LIGHTSUM_SHADERC_FROM_SOURCE=1: build glslang from source instead of linking Debian's.
+features=()
+if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
+    features=(--features shaderc-from-source)
+fi
+cargo run --release "${features[@]}" -- render "$@"

@@ -6,10 +6,15 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 export PATH="$HOME/.cargo/bin:$PATH"
+# LIGHTSUM_SHADERC_FROM_SOURCE=1: build glslang from source instead of linking Debian's.
+features=()
+if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
+    features=(--features shaderc-from-source)
+fi
 # Tests run on Mesa's CPU driver unless LIGHTSUM_DEVICE names another device.
 export LIGHTSUM_DEVICE="${LIGHTSUM_DEVICE:-llvmpipe}"
-cargo test --release --all-targets "$@"
-cargo test --release --doc
+cargo test --release "${features[@]}" --all-targets "$@"
+cargo test --release "${features[@]}" --doc
 
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
@@ -17,7 +22,7 @@ run_example() {
     local name="$1"
     shift
     echo "example $name $*"
-    if ! LIGHTSUM_VALIDATION=sync cargo run --release --quiet --example "$name" -- "$@" \
+    if ! LIGHTSUM_VALIDATION=sync cargo run --release "${features[@]}" --quiet --example "$name" -- "$@" \
         2>"$out/$name.stderr"; then
         cat "$out/$name.stderr"
         echo "example $name failed" >&2
