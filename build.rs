@@ -1,6 +1,15 @@
 //! Compiles every `.vert`, `.frag` and `.comp` under `shaders/` to optimised SPIR-V in
 //! `OUT_DIR`, resolving `#include "..."` against `shaders/`. A shader error fails the
 //! build with glslang's message, which names the file and line.
+//!
+//! Each module's descriptor bindings are then read back from the SPIR-V (name, set,
+//! binding, descriptor type, and whether the shader reads, writes or does both) along
+//! with its push-constant size, and written to `OUT_DIR/shaders.rs`, one `Shader`
+//! constant per file (`shade.comp` → `SHADE_COMP`), which `src/gpu/shaders.rs`
+//! includes: a binding is declared once, in the GLSL.
+
+#[path = "build-support/reflect.rs"]
+mod reflect;
 
 // Links the system's glslang where the system's shaderc needs it (its build script).
 extern crate lightsum_glslang_link as _;
@@ -17,6 +26,7 @@ fn main() {
 
     let compiler = shaderc::Compiler::new().expect("shaderc: cannot create a compiler");
     let mut failures = Vec::new();
+    let mut reflected = String::new();
     let mut sources: Vec<PathBuf> = fs::read_dir(&shader_dir)
         .expect("shaders/ is missing")
         .map(|e| e.expect("read shaders/").path())
@@ -37,12 +47,17 @@ fn main() {
                     println!("cargo:rerun-if-changed={}", file.display());
                 }
                 let name = path.file_name().unwrap().to_string_lossy();
+                match reflect::shader_constant(&name, &spirv) {
+                    Ok(constant) => reflected.push_str(&constant),
+                    Err(e) => failures.push(format!("{}: reflection: {e}", path.display())),
+                }
                 fs::write(out_dir.join(format!("{name}.spv")), spirv).expect("write SPIR-V");
             }
             Err(message) => failures.push(message),
         }
     }
 
+    fs::write(out_dir.join("shaders.rs"), reflected).expect("write shaders.rs");
     if !failures.is_empty() {
         panic!(
             "{} shader(s) failed to compile:\n{}",

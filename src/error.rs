@@ -25,6 +25,17 @@ pub enum Error {
     /// The device lacks something lightsum needs (a format, a limit, a layer).
     #[error("unsupported: {0}")]
     Unsupported(String),
+    /// A pass's resources do not match the bindings its shaders declare (a bug in
+    /// lightsum, found when the pass's pipeline is made).
+    #[error("pass {pass}: binding {binding}: {reason}")]
+    Binding {
+        /// The pass.
+        pass: String,
+        /// The binding's GLSL name, or the field's.
+        binding: String,
+        /// What was expected.
+        reason: String,
+    },
     /// A Vulkan call failed.
     #[error("Vulkan {call} failed: {}", vk_result_name(*code))]
     Vulkan {

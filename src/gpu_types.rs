@@ -257,10 +257,21 @@ const _: () = {
 #[cfg(test)]
 mod layout_probe {
     use super::*;
-    use crate::gpu::pipeline::Binding;
+    use crate::gpu::bind::bindings;
     use crate::gpu::{shaders, BufferDesc, Context, ContextOptions, Validation};
     use crate::passes::compute::ComputePass;
     use ash::vk;
+
+    bindings! {
+        /// The probe's inputs (two of each struct, the push constants) and output.
+        struct Probe {
+            lights: buffer,
+            materials: buffer,
+            objects: buffer,
+            pushes: buffer,
+            out: buffer,
+        }
+    }
 
     /// Distinct, exactly representable values: field i of the probe gets 1 + i/4.
     struct Seq(u32);
@@ -499,42 +510,22 @@ mod layout_probe {
                 "probe.out",
             )
             .unwrap();
-        let pass = ComputePass::new(
-            &ctx,
-            shaders::LAYOUT_PROBE_COMP,
-            &[Binding::COMPUTE_STORAGE_BUFFER; 5],
-            std::mem::size_of::<ShadePush>() as u32,
-            "layout_probe",
-        )
-        .unwrap();
-        pass.bind(
-            &ctx,
-            &[],
-            &[
-                inputs[0].raw,
-                inputs[1].raw,
-                inputs[2].raw,
-                inputs[3].raw,
-                out.raw,
-            ],
-        );
-        ctx.submit_and_wait("layout probe", |cmd| {
-            pass.dispatch(&ctx, cmd, bytemuck::bytes_of(&shade_push), [1, 1, 1]);
-            let barrier = vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ);
-            unsafe {
-                ctx.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &[barrier],
-                    &[],
-                    &[],
-                )
-            };
+        let pass =
+            ComputePass::new::<Probe>(&ctx, &shaders::LAYOUT_PROBE_COMP, "layout_probe").unwrap();
+        let probe = Probe {
+            lights: &inputs[0],
+            materials: &inputs[1],
+            objects: &inputs[2],
+            pushes: &inputs[3],
+            out: &out,
+        };
+        ctx.record_and_wait("layout probe", |rec| {
+            let push = bytemuck::bytes_of(&shade_push);
+            pass.dispatch(rec, pass.pipeline(), &probe, push, [1, 1, 1])?;
+            rec.host_reads(&[&out]);
+            Ok::<(), crate::Error>(())
         })
+        .unwrap()
         .unwrap();
         let got: Vec<u32> = bytemuck::pod_collect_to_vec(out.mapped().unwrap());
         pass.destroy(&ctx);

@@ -153,41 +153,14 @@ impl Context {
             }
         };
         staging.mapped_mut().expect("upload memory is mapped")[..data.len()].copy_from_slice(data);
-        let copied = self.submit_and_wait("upload", |cmd| unsafe {
-            let region = vk::BufferCopy::default().size(size);
-            self.device
-                .cmd_copy_buffer(cmd, staging.raw, buffer.raw, &[region]);
-            self.upload_barrier(cmd);
-        });
+        // Later submissions wait for the copy at their first use of the buffer.
+        let copied = self.record_and_wait("upload", |rec| rec.copy_buffer(&staging, &buffer, size));
         self.destroy_buffer(staging);
         if let Err(e) = copied {
             self.destroy_buffer(buffer);
             return Err(e);
         }
         Ok(buffer)
-    }
-
-    /// Makes the copies recorded before it visible to every later read, in this
-    /// submission or a later one.
-    unsafe fn upload_barrier(&self, cmd: vk::CommandBuffer) {
-        let b = vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(
-                vk::AccessFlags::SHADER_READ
-                    | vk::AccessFlags::VERTEX_ATTRIBUTE_READ
-                    | vk::AccessFlags::INDEX_READ,
-            );
-        unsafe {
-            self.device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::ALL_COMMANDS,
-                vk::DependencyFlags::empty(),
-                &[b],
-                &[],
-                &[],
-            )
-        };
     }
 
     /// Destroys a buffer and frees its memory.
@@ -386,12 +359,8 @@ impl Context {
         }
         let staging = d.staging.as_mut().expect("made when memory is not mapped");
         staging.mapped_mut().expect("upload memory is mapped")[..data.len()].copy_from_slice(data);
-        let (src, dst) = (staging.raw, d.buffer.raw);
-        self.submit_and_wait("upload", |cmd| unsafe {
-            let region = vk::BufferCopy::default().size(len);
-            self.device.cmd_copy_buffer(cmd, src, dst, &[region]);
-            self.upload_barrier(cmd);
-        })?;
+        let (src, dst) = (&*staging, &d.buffer);
+        self.record_and_wait("upload", |rec| rec.copy_buffer(src, dst, len))?;
         Ok(grown)
     }
 

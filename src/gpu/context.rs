@@ -525,6 +525,29 @@ impl Context {
         self.allocator().generate_report().allocations.len()
     }
 
+    /// Records a submission with a [`Recorder`] (which derives its barriers), submits
+    /// it and waits for it; images keep the layouts it left them in.
+    ///
+    /// [`Recorder`]: super::recorder::Recorder
+    pub(crate) fn record_and_wait<'a, T>(
+        &'a self,
+        what: &'static str,
+        record: impl FnOnce(&mut super::recorder::Recorder<'a>) -> T,
+    ) -> Result<T> {
+        let mut out = None;
+        let mut recorder = None;
+        let result = self.submit_and_wait(what, |cmd| {
+            let mut r = super::recorder::Recorder::new(self, cmd);
+            out = Some(record(&mut r));
+            r.flush();
+            recorder = Some(r);
+        });
+        if let Some(r) = recorder {
+            r.finish(result.is_ok());
+        }
+        result.map(|()| out.expect("recorded"))
+    }
+
     /// Records commands with `record`, submits them and waits (bounded by the fence
     /// timeout). `what` names the work in errors.
     pub(crate) fn submit_and_wait(

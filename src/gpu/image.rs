@@ -1,11 +1,12 @@
 //! 2D images with one view, and their device memory.
 
-use super::barrier::{image_barrier, pipeline_barrier, Access};
+use super::recorder::Use;
 use super::{BufferDesc, Context};
 use crate::error::{Error, Result, VkResultExt};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
+use std::sync::atomic::{AtomicI32, Ordering};
 
 /// A 2D, single-mip, single-layer image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -61,6 +62,19 @@ pub struct Image {
     /// The description it was created from.
     pub desc: ImageDesc,
     allocation: Option<Allocation>,
+    /// Its layout after the submissions recorded so far ([`super::recorder`]).
+    layout: AtomicI32,
+}
+
+impl Image {
+    /// The layout the last finished submission left it in.
+    pub fn layout(&self) -> vk::ImageLayout {
+        vk::ImageLayout::from_raw(self.layout.load(Ordering::Relaxed))
+    }
+
+    pub(crate) fn set_layout(&self, layout: vk::ImageLayout) {
+        self.layout.store(layout.as_raw(), Ordering::Relaxed);
+    }
 }
 
 impl Context {
@@ -112,6 +126,7 @@ impl Context {
             view: vk::ImageView::null(),
             desc,
             allocation: Some(allocation),
+            layout: AtomicI32::new(vk::ImageLayout::UNDEFINED.as_raw()),
         };
         let a = image.allocation.as_ref().unwrap();
         if let Err(e) = unsafe { self.device.bind_image_memory(raw, a.memory(), a.offset()) }
@@ -217,15 +232,6 @@ impl Context {
         for (dst, src) in mapped.chunks_exact_mut(layer_bytes).zip(layers) {
             dst.copy_from_slice(src);
         }
-        let range = subresource_range(vk::ImageAspectFlags::COLOR).layer_count(desc.layers);
-        let barrier = |from: Access, to: Access| {
-            image_barrier(image.raw, vk::ImageAspectFlags::COLOR, from, to).subresource_range(range)
-        };
-        let shader_read = Access {
-            stage: vk::PipelineStageFlags::FRAGMENT_SHADER,
-            access: vk::AccessFlags::SHADER_READ,
-            layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        };
         let regions: Vec<vk::BufferImageCopy> = (0..desc.layers)
             .map(|layer| {
                 vk::BufferImageCopy::default()
@@ -243,32 +249,15 @@ impl Context {
                     })
             })
             .collect();
-        let copied = self.submit_and_wait("texture upload", |cmd| {
-            pipeline_barrier(
-                &self.device,
-                cmd,
-                vk::PipelineStageFlags::TOP_OF_PIPE,
-                vk::PipelineStageFlags::TRANSFER,
-                &[],
-                &[barrier(Access::NONE, Access::TRANSFER_WRITE)],
-            );
-            unsafe {
-                self.device.cmd_copy_buffer_to_image(
-                    cmd,
-                    staging.raw,
-                    image.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &regions,
-                );
-            }
-            pipeline_barrier(
-                &self.device,
-                cmd,
-                vk::PipelineStageFlags::TRANSFER,
+        let copied = self.record_and_wait("texture upload", |rec| {
+            rec.copy_buffer_to_image(&staging, &image, &regions);
+            // Left ready for the fragment shaders that sample it.
+            let sampled = Use::new(
                 vk::PipelineStageFlags::FRAGMENT_SHADER,
-                &[],
-                &[barrier(Access::TRANSFER_WRITE, shader_read)],
+                vk::AccessFlags::SHADER_READ,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             );
+            rec.prepare(&image, sampled);
         });
         self.destroy_buffer(staging);
         if let Err(e) = copied {

@@ -3,18 +3,21 @@
 //!
 //! One concept per file: [`context`] (instance, device choice, queue, allocator,
 //! submission), [`debug`] (validation messenger, object names), [`buffer`] and
-//! [`image`] (resources with `Copy + Eq` descriptions), [`barrier`] (the few
-//! dependencies the passes need), [`pipeline`] (layouts, descriptor sets, compute
+//! [`image`] (resources with `Copy + Eq` descriptions), [`shaders`] (the SPIR-V and
+//! the bindings `build.rs` reflected from it), [`bind`] (resources bound by their
+//! GLSL names), [`recorder`] (commands that declare their reads and writes, and the
+//! barriers derived from them), [`pipeline`] (layouts, descriptor sets, compute
 //! pipelines) and [`timestamps`]. Resources are plain structs destroyed explicitly
 //! through the [`Context`] that made them; every object and allocation is named.
 
-pub mod barrier;
+pub mod bind;
 pub mod buffer;
 pub mod context;
 pub mod debug;
 pub mod fault;
 pub mod image;
 pub mod pipeline;
+pub mod recorder;
 pub mod shaders;
 pub mod timestamps;
 

@@ -1,51 +1,16 @@
-//! Shader modules, descriptor set layouts and pools, compute pipelines.
+//! Shader modules, descriptor set layouts (from the shaders' reflected bindings),
+//! pools and sets, and compute pipelines.
 
+use super::bind::{Resource, Slot};
+use super::shaders::Shader;
 use super::Context;
 use crate::error::{Error, Result, VkResultExt};
 use ash::vk;
 
-/// One descriptor binding of a set: its type, visible to the given stages.
-#[derive(Clone, Copy, Debug)]
-pub struct Binding {
-    /// Descriptor type.
-    pub ty: vk::DescriptorType,
-    /// Shader stages.
-    pub stages: vk::ShaderStageFlags,
-}
-
-impl Binding {
-    /// A storage image read or written by compute.
-    pub const COMPUTE_STORAGE_IMAGE: Binding = Binding {
-        ty: vk::DescriptorType::STORAGE_IMAGE,
-        stages: vk::ShaderStageFlags::COMPUTE,
-    };
-    /// A storage buffer read or written by compute.
-    pub const COMPUTE_STORAGE_BUFFER: Binding = Binding {
-        ty: vk::DescriptorType::STORAGE_BUFFER,
-        stages: vk::ShaderStageFlags::COMPUTE,
-    };
-    /// A storage buffer read by the vertex stage.
-    pub const VERTEX_STORAGE_BUFFER: Binding = Binding {
-        ty: vk::DescriptorType::STORAGE_BUFFER,
-        stages: vk::ShaderStageFlags::VERTEX,
-    };
-    /// A uniform texel buffer read by compute: a buffer read through a format, which
-    /// llvmpipe loads for all lanes at once rather than lane by lane.
-    pub const COMPUTE_TEXEL_BUFFER: Binding = Binding {
-        ty: vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
-        stages: vk::ShaderStageFlags::COMPUTE,
-    };
-    /// A sampled image with its sampler, read by the fragment stage.
-    pub const FRAGMENT_SAMPLER: Binding = Binding {
-        ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        stages: vk::ShaderStageFlags::FRAGMENT,
-    };
-}
-
 /// A pipeline layout with one descriptor set, its pool and the set itself: what every
 /// pass of lightsum needs, since each pass binds one set.
 pub struct PipelineLayout {
-    /// The set layout (bindings 0..n in order).
+    /// The set layout.
     pub set_layout: vk::DescriptorSetLayout,
     /// The pipeline layout: that set plus one push-constant range.
     pub layout: vk::PipelineLayout,
@@ -53,13 +18,13 @@ pub struct PipelineLayout {
     pub pool: vk::DescriptorPool,
     /// The one descriptor set.
     pub set: vk::DescriptorSet,
-    bindings: Vec<Binding>,
 }
 
 impl Context {
-    /// Creates a shader module from SPIR-V bytes.
-    pub fn create_shader_module(&self, spirv: &[u8], name: &str) -> Result<vk::ShaderModule> {
-        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv))
+    /// Creates a shader module from a compiled shader.
+    pub fn create_shader_module(&self, shader: &Shader) -> Result<vk::ShaderModule> {
+        let name = shader.file;
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(shader.spirv))
             .map_err(|e| Error::Unsupported(format!("shader {name}: bad SPIR-V: {e}")))?;
         let info = vk::ShaderModuleCreateInfo::default().code(&words);
         if self.faults.strikes(super::Fault::Pipeline) {
@@ -74,26 +39,25 @@ impl Context {
         Ok(module)
     }
 
-    /// A set layout of `bindings` (binding i = `bindings[i]`), a pool holding exactly one
-    /// such set, the set, and a pipeline layout with `push_size` bytes of push
-    /// constants visible to `push_stages`.
+    /// A set layout of `slots` (each binding where its shaders declare it), a pool
+    /// holding exactly one such set, the set, and a pipeline layout with `push_size`
+    /// bytes of push constants visible to `push_stages`.
     pub fn create_pipeline_layout(
         &self,
-        bindings: &[Binding],
+        slots: &[Slot],
         push_size: u32,
         push_stages: vk::ShaderStageFlags,
         name: &str,
     ) -> Result<PipelineLayout> {
         let d = &self.device;
-        let vk_bindings: Vec<_> = bindings
+        let vk_bindings: Vec<_> = slots
             .iter()
-            .enumerate()
-            .map(|(i, b)| {
+            .map(|s| {
                 vk::DescriptorSetLayoutBinding::default()
-                    .binding(i as u32)
-                    .descriptor_type(b.ty)
+                    .binding(s.binding.binding)
+                    .descriptor_type(s.binding.kind.descriptor_type())
                     .descriptor_count(1)
-                    .stage_flags(b.stages)
+                    .stage_flags(s.stages)
             })
             .collect();
         let set_layout = unsafe {
@@ -108,135 +72,124 @@ impl Context {
             layout: vk::PipelineLayout::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
-            bindings: bindings.to_vec(),
         };
         self.set_name(set_layout, &format!("{name}.set_layout"));
+        let made = self
+            .create_layout_of(&mut out, push_size, push_stages, name)
+            .and_then(|()| self.allocate_set(&mut out, slots, name));
+        match made {
+            Ok(()) => Ok(out),
+            Err(e) => {
+                self.destroy_pipeline_layout(out);
+                Err(e)
+            }
+        }
+    }
 
+    fn create_layout_of(
+        &self,
+        out: &mut PipelineLayout,
+        push_size: u32,
+        push_stages: vk::ShaderStageFlags,
+        name: &str,
+    ) -> Result<()> {
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(push_stages)
             .size(push_size)];
-        let set_layouts = [set_layout];
+        let set_layouts = [out.set_layout];
         let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if push_size > 0 {
             info = info.push_constant_ranges(&ranges);
         }
-        match unsafe { d.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout") {
-            Ok(l) => out.layout = l,
-            Err(e) => {
-                self.destroy_pipeline_layout(out);
-                return Err(e);
-            }
-        }
+        out.layout = unsafe { self.device.create_pipeline_layout(&info, None) }
+            .vk("vkCreatePipelineLayout")?;
         self.set_name(out.layout, &format!("{name}.layout"));
+        Ok(())
+    }
 
+    fn allocate_set(&self, out: &mut PipelineLayout, slots: &[Slot], name: &str) -> Result<()> {
         let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
-        for b in bindings {
-            match sizes.iter_mut().find(|s| s.ty == b.ty) {
-                Some(s) => s.descriptor_count += 1,
+        for s in slots {
+            let ty = s.binding.kind.descriptor_type();
+            match sizes.iter_mut().find(|p| p.ty == ty) {
+                Some(p) => p.descriptor_count += 1,
                 None => sizes.push(vk::DescriptorPoolSize {
-                    ty: b.ty,
+                    ty,
                     descriptor_count: 1,
                 }),
             }
         }
-        let pool_info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(1)
-            .pool_sizes(&sizes);
-        match unsafe { d.create_descriptor_pool(&pool_info, None) }.vk("vkCreateDescriptorPool") {
-            Ok(p) => out.pool = p,
-            Err(e) => {
-                self.destroy_pipeline_layout(out);
-                return Err(e);
-            }
+        let mut pool_info = vk::DescriptorPoolCreateInfo::default().max_sets(1);
+        if !sizes.is_empty() {
+            pool_info = pool_info.pool_sizes(&sizes);
         }
+        out.pool = unsafe { self.device.create_descriptor_pool(&pool_info, None) }
+            .vk("vkCreateDescriptorPool")?;
         self.set_name(out.pool, &format!("{name}.descriptor_pool"));
+        let set_layouts = [out.set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(out.pool)
             .set_layouts(&set_layouts);
-        match unsafe { d.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets") {
-            Ok(s) => out.set = s[0],
-            Err(e) => {
-                self.destroy_pipeline_layout(out);
-                return Err(e);
-            }
-        }
+        out.set = unsafe { self.device.allocate_descriptor_sets(&alloc) }
+            .vk("vkAllocateDescriptorSets")?[0];
         self.set_name(out.set, &format!("{name}.set"));
-        Ok(out)
+        Ok(())
     }
 
-    /// Points the set's bindings at resources: each binding, in order, takes the next
-    /// storage image from `images`, the next sampled image and sampler from
-    /// `samplers`, or the next buffer from `buffers`, by its type.
+    /// Points each slot's binding at its field's resource (`resources` in the order
+    /// of the pass's fields).
     pub fn write_descriptors(
         &self,
         layout: &PipelineLayout,
-        images: &[vk::ImageView],
-        buffers: &[vk::Buffer],
-        samplers: &[(vk::ImageView, vk::Sampler)],
-        views: &[vk::BufferView],
+        slots: &[Slot],
+        resources: &[Resource<'_>],
     ) {
-        let mut image_infos = Vec::new();
-        let mut buffer_infos = Vec::new();
-        let (mut next_image, mut next_buffer, mut next_sampler) = (0, 0, 0);
-        let mut next_view = 0;
-        let mut view_targets = Vec::new();
-        let mut targets = Vec::new();
-        for (i, b) in layout.bindings.iter().enumerate() {
-            match b.ty {
-                vk::DescriptorType::STORAGE_IMAGE => {
-                    image_infos.push([vk::DescriptorImageInfo::default()
-                        .image_view(images[next_image])
-                        .image_layout(vk::ImageLayout::GENERAL)]);
-                    targets.push((i, true, image_infos.len() - 1));
-                    next_image += 1;
-                }
-                vk::DescriptorType::COMBINED_IMAGE_SAMPLER => {
-                    let (view, sampler) = samplers[next_sampler];
-                    image_infos.push([vk::DescriptorImageInfo::default()
-                        .image_view(view)
-                        .sampler(sampler)
-                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]);
-                    targets.push((i, true, image_infos.len() - 1));
-                    next_sampler += 1;
-                }
-                vk::DescriptorType::UNIFORM_TEXEL_BUFFER => {
-                    view_targets.push((i, next_view));
-                    next_view += 1;
-                }
-                _ => {
-                    buffer_infos.push([vk::DescriptorBufferInfo::default()
-                        .buffer(buffers[next_buffer])
-                        .range(vk::WHOLE_SIZE)]);
-                    targets.push((i, false, buffer_infos.len() - 1));
-                    next_buffer += 1;
-                }
+        let mut images = Vec::new();
+        let mut buffers = Vec::new();
+        let mut views = Vec::new();
+        for s in slots {
+            match resources[s.field] {
+                Resource::StorageImage(i) => images.push([vk::DescriptorImageInfo::default()
+                    .image_view(i.view)
+                    .image_layout(vk::ImageLayout::GENERAL)]),
+                Resource::Sampled(t) => images.push([vk::DescriptorImageInfo::default()
+                    .image_view(t.image.view)
+                    .sampler(t.sampler)
+                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]),
+                Resource::Texels(t) => views.push([t.view]),
+                Resource::Buffer(b) => buffers.push([vk::DescriptorBufferInfo::default()
+                    .buffer(b.raw)
+                    .range(vk::WHOLE_SIZE)]),
             }
         }
-        let writes: Vec<_> = targets
+        let (mut image, mut buffer, mut view) = (0, 0, 0);
+        let writes: Vec<_> = slots
             .iter()
-            .map(|&(i, is_image, k)| {
+            .map(|s| {
                 let w = vk::WriteDescriptorSet::default()
                     .dst_set(layout.set)
-                    .dst_binding(i as u32)
-                    .descriptor_type(layout.bindings[i].ty);
-                if is_image {
-                    w.image_info(&image_infos[k])
-                } else {
-                    w.buffer_info(&buffer_infos[k])
+                    .dst_binding(s.binding.binding)
+                    .descriptor_type(s.binding.kind.descriptor_type());
+                match resources[s.field] {
+                    Resource::StorageImage(_) | Resource::Sampled(_) => {
+                        image += 1;
+                        w.image_info(&images[image - 1])
+                    }
+                    Resource::Texels(_) => {
+                        view += 1;
+                        w.texel_buffer_view(&views[view - 1])
+                    }
+                    Resource::Buffer(_) => {
+                        buffer += 1;
+                        w.buffer_info(&buffers[buffer - 1])
+                    }
                 }
             })
-            .chain(view_targets.iter().map(|&(i, k)| {
-                vk::WriteDescriptorSet::default()
-                    .dst_set(layout.set)
-                    .dst_binding(i as u32)
-                    .descriptor_type(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
-                    .texel_buffer_view(std::slice::from_ref(&views[k]))
-            }))
             .collect();
         unsafe { self.device.update_descriptor_sets(&writes, &[]) };
     }
 
-    /// Destroys what [`Context::create_pipeline_layout`] made.
+    /// Destroys what [`Context::create_pipeline_layout`] made (any part may be null).
     pub fn destroy_pipeline_layout(&self, layout: PipelineLayout) {
         unsafe {
             self.device.destroy_descriptor_pool(layout.pool, None);
@@ -246,26 +199,16 @@ impl Context {
         }
     }
 
-    /// A compute pipeline running `main` of the given SPIR-V.
+    /// A compute pipeline running `main` of `shader`, with specialization constant
+    /// `i` (`constant_id = i`, a 32-bit value) set to `constants[i]`.
     pub fn create_compute_pipeline(
         &self,
-        spirv: &[u8],
-        layout: vk::PipelineLayout,
-        name: &str,
-    ) -> Result<vk::Pipeline> {
-        self.create_specialized_compute_pipeline(spirv, layout, name, &[])
-    }
-
-    /// A compute pipeline with specialization constant `i` (`constant_id = i`, a
-    /// 32-bit value) set to `constants[i]`.
-    pub fn create_specialized_compute_pipeline(
-        &self,
-        spirv: &[u8],
+        shader: &Shader,
         layout: vk::PipelineLayout,
         name: &str,
         constants: &[u32],
     ) -> Result<vk::Pipeline> {
-        let module = self.create_shader_module(spirv, name)?;
+        let module = self.create_shader_module(shader)?;
         let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
             .map(|i| vk::SpecializationMapEntry {
                 constant_id: i,

@@ -1,35 +1,104 @@
-//! SPIR-V compiled by `build.rs` from `shaders/`.
+//! SPIR-V compiled by `build.rs` from `shaders/`, with the bindings it reads back from
+//! each module: one [`Shader`] constant per file (`shade.comp` → `SHADE_COMP`). Rust
+//! never restates a binding number or type; passes bind by the names the GLSL uses
+//! ([`super::bind`]).
 
-macro_rules! spirv {
-    ($file:literal) => {
-        include_bytes!(concat!(env!("OUT_DIR"), "/", $file, ".spv"))
-    };
+/// What a descriptor binding holds (every kind `build.rs` recognises, whether or not
+/// a shader of lightsum uses it today).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(dead_code)]
+pub enum BindingKind {
+    /// `image2D` and kin, read or written with `imageLoad`/`imageStore`.
+    StorageImage,
+    /// `texture2D` without a sampler.
+    SampledImage,
+    /// `sampler2D`, `sampler2DArray`: an image and its sampler.
+    CombinedImageSampler,
+    /// `textureBuffer`, `utextureBuffer`: a buffer read through a format.
+    UniformTexelBuffer,
+    /// `buffer` blocks.
+    StorageBuffer,
+    /// `uniform` blocks.
+    UniformBuffer,
 }
 
-/// G-buffer vertex shader.
-pub const GBUFFER_VERT: &[u8] = spirv!("gbuffer.vert");
-/// `gbuffer.vert` passing on position, normal and material only.
-pub const GBUFFER_LEAN_VERT: &[u8] = spirv!("gbuffer_lean.vert");
-/// G-buffer fragment shader.
-pub const GBUFFER_FRAG: &[u8] = spirv!("gbuffer.frag");
-/// `gbuffer.frag` without the tangent and albedo outputs.
-pub const GBUFFER_LEAN_FRAG: &[u8] = spirv!("gbuffer_lean.frag");
-/// Brute-force lighting sum.
-pub const SHADE_COMP: &[u8] = spirv!("shade.comp");
-/// Culling: tile depth bounds.
-pub const TILE_BOUNDS_COMP: &[u8] = spirv!("tile_bounds.comp");
-/// Culling: cluster occupancy.
-pub const OCCUPANCY_COMP: &[u8] = spirv!("occupancy.comp");
-/// Culling: count and fill.
-pub const BIN_COMP: &[u8] = spirv!("bin.comp");
-/// Culling: each block's share of its tile's list.
-pub const REFINE_COMP: &[u8] = spirv!("refine.comp");
-/// Culling: prefix sum.
-pub const SCAN_COMP: &[u8] = spirv!("scan.comp");
-/// Roofline reference: an FMA-bound kernel.
-pub const ROOFLINE_COMP: &[u8] = spirv!("roofline.comp");
-/// HDR to sRGB 8-bit.
-pub const TONEMAP_COMP: &[u8] = spirv!("tonemap.comp");
-/// Test-only struct layout probe.
-#[cfg(test)]
-pub const LAYOUT_PROBE_COMP: &[u8] = spirv!("layout_probe.comp");
+impl BindingKind {
+    /// The Vulkan descriptor type.
+    pub fn descriptor_type(self) -> ash::vk::DescriptorType {
+        use ash::vk::DescriptorType as T;
+        match self {
+            BindingKind::StorageImage => T::STORAGE_IMAGE,
+            BindingKind::SampledImage => T::SAMPLED_IMAGE,
+            BindingKind::CombinedImageSampler => T::COMBINED_IMAGE_SAMPLER,
+            BindingKind::UniformTexelBuffer => T::UNIFORM_TEXEL_BUFFER,
+            BindingKind::StorageBuffer => T::STORAGE_BUFFER,
+            BindingKind::UniformBuffer => T::UNIFORM_BUFFER,
+        }
+    }
+}
+
+/// How the shader uses a binding, from its `readonly`/`writeonly` qualifiers (texel
+/// buffers, sampled images and uniform blocks are read-only by type).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShaderAccess {
+    /// Only read.
+    Read,
+    /// Only written.
+    Write,
+    /// Read and written (or atomics).
+    ReadWrite,
+}
+
+impl ShaderAccess {
+    /// Whether the shader may read the binding.
+    pub fn reads(self) -> bool {
+        self != ShaderAccess::Write
+    }
+
+    /// Whether the shader may write the binding.
+    pub fn writes(self) -> bool {
+        self != ShaderAccess::Read
+    }
+}
+
+/// One descriptor binding of a shader module.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShaderBinding {
+    /// The GLSL name: the variable's, or the block's where the instance is unnamed.
+    pub name: &'static str,
+    /// `set = ...`.
+    pub set: u32,
+    /// `binding = ...`.
+    pub binding: u32,
+    /// What it holds.
+    pub kind: BindingKind,
+    /// How the shader uses it.
+    pub access: ShaderAccess,
+}
+
+/// A compiled shader module and what `build.rs` read back from it.
+#[derive(Clone, Copy, Debug)]
+pub struct Shader {
+    /// The file under `shaders/`.
+    pub file: &'static str,
+    /// The SPIR-V.
+    pub spirv: &'static [u8],
+    /// Bytes of push constants the module declares (0: none).
+    pub push_constant_bytes: u32,
+    /// Its descriptor bindings, by set and binding.
+    pub bindings: &'static [ShaderBinding],
+}
+
+impl Shader {
+    /// The stage, from the file's extension.
+    pub fn stage(&self) -> ash::vk::ShaderStageFlags {
+        use ash::vk::ShaderStageFlags as S;
+        match self.file.rsplit('.').next() {
+            Some("vert") => S::VERTEX,
+            Some("frag") => S::FRAGMENT,
+            _ => S::COMPUTE,
+        }
+    }
+}
+
+include!(concat!(env!("OUT_DIR"), "/shaders.rs"));

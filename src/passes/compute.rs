@@ -1,8 +1,12 @@
-//! What the compute passes share: one pipeline, one descriptor set, push constants,
-//! and a 2D dispatch over the image in 8×8 workgroups.
+//! What the compute passes share: one pipeline (and its specialized variants) over
+//! one descriptor set whose bindings come from the shader, push constants, and a
+//! dispatch that declares what it reads and writes from those bindings.
 
 use crate::error::Result;
-use crate::gpu::pipeline::{group_count, Binding, PipelineLayout};
+use crate::gpu::bind::{Bindings, BoundSet};
+use crate::gpu::pipeline::group_count;
+use crate::gpu::recorder::Recorder;
+use crate::gpu::shaders::Shader;
 use crate::gpu::Context;
 use ash::vk;
 use std::collections::HashMap;
@@ -19,39 +23,40 @@ const MAX_VARIANTS: usize = 64;
 /// A compute pipeline over one descriptor set, and the specialized variants of it
 /// built so far.
 pub struct ComputePass {
-    layout: PipelineLayout,
+    set: BoundSet,
     pipeline: vk::Pipeline,
-    push_size: u32,
-    spirv: &'static [u8],
+    shader: &'static Shader,
     name: String,
     variants: HashMap<Vec<u32>, vk::Pipeline>,
 }
 
 impl ComputePass {
-    /// Builds the pipeline of `spirv` with the given bindings and push-constant size.
-    pub fn new(
+    /// Builds the pipeline of `shader` with default specialization constants, binding
+    /// the resources of `B` (checked against the shader's bindings).
+    pub fn new<'a, B: Bindings<'a>>(
         ctx: &Context,
-        spirv: &'static [u8],
-        bindings: &[Binding],
-        push_size: u32,
+        shader: &'static Shader,
         name: &str,
     ) -> Result<Self> {
-        let layout =
-            ctx.create_pipeline_layout(bindings, push_size, vk::ShaderStageFlags::COMPUTE, name)?;
-        match ctx.create_compute_pipeline(spirv, layout.layout, name) {
+        let set = BoundSet::new::<B>(ctx, name, &[shader], vk::ShaderStageFlags::COMPUTE)?;
+        match ctx.create_compute_pipeline(shader, set.layout.layout, name, &[]) {
             Ok(pipeline) => Ok(Self {
-                layout,
+                set,
                 pipeline,
-                push_size,
-                spirv,
+                shader,
                 name: name.to_string(),
                 variants: HashMap::new(),
             }),
             Err(e) => {
-                ctx.destroy_pipeline_layout(layout);
+                set.destroy(ctx);
                 Err(e)
             }
         }
+    }
+
+    /// The pipeline with default specialization constants.
+    pub fn pipeline(&self) -> vk::Pipeline {
+        self.pipeline
     }
 
     /// The pipeline with specialization constants `constants`, built on first use.
@@ -67,86 +72,57 @@ impl ComputePass {
             }
         }
         let name = format!("{}{constants:x?}", self.name);
-        let p = ctx.create_specialized_compute_pipeline(
-            self.spirv,
-            self.layout.layout,
-            &name,
-            constants,
-        )?;
+        let p =
+            ctx.create_compute_pipeline(self.shader, self.set.layout.layout, &name, constants)?;
         self.variants.insert(constants.to_vec(), p);
         Ok(p)
     }
 
-    /// Points the bindings at resources, storage images and buffers each in binding order.
-    pub fn bind(&self, ctx: &Context, images: &[vk::ImageView], buffers: &[vk::Buffer]) {
-        self.bind_with_views(ctx, images, buffers, &[]);
-    }
-
-    /// [`ComputePass::bind`], with texel buffer views (in binding order) as well.
-    pub fn bind_with_views(
+    /// Records a dispatch of `groups` workgroups of `pipeline` (this pass's own or a
+    /// variant) with `push` as push constants, reading and writing `bindings` as the
+    /// shader declares: the recorder adds the barriers that implies.
+    pub fn dispatch<'a, B: Bindings<'a>>(
         &self,
-        ctx: &Context,
-        images: &[vk::ImageView],
-        buffers: &[vk::Buffer],
-        views: &[vk::BufferView],
-    ) {
-        ctx.write_descriptors(&self.layout, images, buffers, &[], views);
-    }
-
-    /// Records a dispatch of `groups` workgroups with `push` as push constants.
-    pub fn dispatch(&self, ctx: &Context, cmd: vk::CommandBuffer, push: &[u8], groups: [u32; 3]) {
-        self.dispatch_with(ctx, cmd, self.pipeline, push, groups);
-    }
-
-    /// [`ComputePass::dispatch`] with `pipeline`, this pass's own or a variant of it.
-    pub fn dispatch_with(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
+        rec: &mut Recorder<'a>,
         pipeline: vk::Pipeline,
+        bindings: &B,
         push: &[u8],
         groups: [u32; 3],
-    ) {
-        debug_assert_eq!(push.len() as u32, self.push_size);
-        let d = &ctx.device;
+    ) -> Result<()> {
+        debug_assert_eq!(push.len() as u32, self.shader.push_constant_bytes);
+        self.set.bind(rec, bindings)?;
+        rec.flush();
+        let (d, cmd, layout) = (&rec.ctx().device, rec.cmd(), self.set.layout.layout);
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
             d.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::COMPUTE,
-                self.layout.layout,
+                layout,
                 0,
-                &[self.layout.set],
+                &[self.set.layout.set],
                 &[],
             );
             if !push.is_empty() {
-                d.cmd_push_constants(
-                    cmd,
-                    self.layout.layout,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    push,
-                );
+                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::COMPUTE, 0, push);
             }
             d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
+        Ok(())
     }
 
-    /// Records a dispatch covering a `width`×`height` image in [`TILE`]² groups.
-    pub fn dispatch_image(
+    /// [`ComputePass::dispatch`] of this pass's own pipeline covering a
+    /// `width`×`height` image in [`TILE`]² groups.
+    pub fn dispatch_image<'a, B: Bindings<'a>>(
         &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
+        rec: &mut Recorder<'a>,
+        bindings: &B,
         push: &[u8],
         width: u32,
         height: u32,
-    ) {
-        self.dispatch(
-            ctx,
-            cmd,
-            push,
-            [group_count(width, TILE), group_count(height, TILE), 1],
-        );
+    ) -> Result<()> {
+        let groups = [group_count(width, TILE), group_count(height, TILE), 1];
+        self.dispatch(rec, self.pipeline, bindings, push, groups)
     }
 
     /// Destroys the pipeline, its variants and its layout.
@@ -155,6 +131,6 @@ impl ComputePass {
             ctx.destroy_pipeline(p);
         }
         ctx.destroy_pipeline(self.pipeline);
-        ctx.destroy_pipeline_layout(self.layout);
+        self.set.destroy(ctx);
     }
 }

@@ -7,13 +7,14 @@
 //! Reads: the G-buffer position image, the light buffer. Writes: per-(cell, kind)
 //! counts and offsets, the light-index list, per-block refined lists, and the frame's
 //! statistics (depth range, total entries, longest segment), which the host reads to
-//! size the lists.
+//! size the lists between [`CullPasses::count`] and [`CullPasses::fill`].
 
 use super::compute::ComputePass;
 use crate::error::Result;
+use crate::gpu::bind::{bindings, Texels};
 use crate::gpu::buffer::TEXEL_BYTES;
-use crate::gpu::pipeline::Binding;
-use crate::gpu::{shaders, Buffer, BufferDesc, Context};
+use crate::gpu::recorder::Recorder;
+use crate::gpu::{shaders, Buffer, BufferDesc, Context, Image};
 use crate::gpu_types::{
     GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, CULL_CLUSTERED, CULL_TILED, TILE_SIZE,
 };
@@ -27,99 +28,141 @@ pub const CELLS_PER_INVOCATION: u32 = 32768;
 /// Culled kinds per cell (point, spot, smooth spot).
 pub const CULLED_KINDS: u32 = 3;
 
+bindings! {
+    /// Tile depth bounds and block boxes.
+    pub struct TileBoundsBindings {
+        g_position: image,
+        tiles: buffer,
+        stats: buffer,
+        frame: buffer,
+        boxes: buffer,
+    }
+}
+
+bindings! {
+    /// Cluster occupancy.
+    pub struct OccupancyBindings {
+        g_position: image,
+        occupied: buffer,
+        stats: buffer,
+        frame: buffer,
+    }
+}
+
+bindings! {
+    /// Binning: count and fill.
+    pub struct BinBindings {
+        light_texels: texels,
+        tile_box_texels: texels,
+        occupied: buffer,
+        counts: buffer,
+        offset_texels: texels,
+        list: buffer,
+        stats: buffer,
+        frame: buffer,
+        survivors: buffer,
+        survivor_texels: texels,
+    }
+}
+
+bindings! {
+    /// The prefix sum of the counts.
+    pub struct ScanBindings {
+        counts: buffer,
+        offsets: buffer,
+        stats: buffer,
+        frame: buffer,
+    }
+}
+
+bindings! {
+    /// Tiled: each block's share of its tile's list.
+    pub struct RefineBindings {
+        light_texels: texels,
+        boxes: buffer,
+        counts: buffer,
+        offsets: buffer,
+        list_texels: texels,
+        refined: buffer,
+        refined_counts: buffer,
+        frame: buffer,
+    }
+}
+
 /// The culling pipelines.
 pub struct CullPasses {
-    /// Tile depth bounds.
-    pub tile_bounds: ComputePass,
-    /// Cluster occupancy.
-    pub occupancy: ComputePass,
-    /// Count and fill.
-    pub bin: ComputePass,
+    tile_bounds: ComputePass,
+    occupancy: ComputePass,
+    bin: ComputePass,
     /// `bin` specialised per mode (tiled, clustered) and pass (count, fill).
-    pub bin_variants: [[vk::Pipeline; 2]; 2],
-    /// Prefix sum.
-    pub scan: ComputePass,
-    /// Tiled: each block's share of its tile's list.
-    pub refine: ComputePass,
+    bin_variants: [[vk::Pipeline; 2]; 2],
+    scan: ComputePass,
+    refine: ComputePass,
+}
+
+/// What one frame's culling works on.
+pub struct CullFrame<'a> {
+    /// The buffers of the frame's size.
+    pub buffers: &'a CullBuffers,
+    /// The G-buffer's positions.
+    pub position: &'a Image,
+    /// The lights, as texels.
+    pub lights: Texels<'a>,
+    /// Clustered rather than tiled.
+    pub clustered: bool,
+    /// Culled lights.
+    pub culled: u32,
 }
 
 impl CullPasses {
-    /// Builds the five pipelines.
+    /// Builds the five pipelines and the bin pass's four variants.
     pub fn new(ctx: &Context) -> Result<Self> {
-        let sb = Binding::COMPUTE_STORAGE_BUFFER;
-        let img = Binding::COMPUTE_STORAGE_IMAGE;
-        let tile_bounds = ComputePass::new(
+        let mut made: Vec<ComputePass> = Vec::new();
+        let result = Self::build(ctx, &mut made);
+        if result.is_err() {
+            for p in made {
+                p.destroy(ctx);
+            }
+        }
+        result
+    }
+
+    fn build(ctx: &Context, made: &mut Vec<ComputePass>) -> Result<Self> {
+        made.push(ComputePass::new::<TileBoundsBindings>(
             ctx,
-            shaders::TILE_BOUNDS_COMP,
-            &[img, sb, sb, sb, sb],
-            0,
+            &shaders::TILE_BOUNDS_COMP,
             "cull.tile_bounds",
-        )?;
-        let occupancy = match ComputePass::new(
+        )?);
+        made.push(ComputePass::new::<OccupancyBindings>(
             ctx,
-            shaders::OCCUPANCY_COMP,
-            &[img, sb, sb, sb],
-            0,
+            &shaders::OCCUPANCY_COMP,
             "cull.occupancy",
-        ) {
-            Ok(p) => p,
-            Err(e) => {
-                tile_bounds.destroy(ctx);
-                return Err(e);
-            }
-        };
-        // Binding 0: the lights, as a texel buffer.
-        let texels = Binding::COMPUTE_TEXEL_BUFFER;
-        // Refine: the lights, and the list (binding 4).
-        let refine_bindings = [texels, sb, sb, sb, texels, sb, sb, sb];
-        // Binding 1 too: the tile boxes; 4, the offsets; 9, the survivors.
-        let bin_bindings = [texels, texels, sb, sb, texels, sb, sb, sb, sb, texels];
-        let mut bin = match ComputePass::new(ctx, shaders::BIN_COMP, &bin_bindings, 0, "cull.bin") {
-            Ok(p) => p,
-            Err(e) => {
-                tile_bounds.destroy(ctx);
-                occupancy.destroy(ctx);
-                return Err(e);
-            }
-        };
-        let scan = match ComputePass::new(ctx, shaders::SCAN_COMP, &[sb; 4], 0, "cull.scan") {
-            Ok(p) => p,
-            Err(e) => {
-                tile_bounds.destroy(ctx);
-                occupancy.destroy(ctx);
-                bin.destroy(ctx);
-                return Err(e);
-            }
-        };
+        )?);
+        made.push(ComputePass::new::<BinBindings>(
+            ctx,
+            &shaders::BIN_COMP,
+            "cull.bin",
+        )?);
+        made.push(ComputePass::new::<ScanBindings>(
+            ctx,
+            &shaders::SCAN_COMP,
+            "cull.scan",
+        )?);
+        made.push(ComputePass::new::<RefineBindings>(
+            ctx,
+            &shaders::REFINE_COMP,
+            "cull.refine",
+        )?);
         let mut bin_variants = [[vk::Pipeline::null(); 2]; 2];
         for (m, mode) in [CULL_TILED, CULL_CLUSTERED].into_iter().enumerate() {
             for pass in 0..2 {
-                match bin.variant(ctx, &[mode, pass]) {
-                    Ok(p) => bin_variants[m][pass as usize] = p,
-                    Err(e) => {
-                        for p in [tile_bounds, occupancy, bin, scan] {
-                            p.destroy(ctx);
-                        }
-                        return Err(e);
-                    }
-                }
+                // Variants belong to the pass and are destroyed with it.
+                bin_variants[m][pass as usize] = made[2].variant(ctx, &[mode, pass])?;
             }
         }
-        let refine = match ComputePass::new(
-            ctx,
-            shaders::REFINE_COMP,
-            &refine_bindings,
-            4,
-            "cull.refine",
-        ) {
-            Ok(p) => p,
-            Err(e) => {
-                for p in [tile_bounds, occupancy, bin, scan] {
-                    p.destroy(ctx);
-                }
-                return Err(e);
-            }
-        };
+        let [tile_bounds, occupancy, bin, scan, refine] = std::mem::take(made)
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("five passes"));
         Ok(Self {
             tile_bounds,
             occupancy,
@@ -128,6 +171,103 @@ impl CullPasses {
             scan,
             refine,
         })
+    }
+
+    /// The first half of the culling, before the host sizes the lists: resets, tile
+    /// bounds, occupancy (clustered), the count pass and the prefix sum; the host may
+    /// read [`CullBuffers::read_stats`] once the submission has finished.
+    pub fn count<'a>(&self, rec: &mut Recorder<'a>, f: &CullFrame<'a>) -> Result<()> {
+        let cb = f.buffers;
+        let slices = f.slices();
+        let tiles = cb.tiles[0] * cb.tiles[1];
+        let slots = tiles * slices * CULLED_KINDS;
+        // depth_min = +inf, depth_max = total = max_count = 0.
+        let reset = GpuCullStats {
+            depth_min: 0x7f80_0000,
+            ..Default::default()
+        };
+        rec.update_buffer(&cb.stats, bytemuck::bytes_of(&reset));
+        rec.fill_buffer(&cb.counts, u64::from(slots) * 4, 0);
+        rec.fill_buffer(&cb.occupied, u64::from(tiles * slices) * 4, 0);
+        let bounds = TileBoundsBindings {
+            g_position: f.position,
+            tiles: &cb.tile_boxes,
+            stats: &cb.stats,
+            frame: &cb.frame,
+            boxes: &cb.boxes,
+        };
+        // One invocation per tile.
+        let groups = [tiles.div_ceil(64), 1, 1];
+        let tb = &self.tile_bounds;
+        tb.dispatch(rec, tb.pipeline(), &bounds, &[], groups)?;
+        if f.clustered {
+            let occupancy = OccupancyBindings {
+                g_position: f.position,
+                occupied: &cb.occupied,
+                stats: &cb.stats,
+                frame: &cb.frame,
+            };
+            let (w, h) = (f.position.desc.width, f.position.desc.height);
+            self.occupancy.dispatch_image(rec, &occupancy, &[], w, h)?;
+        }
+        let pipeline = self.bin_variants[usize::from(f.clustered)][0];
+        let groups = bin_groups(f.culled, tiles * slices);
+        self.bin
+            .dispatch(rec, pipeline, &f.bin_bindings(), &[], groups)?;
+        let scan = ScanBindings {
+            counts: &cb.counts,
+            offsets: &cb.offsets,
+            stats: &cb.stats,
+            frame: &cb.frame,
+        };
+        self.scan
+            .dispatch(rec, self.scan.pipeline(), &scan, &[], [1, 1, 1])?;
+        rec.host_reads(&[&cb.stats]);
+        Ok(())
+    }
+
+    /// The second half, once the lists are sized: the fill pass over `survivors` and,
+    /// tiled, the refinement of each tile's list per block in `chunks` chunks (one per
+    /// shade dispatch).
+    pub fn fill<'a>(
+        &self,
+        rec: &mut Recorder<'a>,
+        f: &CullFrame<'a>,
+        survivors: u32,
+        chunks: u32,
+    ) -> Result<()> {
+        let cb = f.buffers;
+        let tiles = cb.tiles[0] * cb.tiles[1];
+        let slots = tiles * f.slices() * CULLED_KINDS;
+        rec.fill_buffer(&cb.counts, u64::from(slots) * 4, 0);
+        let pipeline = self.bin_variants[usize::from(f.clustered)][1];
+        let groups = bin_groups(survivors, tiles * f.slices());
+        self.bin
+            .dispatch(rec, pipeline, &f.bin_bindings(), &[], groups)?;
+        if !f.clustered {
+            let refine = RefineBindings {
+                light_texels: f.lights,
+                boxes: &cb.boxes,
+                counts: &cb.counts,
+                offsets: &cb.offsets,
+                list_texels: cb.list_texels(),
+                refined: &cb.refined,
+                refined_counts: &cb.refined_counts,
+                frame: &cb.frame,
+            };
+            // One invocation per (kind, block) and chunk of the shade dispatches.
+            let x = (cb.blocks * u64::from(CULLED_KINDS)).div_ceil(64) as u32;
+            let push = super::shade::LIGHTS_PER_DISPATCH;
+            let r = &self.refine;
+            r.dispatch(
+                rec,
+                r.pipeline(),
+                &refine,
+                bytemuck::bytes_of(&push),
+                [x, chunks, 1],
+            )?;
+        }
+        Ok(())
     }
 
     /// Destroys the pipelines.
@@ -142,6 +282,51 @@ impl CullPasses {
             p.destroy(ctx);
         }
     }
+}
+
+impl<'a> CullFrame<'a> {
+    fn slices(&self) -> u32 {
+        if self.clustered {
+            CLUSTER_SLICES
+        } else {
+            1
+        }
+    }
+
+    fn bin_bindings(&self) -> BinBindings<'a> {
+        let cb = self.buffers;
+        BinBindings {
+            light_texels: self.lights,
+            tile_box_texels: Texels {
+                buffer: &cb.tile_boxes,
+                view: cb.tile_boxes_view,
+            },
+            occupied: &cb.occupied,
+            counts: &cb.counts,
+            offset_texels: Texels {
+                buffer: &cb.offsets,
+                view: cb.index_views.offsets,
+            },
+            list: &cb.list,
+            stats: &cb.stats,
+            frame: &cb.frame,
+            survivors: &cb.survivors,
+            survivor_texels: Texels {
+                buffer: &cb.survivors,
+                view: cb.survivors_view,
+            },
+        }
+    }
+}
+
+/// Count: one invocation per (culled light, chunk of cells); fill: per (survivor,
+/// chunk). A light's cells are at most all `cells` of them.
+fn bin_groups(lights: u32, cells: u32) -> [u32; 3] {
+    [
+        lights.div_ceil(64).max(1),
+        cells.div_ceil(CELLS_PER_INVOCATION).max(1),
+        1,
+    ]
 }
 
 /// R32_UINT views of the culling buffers read at indices that differ across lanes.
@@ -227,90 +412,49 @@ impl CullBuffers {
             | vk::BufferUsageFlags::TRANSFER_DST
             | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
-        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts, survivors] =
+        let gpu = |bytes| BufferDesc::gpu_only(bytes, storage);
+        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts, survivors, stats, frame] =
             ctx.create_buffers([
-                (
-                    "cull.tile_boxes",
-                    BufferDesc::gpu_only(tile_count * 32, storage),
-                ),
-                ("cull.occupied", BufferDesc::gpu_only(clusters * 4, storage)),
-                ("cull.counts", BufferDesc::gpu_only(slots * 4, storage)),
-                ("cull.offsets", BufferDesc::gpu_only(slots * 4, storage)),
-                ("cull.list", BufferDesc::gpu_only(4096, storage)),
-                ("cull.boxes", BufferDesc::gpu_only(blocks * 32, storage)),
-                (
-                    "cull.refined",
-                    BufferDesc::gpu_only(4096 * u64::from(BLOCKS_PER_TILE), storage),
-                ),
+                ("cull.tile_boxes", gpu(tile_count * 32)),
+                ("cull.occupied", gpu(clusters * 4)),
+                ("cull.counts", gpu(slots * 4)),
+                ("cull.offsets", gpu(slots * 4)),
+                ("cull.list", gpu(4096)),
+                ("cull.boxes", gpu(blocks * 32)),
+                ("cull.refined", gpu(4096 * u64::from(BLOCKS_PER_TILE))),
                 (
                     "cull.refined_counts",
-                    BufferDesc::gpu_only(blocks * u64::from(CULLED_KINDS) * 4, storage),
+                    gpu(blocks * u64::from(CULLED_KINDS) * 4),
                 ),
-                ("cull.survivors", BufferDesc::gpu_only(4096, storage)),
+                ("cull.survivors", gpu(4096)),
+                (
+                    "cull.stats",
+                    BufferDesc {
+                        size: std::mem::size_of::<GpuCullStats>() as u64,
+                        usage: storage,
+                        location: MemoryLocation::GpuToCpu,
+                    },
+                ),
+                (
+                    "cull.frame",
+                    BufferDesc::upload(std::mem::size_of::<GpuCullFrame>() as u64, storage),
+                ),
             ])?;
-        let extra = ctx.create_buffers([
-            (
-                "cull.stats",
-                BufferDesc {
-                    size: std::mem::size_of::<GpuCullStats>() as u64,
-                    usage: storage,
-                    location: MemoryLocation::GpuToCpu,
-                },
-            ),
-            (
-                "cull.frame",
-                BufferDesc::upload(std::mem::size_of::<GpuCullFrame>() as u64, storage),
-            ),
-        ]);
-        let made = extra.and_then(|[stats, frame]| {
-            let views = ctx
-                .create_texel_view(&tile_boxes, "cull.tile_boxes.view")
-                .and_then(|v| match IndexViews::new(ctx, &offsets, &list, &refined) {
-                    Ok(i) => Ok((v, i)),
-                    Err(e) => {
-                        unsafe { ctx.device.destroy_buffer_view(v, None) };
-                        Err(e)
-                    }
-                });
-            match views {
-                Ok((view, index_views)) => Ok((stats, frame, view, index_views)),
-                Err(e) => {
-                    ctx.destroy_buffer(stats);
-                    ctx.destroy_buffer(frame);
-                    Err(e)
-                }
-            }
-        });
-        let (stats, frame, tile_boxes_view, index_views) = match made {
-            Ok(b) => b,
-            Err(e) => {
-                for b in [
-                    tile_boxes,
-                    occupied,
-                    counts,
-                    offsets,
-                    list,
-                    boxes,
-                    refined,
-                    refined_counts,
-                    survivors,
-                ] {
-                    ctx.destroy_buffer(b);
-                }
-                return Err(e);
-            }
-        };
         let mut buffers = Self {
             tiles,
             tile_boxes,
-            tile_boxes_view,
+            tile_boxes_view: vk::BufferView::null(),
             occupied,
             counts,
             offsets,
             list,
             boxes,
             refined,
-            index_views,
+            index_views: IndexViews {
+                offsets: vk::BufferView::null(),
+                list: vk::BufferView::null(),
+                refined: vk::BufferView::null(),
+            },
             refined_counts,
             blocks,
             survivors,
@@ -318,14 +462,37 @@ impl CullBuffers {
             stats,
             frame,
         };
-        match ctx.create_texel_view(&buffers.survivors, "cull.survivors.view") {
-            Ok(v) => buffers.survivors_view = v,
+        match buffers.make_views(ctx) {
+            Ok(()) => Ok(buffers),
             Err(e) => {
                 buffers.destroy(ctx);
-                return Err(e);
+                Err(e)
             }
         }
-        Ok(buffers)
+    }
+
+    /// The texel views (each left null if an earlier one fails).
+    fn make_views(&mut self, ctx: &Context) -> Result<()> {
+        self.tile_boxes_view = ctx.create_texel_view(&self.tile_boxes, "cull.tile_boxes.view")?;
+        self.survivors_view = ctx.create_texel_view(&self.survivors, "cull.survivors.view")?;
+        self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
+        Ok(())
+    }
+
+    /// The list as texels.
+    pub fn list_texels(&self) -> Texels<'_> {
+        Texels {
+            buffer: &self.list,
+            view: self.index_views.list,
+        }
+    }
+
+    /// The refined lists as texels.
+    pub fn refined_texels(&self) -> Texels<'_> {
+        Texels {
+            buffer: &self.refined,
+            view: self.index_views.refined,
+        }
     }
 
     /// Makes `survivors` hold an entry for each of `lights` culled lights (contents
@@ -360,17 +527,13 @@ impl CullBuffers {
         // Grow by half again, so frames that slowly need more do not reallocate each time.
         let bytes = bytes + bytes / 2;
         let usage = self.list.desc.usage;
-        let list = ctx.create_buffer(BufferDesc::gpu_only(bytes, usage), "cull.list")?;
-        let refined = match ctx.create_buffer(
-            BufferDesc::gpu_only(bytes * u64::from(BLOCKS_PER_TILE), usage),
-            "cull.refined",
-        ) {
-            Ok(b) => b,
-            Err(e) => {
-                ctx.destroy_buffer(list);
-                return Err(e);
-            }
-        };
+        let [list, refined] = ctx.create_buffers([
+            ("cull.list", BufferDesc::gpu_only(bytes, usage)),
+            (
+                "cull.refined",
+                BufferDesc::gpu_only(bytes * u64::from(BLOCKS_PER_TILE), usage),
+            ),
+        ])?;
         let views = match IndexViews::new(ctx, &self.offsets, &list, &refined) {
             Ok(v) => v,
             Err(e) => {
@@ -413,7 +576,7 @@ impl CullBuffers {
             .copy_from_slice(bytemuck::bytes_of(frame));
     }
 
-    /// Destroys the buffers.
+    /// Destroys the buffers and views (null ones are skipped by Vulkan).
     pub fn destroy(self, ctx: &Context) {
         unsafe {
             ctx.device.destroy_buffer_view(self.tile_boxes_view, None);

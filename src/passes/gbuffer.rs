@@ -1,8 +1,8 @@
 //! G-buffer pass: rasterises every object into world-space position, normal,
 //! material-index, tangent and albedo attachments plus depth.
 //!
-//! Reads: vertex/index buffers, the object storage buffer. Writes: the G-buffer
-//! images, left in `GENERAL` layout for the compute passes.
+//! Reads: vertex/index buffers, the object storage buffer, the base-colour textures.
+//! Writes: the G-buffer images and depth.
 //!
 //! Surfaces are two-sided (the fragment shader flips the normal of back faces), but
 //! an object whose mesh is closed and wound outward is drawn with back faces culled
@@ -20,8 +20,9 @@
 //! quarter of it.
 
 use crate::error::{Result, VkResultExt};
-use crate::gpu::pipeline::{Binding, PipelineLayout};
-use crate::gpu::{shaders, Context, Image};
+use crate::gpu::bind::{bindings, BoundSet};
+use crate::gpu::recorder::{Recorder, Use};
+use crate::gpu::{shaders, Buffer, Context, Image};
 use crate::gpu_types::{GbufferPush, GpuVertex, NO_MATERIAL};
 use crate::scene::Camera;
 use ash::vk;
@@ -101,18 +102,57 @@ impl Framebuffers {
     }
 }
 
+bindings! {
+    /// What the G-buffer shaders read: the object buffer (vertex stage) and the
+    /// base-colour texture array (fragment stage).
+    pub struct GbufferBindings {
+        objects: buffer,
+        textures: sampled,
+    }
+}
+
+/// The images the pass draws into.
+#[derive(Clone, Copy)]
+pub struct GbufferTargets<'a> {
+    /// Position, normal, material, tangent, albedo.
+    pub colors: [&'a Image; 5],
+    /// Depth.
+    pub depth: &'a Image,
+    /// Framebuffers over them.
+    pub framebuffers: Framebuffers,
+}
+
+/// The scene the pass draws.
+pub struct GbufferScene<'a> {
+    /// The shared vertex buffer.
+    pub vertices: &'a Buffer,
+    /// The shared index buffer.
+    pub indices: &'a Buffer,
+    /// Object and texture bindings.
+    pub bindings: GbufferBindings<'a>,
+    /// One draw per object.
+    pub draws: &'a [Draw],
+    /// The camera.
+    pub camera: &'a Camera,
+}
+
 /// The pass's pipelines and render passes.
 pub struct GbufferPass {
     render_pass: vk::RenderPass,
     /// Position, normal, material and depth only.
     lean_render_pass: vk::RenderPass,
-    layout: PipelineLayout,
+    set: BoundSet,
     /// Indexed by [`pipeline_index`]: without and with the base-colour texture lookup
     /// (`gbuffer.frag`'s `TEXTURED`: llvmpipe runs both sides of a branch, so untextured
     /// objects would pay for the sample otherwise), two-sided and culling back faces,
     /// writing every attachment or (lean, untextured only) not the tangent and albedo.
     pipelines: [vk::Pipeline; 8],
 }
+
+/// Colour attachments are written in this layout, in which the render pass begins
+/// and ends (the recorder makes every transition around it).
+const COLOR_LAYOUT: vk::ImageLayout = vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL;
+const DEPTH_LAYOUT: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
 
 impl GbufferPass {
     /// Creates the render passes and graphics pipelines.
@@ -125,11 +165,17 @@ impl GbufferPass {
                 return Err(e);
             }
         };
-        let layout = match ctx.create_pipeline_layout(
-            &[Binding::VERTEX_STORAGE_BUFFER, Binding::FRAGMENT_SAMPLER],
-            size_of::<GbufferPush>() as u32,
-            vk::ShaderStageFlags::VERTEX,
+        let shaders = [
+            &shaders::GBUFFER_VERT,
+            &shaders::GBUFFER_FRAG,
+            &shaders::GBUFFER_LEAN_VERT,
+            &shaders::GBUFFER_LEAN_FRAG,
+        ];
+        let set = match BoundSet::new::<GbufferBindings>(
+            ctx,
             "gbuffer",
+            &shaders,
+            vk::ShaderStageFlags::VERTEX,
         ) {
             Ok(l) => l,
             Err(e) => {
@@ -143,7 +189,7 @@ impl GbufferPass {
         let mut pass = Self {
             render_pass,
             lean_render_pass,
-            layout,
+            set,
             pipelines: [vk::Pipeline::null(); 8],
         };
         for i in 0..8 {
@@ -152,7 +198,7 @@ impl GbufferPass {
                 continue; // a textured object needs the albedo attachment
             }
             let rp = if lean { lean_render_pass } else { render_pass };
-            match create_pipeline(ctx, rp, pass.layout.layout, textured, cull, lean) {
+            match create_pipeline(ctx, rp, pass.set.layout.layout, textured, cull, lean) {
                 Ok(p) => pass.pipelines[pipeline_index(textured, cull, lean)] = p,
                 Err(e) => {
                     pass.destroy(ctx);
@@ -194,80 +240,87 @@ impl GbufferPass {
         }
     }
 
-    /// Points the bindings at the object buffer and the base-colour texture array.
-    pub fn bind(
-        &self,
-        ctx: &Context,
-        objects: vk::Buffer,
-        textures: vk::ImageView,
-        sampler: vk::Sampler,
-    ) {
-        ctx.write_descriptors(&self.layout, &[], &[objects], &[(textures, sampler)], &[]);
-    }
-
     /// Records the pass; `lean`: without the tangent and albedo attachments, which
     /// are then left as they were (no draw may be textured).
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(
+    pub fn record<'a>(
         &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        framebuffers: Framebuffers,
-        extent: vk::Extent2D,
-        vertices: vk::Buffer,
-        indices: vk::Buffer,
-        draws: &[Draw],
-        camera: &Camera,
+        rec: &mut Recorder<'a>,
+        targets: &GbufferTargets<'a>,
+        scene: &GbufferScene<'a>,
+        aspect: f32,
+        lean: bool,
+    ) -> Result<()> {
+        debug_assert!(!lean || scene.draws.iter().all(|d| !d.textured));
+        self.set.bind(rec, &scene.bindings)?;
+        let input = vk::PipelineStageFlags::VERTEX_INPUT;
+        rec.use_buffer(
+            scene.vertices,
+            Use::new(
+                input,
+                vk::AccessFlags::VERTEX_ATTRIBUTE_READ,
+                vk::ImageLayout::UNDEFINED,
+            ),
+        );
+        rec.use_buffer(
+            scene.indices,
+            Use::new(
+                input,
+                vk::AccessFlags::INDEX_READ,
+                vk::ImageLayout::UNDEFINED,
+            ),
+        );
+        let colors = if lean { 3 } else { 5 };
+        for image in &targets.colors[..colors] {
+            let u = Use::new(
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                COLOR_LAYOUT,
+            );
+            rec.use_image(image, u.discarding());
+        }
+        let tests = vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
+            | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+        let depth_access = vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
+            | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE;
+        rec.use_image(
+            targets.depth,
+            Use::new(tests, depth_access, DEPTH_LAYOUT).discarding(),
+        );
+        rec.flush();
+        self.draw(rec, targets, scene, aspect, lean);
+        Ok(())
+    }
+
+    /// The render pass and its draws.
+    fn draw(
+        &self,
+        rec: &Recorder<'_>,
+        targets: &GbufferTargets<'_>,
+        scene: &GbufferScene<'_>,
         aspect: f32,
         lean: bool,
     ) {
-        debug_assert!(!lean || draws.iter().all(|d| !d.textured));
-        let view_proj = camera.view_proj(aspect);
-        let d = &ctx.device;
-        let depth_clear = vk::ClearValue {
-            depth_stencil: vk::ClearDepthStencilValue {
-                depth: 1.0,
-                stencil: 0,
-            },
+        let (d, cmd) = (&rec.ctx().device, rec.cmd());
+        let extent = vk::Extent2D {
+            width: targets.depth.desc.width,
+            height: targets.depth.desc.height,
         };
-        let mut clear = [
-            vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
-            },
-            vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
-            },
-            vk::ClearValue {
-                color: vk::ClearColorValue {
-                    uint32: [NO_MATERIAL; 4],
-                },
-            },
-            vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
-            },
-            vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
-            },
-            depth_clear,
-        ];
-        // Lean: position, normal, material, depth.
-        if lean {
-            clear[3] = depth_clear;
-        }
+        let (render_pass, framebuffer) = if lean {
+            (self.lean_render_pass, targets.framebuffers.lean)
+        } else {
+            (self.render_pass, targets.framebuffers.full)
+        };
+        let clear = clear_values(lean);
         let area = vk::Rect2D {
             offset: vk::Offset2D { x: 0, y: 0 },
             extent,
-        };
-        let (render_pass, framebuffer, clear) = if lean {
-            (self.lean_render_pass, framebuffers.lean, &clear[..4])
-        } else {
-            (self.render_pass, framebuffers.full, &clear[..])
         };
         let begin = vk::RenderPassBeginInfo::default()
             .render_pass(render_pass)
             .framebuffer(framebuffer)
             .render_area(area)
-            .clear_values(clear);
+            .clear_values(&clear);
+        let view_proj = scene.camera.view_proj(aspect);
         unsafe {
             d.cmd_begin_render_pass(cmd, &begin, vk::SubpassContents::INLINE);
             let viewport = vk::Viewport {
@@ -280,22 +333,27 @@ impl GbufferPass {
             };
             d.cmd_set_viewport(cmd, 0, &[viewport]);
             d.cmd_set_scissor(cmd, 0, &[area]);
+            let layout = self.set.layout.layout;
             d.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::GRAPHICS,
-                self.layout.layout,
+                layout,
                 0,
-                &[self.layout.set],
+                &[self.set.layout.set],
                 &[],
             );
-            d.cmd_bind_vertex_buffers(cmd, 0, &[vertices], &[0]);
-            d.cmd_bind_index_buffer(cmd, indices, 0, vk::IndexType::UINT32);
+            d.cmd_bind_vertex_buffers(cmd, 0, &[scene.vertices.raw], &[0]);
+            d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
             let mut bound = None;
-            for draw in draws {
-                let index = pipeline_index(draw.textured, draw.culls_back_faces(camera), lean);
+            for draw in scene.draws {
+                let index =
+                    pipeline_index(draw.textured, draw.culls_back_faces(scene.camera), lean);
                 if bound != Some(index) {
-                    let pipeline = self.pipelines[index];
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                    d.cmd_bind_pipeline(
+                        cmd,
+                        vk::PipelineBindPoint::GRAPHICS,
+                        self.pipelines[index],
+                    );
                     bound = Some(index);
                 }
                 let push = GbufferPush {
@@ -303,21 +361,10 @@ impl GbufferPass {
                     object: draw.object,
                     _pad: [0; 3],
                 };
-                d.cmd_push_constants(
-                    cmd,
-                    self.layout.layout,
-                    vk::ShaderStageFlags::VERTEX,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                d.cmd_draw_indexed(
-                    cmd,
-                    draw.index_count,
-                    1,
-                    draw.first_index,
-                    draw.vertex_offset,
-                    0,
-                );
+                let stages = vk::ShaderStageFlags::VERTEX;
+                d.cmd_push_constants(cmd, layout, stages, 0, bytemuck::bytes_of(&push));
+                let (count, first) = (draw.index_count, draw.first_index);
+                d.cmd_draw_indexed(cmd, count, 1, first, draw.vertex_offset, 0);
             }
             d.cmd_end_render_pass(cmd);
         }
@@ -330,7 +377,7 @@ impl GbufferPass {
                 ctx.destroy_pipeline(pipeline);
             }
         }
-        ctx.destroy_pipeline_layout(self.layout);
+        self.set.destroy(ctx);
         unsafe {
             ctx.device.destroy_render_pass(self.render_pass, None);
             ctx.device.destroy_render_pass(self.lean_render_pass, None);
@@ -338,7 +385,32 @@ impl GbufferPass {
     }
 }
 
-/// `lean`: without the tangent and albedo attachments.
+/// Clear values in attachment order (lean: position, normal, material, depth).
+fn clear_values(lean: bool) -> Vec<vk::ClearValue> {
+    let zero = vk::ClearValue {
+        color: vk::ClearColorValue { float32: [0.0; 4] },
+    };
+    let material = vk::ClearValue {
+        color: vk::ClearColorValue {
+            uint32: [NO_MATERIAL; 4],
+        },
+    };
+    let depth = vk::ClearValue {
+        depth_stencil: vk::ClearDepthStencilValue {
+            depth: 1.0,
+            stencil: 0,
+        },
+    };
+    if lean {
+        vec![zero, zero, material, depth]
+    } else {
+        vec![zero, zero, material, zero, zero, depth]
+    }
+}
+
+/// `lean`: without the tangent and albedo attachments. Attachments begin and end in
+/// their attachment layouts, so the render pass needs no dependency of its own: the
+/// recorder orders it after earlier uses and before later ones.
 fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
     let color = |format| {
         vk::AttachmentDescription::default()
@@ -348,8 +420,8 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
             .store_op(vk::AttachmentStoreOp::STORE)
             .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
             .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .initial_layout(vk::ImageLayout::UNDEFINED)
-            .final_layout(vk::ImageLayout::GENERAL)
+            .initial_layout(COLOR_LAYOUT)
+            .final_layout(COLOR_LAYOUT)
     };
     let mut attachments = vec![
         color(POSITION_FORMAT),
@@ -368,57 +440,26 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
             .store_op(vk::AttachmentStoreOp::DONT_CARE)
             .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
             .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .initial_layout(vk::ImageLayout::UNDEFINED)
-            .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+            .initial_layout(DEPTH_LAYOUT)
+            .final_layout(DEPTH_LAYOUT),
     );
     let color_refs: Vec<_> = (0..colors)
         .map(|i| {
             vk::AttachmentReference::default()
                 .attachment(i)
-                .layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .layout(COLOR_LAYOUT)
         })
         .collect();
     let depth_ref = vk::AttachmentReference::default()
         .attachment(colors)
-        .layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL);
+        .layout(DEPTH_LAYOUT);
     let subpasses = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
         .color_attachments(&color_refs)
         .depth_stencil_attachment(&depth_ref)];
-    let fragment_tests =
-        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
-    let dependencies = [
-        // The previous frame's compute reads and copies of these images come first.
-        vk::SubpassDependency::default()
-            .src_subpass(vk::SUBPASS_EXTERNAL)
-            .dst_subpass(0)
-            .src_stage_mask(
-                vk::PipelineStageFlags::COMPUTE_SHADER
-                    | vk::PipelineStageFlags::TRANSFER
-                    | fragment_tests,
-            )
-            .src_access_mask(vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE)
-            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
-            .dst_access_mask(
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE
-                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE
-                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ,
-            ),
-        // The G-buffer is read by compute shaders and copied out.
-        vk::SubpassDependency::default()
-            .src_subpass(0)
-            .dst_subpass(vk::SUBPASS_EXTERNAL)
-            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
-            .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
-            .dst_stage_mask(
-                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-            )
-            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
-    ];
     let info = vk::RenderPassCreateInfo::default()
         .attachments(&attachments)
-        .subpasses(&subpasses)
-        .dependencies(&dependencies);
+        .subpasses(&subpasses);
     let rp = unsafe { ctx.device.create_render_pass(&info, None) }.vk("vkCreateRenderPass")?;
     ctx.set_name(
         rp,
@@ -470,17 +511,13 @@ fn create_pipeline(
     cull: bool,
     lean: bool,
 ) -> Result<vk::Pipeline> {
-    let vert = if lean {
-        ctx.create_shader_module(shaders::GBUFFER_LEAN_VERT, "gbuffer_lean.vert")?
+    let (vert, frag) = if lean {
+        (&shaders::GBUFFER_LEAN_VERT, &shaders::GBUFFER_LEAN_FRAG)
     } else {
-        ctx.create_shader_module(shaders::GBUFFER_VERT, "gbuffer.vert")?
+        (&shaders::GBUFFER_VERT, &shaders::GBUFFER_FRAG)
     };
-    let frag = if lean {
-        ctx.create_shader_module(shaders::GBUFFER_LEAN_FRAG, "gbuffer_lean.frag")
-    } else {
-        ctx.create_shader_module(shaders::GBUFFER_FRAG, "gbuffer.frag")
-    };
-    let frag = match frag {
+    let vert = ctx.create_shader_module(vert)?;
+    let frag = match ctx.create_shader_module(frag) {
         Ok(f) => f,
         Err(e) => {
             unsafe { ctx.device.destroy_shader_module(vert, None) };
@@ -508,37 +545,70 @@ fn create_pipeline(
             .name(c"main")
             .specialization_info(&specialization),
     ];
+    let result = create_graphics_pipeline(ctx, &stages, render_pass, layout, cull, lean);
+    unsafe {
+        ctx.device.destroy_shader_module(vert, None);
+        ctx.device.destroy_shader_module(frag, None);
+    }
+    let pipeline = result?;
+    let name = format!(
+        "gbuffer.pipeline{}{}{}",
+        if textured != 0 { ".textured" } else { "" },
+        if cull { ".cull" } else { "" },
+        if lean { ".lean" } else { "" }
+    );
+    ctx.set_name(pipeline, &name);
+    Ok(pipeline)
+}
+
+/// The vertex attributes of [`GpuVertex`]: position, normal, tangent, uv, colour.
+fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
+    let attribute = |location, format, offset: usize| {
+        vk::VertexInputAttributeDescription::default()
+            .location(location)
+            .binding(0)
+            .format(format)
+            .offset(offset as u32)
+    };
+    [
+        attribute(
+            0,
+            vk::Format::R32G32B32_SFLOAT,
+            offset_of!(GpuVertex, position),
+        ),
+        attribute(
+            1,
+            vk::Format::R32G32B32_SFLOAT,
+            offset_of!(GpuVertex, normal),
+        ),
+        attribute(
+            2,
+            vk::Format::R32G32B32A32_SFLOAT,
+            offset_of!(GpuVertex, tangent),
+        ),
+        attribute(3, vk::Format::R32G32_SFLOAT, offset_of!(GpuVertex, uv)),
+        attribute(
+            4,
+            vk::Format::R32G32B32A32_SFLOAT,
+            offset_of!(GpuVertex, color),
+        ),
+    ]
+}
+
+/// The fixed-function state around `stages`: two-sided, or culling back faces.
+fn create_graphics_pipeline(
+    ctx: &Context,
+    stages: &[vk::PipelineShaderStageCreateInfo<'_>],
+    render_pass: vk::RenderPass,
+    layout: vk::PipelineLayout,
+    cull: bool,
+    lean: bool,
+) -> Result<vk::Pipeline> {
     let bindings = [vk::VertexInputBindingDescription::default()
         .binding(0)
         .stride(size_of::<GpuVertex>() as u32)
         .input_rate(vk::VertexInputRate::VERTEX)];
-    let attributes = [
-        vk::VertexInputAttributeDescription::default()
-            .location(0)
-            .binding(0)
-            .format(vk::Format::R32G32B32_SFLOAT)
-            .offset(offset_of!(GpuVertex, position) as u32),
-        vk::VertexInputAttributeDescription::default()
-            .location(1)
-            .binding(0)
-            .format(vk::Format::R32G32B32_SFLOAT)
-            .offset(offset_of!(GpuVertex, normal) as u32),
-        vk::VertexInputAttributeDescription::default()
-            .location(2)
-            .binding(0)
-            .format(vk::Format::R32G32B32A32_SFLOAT)
-            .offset(offset_of!(GpuVertex, tangent) as u32),
-        vk::VertexInputAttributeDescription::default()
-            .location(3)
-            .binding(0)
-            .format(vk::Format::R32G32_SFLOAT)
-            .offset(offset_of!(GpuVertex, uv) as u32),
-        vk::VertexInputAttributeDescription::default()
-            .location(4)
-            .binding(0)
-            .format(vk::Format::R32G32B32A32_SFLOAT)
-            .offset(offset_of!(GpuVertex, color) as u32),
-    ];
+    let attributes = vertex_attributes();
     // Lean: position and normal only.
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
@@ -574,7 +644,7 @@ fn create_pipeline(
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let info = [vk::GraphicsPipelineCreateInfo::default()
-        .stages(&stages)
+        .stages(stages)
         .vertex_input_state(&vertex_input)
         .input_assembly_state(&input_assembly)
         .viewport_state(&viewport)
@@ -590,19 +660,7 @@ fn create_pipeline(
         ctx.device
             .create_graphics_pipelines(vk::PipelineCache::null(), &info, None)
     };
-    unsafe {
-        ctx.device.destroy_shader_module(vert, None);
-        ctx.device.destroy_shader_module(frag, None);
-    }
-    let pipeline = result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0];
-    let name = format!(
-        "gbuffer.pipeline{}{}{}",
-        if textured != 0 { ".textured" } else { "" },
-        if cull { ".cull" } else { "" },
-        if lean { ".lean" } else { "" }
-    );
-    ctx.set_name(pipeline, &name);
-    Ok(pipeline)
+    Ok(result.map_err(|(_, r)| r).vk("vkCreateGraphicsPipelines")?[0])
 }
 
 #[cfg(test)]

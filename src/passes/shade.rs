@@ -1,13 +1,18 @@
-//! Shade pass (brute force): every pixel sums every light.
+//! Shade pass: every pixel sums its lights (all of them, naive; the global ones and
+//! its cell's list, culled).
 //!
-//! Reads: G-buffer position, normal, material (storage images), the material and
-//! light storage buffers. Writes: the HDR image (RGBA32F).
+//! Reads: the G-buffer (storage images), the material and light buffers, and when
+//! culling the cells' lists. Writes: the HDR image (RGBA32F), adding to it in every
+//! dispatch after the first.
 
 use super::compute::ComputePass;
 use crate::error::Result;
-use crate::gpu::pipeline::Binding;
+use crate::gpu::bind::bindings;
+use crate::gpu::pipeline::group_count;
+use crate::gpu::recorder::Recorder;
 use crate::gpu::{shaders, Context};
-use crate::gpu_types::ShadePush;
+use crate::gpu_types::{ShadePush, BLOCK_SIZE};
+use ash::vk;
 
 /// Positions of each of the shade pass's seven light loops (four global kinds, three
 /// list segments) that one dispatch covers. llvmpipe stops every shader after 65535
@@ -18,34 +23,65 @@ use crate::gpu_types::ShadePush;
 pub const LIGHTS_PER_DISPATCH: u32 = 7168;
 
 /// HDR output format.
-pub const HDR_FORMAT: ash::vk::Format = ash::vk::Format::R32G32B32A32_SFLOAT;
+pub const HDR_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
-/// Creates the shade pipeline. Bindings: 0 position, 1 normal, 2 material, 3 tangent,
-/// 4 albedo, 5 HDR (storage images), 6 materials, 7 lights, 8 list (texel buffers),
-/// 9 offsets, 10 counts, 11 cull statistics, 12 cull frame (storage buffers), 13
-/// refined lists (texel buffer), 14 refined list lengths (storage buffer).
-pub fn new(ctx: &Context) -> Result<ComputePass> {
-    ComputePass::new(
-        ctx,
-        shaders::SHADE_COMP,
-        &[
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_TEXEL_BUFFER,
-            Binding::COMPUTE_TEXEL_BUFFER,
-            Binding::COMPUTE_TEXEL_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-            Binding::COMPUTE_TEXEL_BUFFER,
-            Binding::COMPUTE_STORAGE_BUFFER,
-        ],
-        std::mem::size_of::<ShadePush>() as u32,
-        "shade",
-    )
+bindings! {
+    /// What the shade pass reads and writes.
+    pub struct ShadeBindings {
+        g_position: image,
+        g_normal: image,
+        g_material: image,
+        g_tangent: image,
+        g_albedo: image,
+        hdr: image,
+        material_texels: texels,
+        light_texels: texels,
+        list_texels: texels,
+        offsets: buffer,
+        counts: buffer,
+        stats: buffer,
+        frame: buffer,
+        refined_texels: texels,
+        refined_counts: buffer,
+    }
+}
+
+/// The shade pipeline and its specialized variants.
+pub struct ShadePass(pub ComputePass);
+
+impl ShadePass {
+    /// Builds the pipeline.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        ComputePass::new::<ShadeBindings>(ctx, &shaders::SHADE_COMP, "shade").map(Self)
+    }
+
+    /// The variant for these specialization constants (see `shade.comp`).
+    pub fn variant(&mut self, ctx: &Context, constants: &[u32]) -> Result<vk::Pipeline> {
+        self.0.variant(ctx, constants)
+    }
+
+    /// Records `dispatches` dispatches of `pipeline` over the whole image, the k-th
+    /// with `push(k)`: each covers [`LIGHTS_PER_DISPATCH`] positions of every loop.
+    pub fn record<'a>(
+        &self,
+        rec: &mut Recorder<'a>,
+        pipeline: vk::Pipeline,
+        bindings: &ShadeBindings<'a>,
+        dispatches: u32,
+        push: impl Fn(u32) -> ShadePush,
+    ) -> Result<()> {
+        let (w, h) = (bindings.hdr.desc.width, bindings.hdr.desc.height);
+        let groups = [group_count(w, BLOCK_SIZE), group_count(h, BLOCK_SIZE), 1];
+        for k in 0..dispatches {
+            let p = push(k);
+            self.0
+                .dispatch(rec, pipeline, bindings, bytemuck::bytes_of(&p), groups)?;
+        }
+        Ok(())
+    }
+
+    /// Destroys the pipelines.
+    pub fn destroy(self, ctx: &Context) {
+        self.0.destroy(ctx);
+    }
 }

@@ -5,23 +5,47 @@
 
 use super::compute::ComputePass;
 use crate::error::Result;
-use crate::gpu::pipeline::Binding;
-use crate::gpu::{shaders, Context};
+use crate::gpu::bind::bindings;
+use crate::gpu::recorder::Recorder;
+use crate::gpu::{shaders, Context, Image};
 use crate::gpu_types::TonemapPush;
 
 /// LDR output format.
 pub const LDR_FORMAT: ash::vk::Format = ash::vk::Format::R8G8B8A8_UNORM;
 
-/// Creates the tonemap pipeline. Bindings: 0 HDR in, 1 LDR out.
-pub fn new(ctx: &Context) -> Result<ComputePass> {
-    ComputePass::new(
-        ctx,
-        shaders::TONEMAP_COMP,
-        &[
-            Binding::COMPUTE_STORAGE_IMAGE,
-            Binding::COMPUTE_STORAGE_IMAGE,
-        ],
-        std::mem::size_of::<TonemapPush>() as u32,
-        "tonemap",
-    )
+bindings! {
+    /// What the tonemap pass reads and writes.
+    pub struct TonemapBindings {
+        hdr: image,
+        ldr: image,
+    }
+}
+
+/// The tonemap pipeline.
+pub struct TonemapPass(ComputePass);
+
+impl TonemapPass {
+    /// Builds the pipeline.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        ComputePass::new::<TonemapBindings>(ctx, &shaders::TONEMAP_COMP, "tonemap").map(Self)
+    }
+
+    /// Records the pass over the whole of `hdr` into `ldr`.
+    pub fn record<'a>(
+        &self,
+        rec: &mut Recorder<'a>,
+        hdr: &'a Image,
+        ldr: &'a Image,
+        push: &TonemapPush,
+    ) -> Result<()> {
+        let (w, h) = (hdr.desc.width, hdr.desc.height);
+        let bindings = TonemapBindings { hdr, ldr };
+        self.0
+            .dispatch_image(rec, &bindings, bytemuck::bytes_of(push), w, h)
+    }
+
+    /// Destroys the pipeline.
+    pub fn destroy(self, ctx: &Context) {
+        self.0.destroy(ctx);
+    }
 }

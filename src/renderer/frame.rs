@@ -1,0 +1,365 @@
+//! One frame, as a list of passes: G-buffer → culling (count, then fill) → shade →
+//! tonemap → readback, in two submissions (the host sizes the light lists between
+//! them). Each pass declares what it reads and writes; the recorder derives the
+//! barriers.
+
+use super::resident::Resident;
+use super::settings::{CullMode, RenderSettings, ToneOperator};
+use super::targets::{Targets, ALBEDO, MATERIAL, NORMAL, POSITION, TANGENT};
+use crate::error::{Error, Result};
+use crate::gpu::recorder::Recorder;
+use crate::gpu::timestamps::Timestamps;
+use crate::gpu::{Buffer, Context};
+use crate::gpu_types::{
+    GpuCullFrame, GpuCullStats, ShadePush, TonemapPush, BLOCKS_PER_TILE, TONEMAP_CLAMP,
+    TONEMAP_REINHARD,
+};
+use crate::passes::cull::{self, CullBuffers, CullFrame, CullPasses};
+use crate::passes::gbuffer::GbufferPass;
+use crate::passes::shade::{self, ShadeBindings, ShadePass};
+use crate::passes::tonemap::TonemapPass;
+use ash::vk;
+
+/// The G-buffer as read back: row-major, row 0 at the top.
+#[derive(Clone, Debug)]
+pub struct GBuffer {
+    /// World-space position; w = 1 where geometry covers the pixel, else 0.
+    pub position: Vec<[f32; 4]>,
+    /// World-space unit normal (xyz).
+    pub normal: Vec<[f32; 4]>,
+    /// Material index, [`crate::NO_MATERIAL`] where nothing is drawn.
+    pub material: Vec<u32>,
+    /// World-space tangent as interpolated (xyz, not normalised; zero where the mesh
+    /// has none) and handedness (w).
+    pub tangent: Vec<[f32; 4]>,
+    /// Linear RGBA multiplier of ρ_a and ρ_d: vertex colour × base-colour texture.
+    pub albedo: Vec<[f32; 4]>,
+}
+
+/// GPU time of each pass, in milliseconds, from timestamp queries.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassTimings {
+    /// Raster G-buffer pass.
+    pub gbuffer_ms: f64,
+    /// Light culling (depth bounds, binning, prefix sum, fill; 0 when naive).
+    pub cull_ms: f64,
+    /// Lighting compute pass.
+    pub shade_ms: f64,
+    /// Tonemap compute pass.
+    pub tonemap_ms: f64,
+    /// Copies of the results into host-visible memory.
+    pub readback_ms: f64,
+}
+
+impl PassTimings {
+    /// Sum of all passes: the GPU time of the frame.
+    pub fn total_ms(&self) -> f64 {
+        self.gbuffer_ms + self.cull_ms + self.shade_ms + self.tonemap_ms + self.readback_ms
+    }
+}
+
+/// One rendered frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Linear HDR RGBA, row-major, row 0 at the top.
+    pub hdr: Vec<[f32; 4]>,
+    /// sRGB-encoded 8-bit RGBA after tonemapping.
+    pub ldr: Vec<[u8; 4]>,
+    /// The G-buffer, when [`RenderSettings::read_gbuffer`] was set.
+    pub gbuffer: Option<GBuffer>,
+    /// Per-pass GPU times, where the device has timestamps.
+    pub timings: Option<PassTimings>,
+    /// Entries in all the cells' light lists (0 when naive).
+    pub list_entries: u64,
+}
+
+impl Frame {
+    /// Lights the shade pass summed at each pixel (0 where no geometry), row-major:
+    /// every light when naive, the global lights plus the pixel's cell list when
+    /// culling.
+    pub fn lights_per_pixel(&self) -> impl Iterator<Item = u32> + '_ {
+        self.hdr.iter().map(|p| p[3] as u32)
+    }
+}
+
+/// Timestamps of a frame: before the G-buffer, after it, after the count pass; before
+/// the fill pass, after the culling, after shading, after tonemapping, after readback.
+pub(crate) const STAMPS: u32 = 8;
+
+/// What a frame is drawn with, borrowed from the renderer.
+pub(super) struct FramePasses<'a> {
+    pub gbuffer: &'a GbufferPass,
+    pub cull: &'a CullPasses,
+    pub shade: &'a ShadePass,
+    /// The variant of the shade pipeline for this frame.
+    pub shade_pipeline: vk::Pipeline,
+    pub tonemap: &'a TonemapPass,
+    pub timestamps: Option<&'a Timestamps>,
+    pub sampler: vk::Sampler,
+}
+
+/// Renders one frame of the resident scene into `t` and reads it back: the G-buffer,
+/// then (culling) the first half of the culling, whose statistics size the lists;
+/// then the rest of the culling, shading, tonemapping and the copies to the host.
+pub(super) fn draw(
+    ctx: &Context,
+    p: &FramePasses<'_>,
+    t: &mut Targets,
+    r: &Resident,
+    settings: &RenderSettings,
+    lean: bool,
+) -> Result<Frame> {
+    let mode = settings.culling.mode;
+    let culling = mode != CullMode::Naive;
+    let culled = r.culled_end[2] - r.kind_end[3];
+    t.cull
+        .write_frame(&cull_frame(&t.cull, r, mode, t.width, t.height));
+    if culling {
+        t.cull.ensure_survivors(ctx, culled)?;
+    }
+    let aspect = t.width as f32 / t.height as f32;
+    ctx.record_and_wait("frame.gbuffer_and_count", |rec| {
+        rec.time_with(p.timestamps);
+        rec.stamp(TOP, 0);
+        p.gbuffer.record(
+            rec,
+            &t.gbuffer_targets(),
+            &r.gbuffer_scene(p.sampler),
+            aspect,
+            lean,
+        )?;
+        rec.stamp(BOTTOM, 1);
+        if culling {
+            p.cull.count(rec, &cull_inputs(t, r, mode, culled))?;
+        }
+        rec.stamp(BOTTOM, 2);
+        Ok::<(), Error>(())
+    })??;
+
+    let stats = if culling {
+        t.cull.read_stats()
+    } else {
+        GpuCullStats::default()
+    };
+    let dispatches = shade_dispatches(r, &stats);
+    if culling {
+        size_lists(ctx, t, &stats, mode, dispatches)?;
+    }
+    ctx.record_and_wait("frame.shade", |rec| {
+        rec.continue_timing(p.timestamps);
+        rec.stamp(TOP, 3);
+        if culling {
+            p.cull.fill(
+                rec,
+                &cull_inputs(t, r, mode, culled),
+                stats.survivors,
+                dispatches,
+            )?;
+        }
+        rec.stamp(BOTTOM, 4);
+        let push = |k| shade_push(r, t.width, t.height, k);
+        p.shade.record(
+            rec,
+            p.shade_pipeline,
+            &shade_bindings(t, r),
+            dispatches,
+            push,
+        )?;
+        rec.stamp(BOTTOM, 5);
+        p.tonemap.record(
+            rec,
+            &t.hdr,
+            &t.ldr,
+            &tonemap_push(settings, t.width, t.height),
+        )?;
+        rec.stamp(BOTTOM, 6);
+        read_back(rec, t, settings.read_gbuffer);
+        rec.stamp(BOTTOM, 7);
+        Ok::<(), Error>(())
+    })??;
+    let timings = match p.timestamps {
+        Some(s) => Some(timings(&s.read_intervals_ms(ctx)?)),
+        None => None,
+    };
+    Ok(frame(t, settings.read_gbuffer, timings, stats.total))
+}
+
+const TOP: vk::PipelineStageFlags = vk::PipelineStageFlags::TOP_OF_PIPE;
+const BOTTOM: vk::PipelineStageFlags = vk::PipelineStageFlags::BOTTOM_OF_PIPE;
+
+/// The culling parameters of the frame.
+fn cull_frame(cb: &CullBuffers, r: &Resident, mode: CullMode, w: u32, h: u32) -> GpuCullFrame {
+    let camera = &r.scene.camera;
+    let forward = (camera.target - camera.position).normalize();
+    let slices = if mode == CullMode::Clustered {
+        cull::CLUSTER_SLICES
+    } else {
+        1
+    };
+    let tiles = cb.tiles[0] * cb.tiles[1];
+    GpuCullFrame {
+        view_proj: camera.view_proj(w as f32 / h as f32).to_cols_array_2d(),
+        eye: camera.position.to_array(),
+        width: w,
+        forward: forward.to_array(),
+        height: h,
+        tiles_x: cb.tiles[0],
+        tiles_y: cb.tiles[1],
+        slices,
+        mode: mode.constant(),
+        culled_begin: r.kind_end[3],
+        slots: tiles * slices * cull::CULLED_KINDS,
+        _pad: [0; 2],
+        culled_end: [r.culled_end[0], r.culled_end[1], r.culled_end[2], 0],
+    }
+}
+
+fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32) -> CullFrame<'a> {
+    CullFrame {
+        buffers: &t.cull,
+        position: &t.gbuffer[POSITION],
+        lights: r.light_texels(),
+        clustered: mode == CullMode::Clustered,
+        culled,
+    }
+}
+
+/// The shade dispatches the longest of the shade pass's loops needs.
+fn shade_dispatches(r: &Resident, stats: &GpuCullStats) -> u32 {
+    let e = r.kind_end;
+    let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
+        .into_iter()
+        .max()
+        .unwrap_or(0);
+    let longest = longest_global.max(stats.max_count);
+    longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1)
+}
+
+/// Grows the lists to what the count pass found (read as texel buffers, each must
+/// fit the device's limit).
+fn size_lists(
+    ctx: &Context,
+    t: &mut Targets,
+    stats: &GpuCullStats,
+    mode: CullMode,
+    dispatches: u32,
+) -> Result<()> {
+    let refined = u64::from(stats.total) * u64::from(BLOCKS_PER_TILE);
+    let max_texels = u64::from(ctx.info().max_texel_buffer_elements);
+    if refined > max_texels {
+        return Err(Error::Unsupported(format!(
+            "this frame's light lists need {refined} entries; this device's texel buffers hold at most {max_texels} (use fewer or smaller lights, or a lower resolution)"
+        )));
+    }
+    t.cull.ensure_list(ctx, u64::from(stats.total))?;
+    if mode == CullMode::Tiled {
+        t.cull.ensure_refined_chunks(ctx, dispatches)?;
+    }
+    Ok(())
+}
+
+fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident) -> ShadeBindings<'a> {
+    let cb = &t.cull;
+    ShadeBindings {
+        g_position: &t.gbuffer[POSITION],
+        g_normal: &t.gbuffer[NORMAL],
+        g_material: &t.gbuffer[MATERIAL],
+        g_tangent: &t.gbuffer[TANGENT],
+        g_albedo: &t.gbuffer[ALBEDO],
+        hdr: &t.hdr,
+        material_texels: r.material_texels(),
+        light_texels: r.light_texels(),
+        list_texels: cb.list_texels(),
+        offsets: &cb.offsets,
+        counts: &cb.counts,
+        stats: &cb.stats,
+        frame: &cb.frame,
+        refined_texels: cb.refined_texels(),
+        refined_counts: &cb.refined_counts,
+    }
+}
+
+fn shade_push(r: &Resident, width: u32, height: u32, k: u32) -> ShadePush {
+    let scene = &r.scene;
+    let camera = &scene.camera;
+    ShadePush {
+        camera_position: camera.position.to_array(),
+        chunk_end: (k + 1) * shade::LIGHTS_PER_DISPATCH,
+        ambient: scene.ambient.to_array(),
+        material_count: scene.materials.len() as u32,
+        background: scene.background.to_array(),
+        width,
+        height,
+        chunk_begin: k * shade::LIGHTS_PER_DISPATCH,
+        chunk: k,
+        _pad: 0,
+        kind_end: r.kind_end,
+        view_direction: (camera.target - camera.position).normalize().to_array(),
+        orthographic: u32::from(camera.orthographic.is_some()),
+    }
+}
+
+fn tonemap_push(settings: &RenderSettings, width: u32, height: u32) -> TonemapPush {
+    TonemapPush {
+        exposure: settings.tonemap.exposure,
+        mode: match settings.tonemap.operator {
+            ToneOperator::Clamp => TONEMAP_CLAMP,
+            ToneOperator::Reinhard => TONEMAP_REINHARD,
+        },
+        width,
+        height,
+    }
+}
+
+/// Copies the HDR and LDR images (and, when asked, the G-buffer) to the host.
+fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, gbuffer: bool) {
+    let rb = &t.readback;
+    let mut copies = vec![(&t.hdr, &rb.hdr), (&t.ldr, &rb.ldr)];
+    if let Some(buffers) = rb.gbuffer.as_ref().filter(|_| gbuffer) {
+        copies.extend(t.gbuffer.iter().zip(buffers));
+    }
+    rec.copy_images_to_buffers(&copies);
+    let buffers: Vec<&Buffer> = copies.iter().map(|c| c.1).collect();
+    rec.host_reads(&buffers);
+}
+
+fn timings(ms: &[f64]) -> PassTimings {
+    PassTimings {
+        gbuffer_ms: ms[0],
+        cull_ms: ms[1] + ms[3],
+        shade_ms: ms[4],
+        tonemap_ms: ms[5],
+        readback_ms: ms[6],
+    }
+}
+
+fn frame(t: &Targets, read_gbuffer: bool, timings: Option<PassTimings>, entries: u32) -> Frame {
+    fn read(b: &Buffer) -> &[u8] {
+        b.mapped().expect("readback memory is mapped")
+    }
+    let rb = &t.readback;
+    let gbuffer = rb
+        .gbuffer
+        .as_ref()
+        .filter(|_| read_gbuffer)
+        .map(|b| GBuffer {
+            position: bytemuck::pod_collect_to_vec(read(&b[POSITION])),
+            normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
+            material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
+            tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
+            albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
+        });
+    Frame {
+        width: t.width,
+        height: t.height,
+        hdr: bytemuck::pod_collect_to_vec(read(&rb.hdr)),
+        ldr: bytemuck::pod_collect_to_vec(read(&rb.ldr)),
+        gbuffer,
+        timings,
+        list_entries: u64::from(entries),
+    }
+}

@@ -1,0 +1,332 @@
+//! The renderer: a scene uploaded once and updated in place, drawn frame after frame.
+//!
+//! ```text
+//! scene ──upload──▶ resident (geometry, textures, materials, lights)
+//!                     │
+//! frame:  G-buffer ─▶ cull (count │ host sizes the lists │ fill) ─▶ shade ─▶ tonemap ─▶ readback
+//! ```
+//!
+//! [`settings`] holds what a frame is asked for, `resident` the scene on the device,
+//! `targets` the images of one size, and `frame` the recording of a frame as a list
+//! of passes (`crate::passes`), whose barriers the recorder derives.
+
+mod frame;
+mod resident;
+mod roofline;
+mod settings;
+mod targets;
+
+pub use frame::{Frame, GBuffer, PassTimings};
+pub use settings::{CullMode, Culling, RenderSettings, ToneOperator, Tonemap};
+
+use crate::error::{Error, Result};
+use crate::gpu::buffer::TEXEL_BYTES;
+use crate::gpu::timestamps::Timestamps;
+use crate::gpu::{Context, ContextOptions, DeviceInfo, ValidationLog};
+use crate::passes::cull::CullPasses;
+use crate::passes::gbuffer::GbufferPass;
+use crate::passes::shade::ShadePass;
+use crate::passes::tonemap::TonemapPass;
+use crate::scene::{Camera, Light, Material, Scene};
+use ash::vk;
+use resident::Resident;
+use settings::check_size;
+use std::sync::Arc;
+use targets::Targets;
+
+/// Device memory in use, from the allocator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MemoryUsage {
+    /// Live allocations.
+    pub allocations: usize,
+    /// Bytes in live allocations.
+    pub allocated_bytes: u64,
+    /// Bytes of device memory blocks the allocator holds.
+    pub reserved_bytes: u64,
+}
+
+/// Renders scenes on one device.
+///
+/// Create it once. [`Renderer::set_scene`] uploads a scene (geometry, textures,
+/// materials, lights); then, frame after frame, [`Renderer::update_lights`],
+/// [`Renderer::update_materials`] and [`Renderer::set_camera`] change it in place
+/// and [`Renderer::draw`] renders it. Buffers are reallocated only when lights or
+/// materials outnumber every earlier count, and render targets only when the size
+/// changes ([`Renderer::resize`]). [`Renderer::render`] does both steps for one
+/// scene.
+///
+/// ```no_run
+/// use lightsum::{ContextOptions, RenderSettings, Renderer, Scene};
+/// let mut renderer = Renderer::new(&ContextOptions::default())?;
+/// let mut scene = Scene::default_scene();
+/// renderer.set_scene(&scene)?;
+/// for frame in 0..100 {
+///     for light in &mut scene.lights {
+///         light.intensity *= 0.99;
+///     }
+///     renderer.update_lights(&scene.lights)?;
+///     let image = renderer.draw(&RenderSettings::new(320, 180))?;
+///     println!("frame {frame}: {:?}", image.timings);
+/// }
+/// # Ok::<(), lightsum::Error>(())
+/// ```
+pub struct Renderer {
+    gbuffer: Option<GbufferPass>,
+    shade: Option<ShadePass>,
+    tonemap: Option<TonemapPass>,
+    cull: Option<CullPasses>,
+    timestamps: Option<Timestamps>,
+    sampler: vk::Sampler,
+    targets: Option<Targets>,
+    resident: Option<Resident>,
+    ctx: Context,
+}
+
+impl Renderer {
+    /// Opens a device (see [`ContextOptions`]) and builds every pipeline.
+    pub fn new(options: &ContextOptions) -> Result<Self> {
+        Self::with_context(Context::new(options)?)
+    }
+
+    /// A renderer on the caller's Vulkan device (see [`crate::interop`]).
+    ///
+    /// # Safety
+    /// The handles in `device` must be valid and belong together (the device made
+    /// from the physical device of the instance, the queue from that device and
+    /// family), must outlive the renderer, and the caller must not use the queue from
+    /// another thread while a renderer method runs. The renderer destroys only what
+    /// it created.
+    pub unsafe fn from_vulkan(
+        device: crate::interop::VulkanDevice,
+        options: &ContextOptions,
+    ) -> Result<Self> {
+        Self::with_context(unsafe { Context::from_external(device, options) }?)
+    }
+
+    fn with_context(ctx: Context) -> Result<Self> {
+        let mut r = Self {
+            gbuffer: None,
+            shade: None,
+            tonemap: None,
+            cull: None,
+            timestamps: None,
+            sampler: vk::Sampler::null(),
+            targets: None,
+            resident: None,
+            ctx,
+        };
+        // On error, Drop destroys whatever was built so far.
+        r.gbuffer = Some(GbufferPass::new(&r.ctx)?);
+        r.shade = Some(ShadePass::new(&r.ctx)?);
+        r.tonemap = Some(TonemapPass::new(&r.ctx)?);
+        r.cull = Some(CullPasses::new(&r.ctx)?);
+        r.timestamps = Timestamps::new(&r.ctx, frame::STAMPS, "frame.timestamps")?;
+        r.sampler = r.ctx.create_linear_repeat_sampler("textures.sampler")?;
+        Ok(r)
+    }
+
+    /// The device in use.
+    pub fn device_info(&self) -> &DeviceInfo {
+        self.ctx.info()
+    }
+
+    /// Validation messages so far; the handle outlives the renderer.
+    pub fn validation_log(&self) -> Arc<ValidationLog> {
+        self.ctx.validation_log()
+    }
+
+    /// Live device-memory allocations (the render targets that persist between frames).
+    pub fn live_allocations(&self) -> usize {
+        self.ctx.live_allocations()
+    }
+
+    /// Arms a fault for the next matching call, replacing any armed one (`None`
+    /// disarms); for tests of the error paths. See [`FaultInjection`].
+    ///
+    /// [`FaultInjection`]: crate::FaultInjection
+    #[doc(hidden)]
+    pub fn inject_fault(&self, fault: Option<crate::FaultInjection>) {
+        self.ctx.faults.arm(fault);
+    }
+
+    /// Device memory in use now.
+    pub fn memory_usage(&self) -> MemoryUsage {
+        let report = self.ctx.allocator().generate_report();
+        MemoryUsage {
+            allocations: report.allocations.len(),
+            allocated_bytes: report.total_allocated_bytes,
+            reserved_bytes: report.total_capacity_bytes,
+        }
+    }
+
+    /// Uploads `scene` and renders it: [`Renderer::set_scene`] then [`Renderer::draw`].
+    pub fn render(&mut self, scene: &Scene, settings: &RenderSettings) -> Result<Frame> {
+        settings.validate_for(self.ctx.info())?;
+        self.set_scene(scene)?;
+        self.draw(settings)
+    }
+
+    /// Validates `scene` and uploads all of it, replacing the previous scene.
+    pub fn set_scene(&mut self, scene: &Scene) -> Result<()> {
+        scene.validate()?;
+        self.check_light_buffer(scene.lights.len())?;
+        let resident = Resident::upload(&self.ctx, scene.clone())?;
+        if let Some(old) = self.resident.replace(resident) {
+            old.destroy(&self.ctx);
+        }
+        Ok(())
+    }
+
+    /// The scene as uploaded and updated, if one was set.
+    pub fn scene(&self) -> Option<&Scene> {
+        self.resident.as_ref().map(|r| &r.scene)
+    }
+
+    fn resident_mut(&mut self) -> Result<&mut Resident> {
+        self.resident.as_mut().ok_or_else(|| {
+            Error::invalid(
+                "scene",
+                "no scene was uploaded; call Renderer::set_scene first",
+            )
+        })
+    }
+
+    /// Replaces every light of the uploaded scene. The light buffer is rewritten in
+    /// place on the next draw; it grows only when there are more lights than ever.
+    pub fn update_lights(&mut self, lights: &[Light]) -> Result<()> {
+        crate::scene::check_lights_count(lights.len())?;
+        crate::scene::check_lights(lights)?;
+        self.check_light_buffer(lights.len())?;
+        let r = self.resident_mut()?;
+        r.scene.lights.clear();
+        r.scene.lights.extend_from_slice(lights);
+        r.lights_changed();
+        Ok(())
+    }
+
+    /// Replaces the uploaded scene's materials; every object's material index must
+    /// stay in range and every texture index must name an uploaded texture.
+    pub fn update_materials(&mut self, materials: &[Material]) -> Result<()> {
+        self.resident_mut()?;
+        let r = self.resident.as_mut().expect("checked");
+        r.update_materials(&self.ctx, materials)
+    }
+
+    /// Moves the uploaded scene's camera.
+    pub fn set_camera(&mut self, camera: Camera) -> Result<()> {
+        crate::scene::check_camera(&camera)?;
+        self.resident_mut()?.scene.camera = camera;
+        Ok(())
+    }
+
+    /// Makes the render targets `width`×`height` now (a draw of another size does
+    /// it too). Fails with [`Error::OutOfMemory`] when the targets cannot fit in the
+    /// device's memory.
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
+        check_size(self.ctx.info(), width, height, false)?;
+        self.ensure_targets(width, height)
+    }
+
+    /// Renders the uploaded scene and reads the result back.
+    ///
+    /// Where no surface needs the tangent or albedo attachment
+    /// ([`Scene::needs_tangent_or_albedo`]) and `settings.read_gbuffer` is false, the
+    /// frame leaves both out of the G-buffer pass (about a quarter of that pass on
+    /// llvmpipe, which is memory bound); the image is the same.
+    pub fn draw(&mut self, settings: &RenderSettings) -> Result<Frame> {
+        settings.validate_for(self.ctx.info())?;
+        self.resident_mut()?;
+        self.ensure_targets(settings.width, settings.height)?;
+        let t = self.targets.as_mut().expect("ensured");
+        if settings.read_gbuffer {
+            t.ensure_gbuffer_readback(&self.ctx)?;
+        }
+        let r = self.resident.as_mut().expect("checked");
+        r.write_updates(&self.ctx, &settings.culling)?;
+        let lean = !settings.read_gbuffer && r.lean();
+        let early_out = !self.ctx.info().is_cpu();
+        let constants = r.shade_constants(settings.culling.mode, lean, early_out);
+        let shade = self.shade.as_mut().expect("built");
+        let shade_pipeline = shade.variant(&self.ctx, &constants)?;
+        let passes = frame::FramePasses {
+            gbuffer: self.gbuffer.as_ref().expect("built"),
+            cull: self.cull.as_ref().expect("built"),
+            shade,
+            shade_pipeline,
+            tonemap: self.tonemap.as_ref().expect("built"),
+            timestamps: self.timestamps.as_ref(),
+            sampler: self.sampler,
+        };
+        let t = self.targets.as_mut().expect("ensured");
+        frame::draw(&self.ctx, &passes, t, r, settings, lean)
+    }
+
+    fn check_light_buffer(&self, count: usize) -> Result<()> {
+        let light_bytes = (count * std::mem::size_of::<crate::gpu_types::GpuLight>()) as u64;
+        let max_range = u64::from(self.ctx.info().max_storage_buffer_range);
+        if light_bytes > max_range {
+            return Err(Error::Unsupported(format!(
+                "{count} lights need {light_bytes} bytes of light buffer; this device binds at most {max_range}"
+            )));
+        }
+        let texels = light_bytes.div_ceil(TEXEL_BYTES);
+        let max_texels = u64::from(self.ctx.info().max_texel_buffer_elements);
+        if texels > max_texels {
+            return Err(Error::Unsupported(format!(
+                "{count} lights need {texels} texels of light buffer; this device's texel buffers hold at most {max_texels}"
+            )));
+        }
+        Ok(())
+    }
+
+    fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {
+        if let Some(t) = &self.targets {
+            if t.width == width && t.height == height {
+                return Ok(());
+            }
+        }
+        if let Some(t) = self.targets.take() {
+            t.destroy(&self.ctx);
+        }
+        let pass = self.gbuffer.as_ref().expect("built in new");
+        self.targets = Some(Targets::new(&self.ctx, pass, width, height)?);
+        Ok(())
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.ctx.device.device_wait_idle();
+        }
+        if let Some(t) = self.targets.take() {
+            t.destroy(&self.ctx);
+        }
+        if let Some(r) = self.resident.take() {
+            r.destroy(&self.ctx);
+        }
+        if let Some(t) = self.timestamps.take() {
+            t.destroy(&self.ctx);
+        }
+        if self.sampler != vk::Sampler::null() {
+            self.ctx.destroy_sampler(self.sampler);
+        }
+        if let Some(p) = self.tonemap.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.cull.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.shade.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.gbuffer.take() {
+            p.destroy(&self.ctx);
+        }
+        let leaked = self.ctx.live_allocations();
+        if leaked != 0 {
+            eprintln!("lightsum: {leaked} device allocations were not freed");
+        }
+        // self.ctx drops last (field order would drop it after the Options anyway).
+    }
+}
