@@ -22,6 +22,17 @@ float attenuation(Light light, float d) {
 // (naive shading on llvmpipe: 11 % faster).
 layout(constant_id = 4) const bool EARLY_OUT = true;
 
+// Whether a light lies within its culling range of p. The culled modes sum exactly
+// the listed lights that pass it and take the rest from the far field
+// (farfield.comp), so both make this test operation for operation (precise: no
+// fused or reordered arithmetic), and every light lands on exactly one side.
+bool within_range(Light l, vec3 p) {
+    precise vec3 t = l.position - p;
+    precise float d2 = t.x * t.x + t.y * t.y + t.z * t.z;
+    precise float r2 = l.range * l.range;
+    return d2 <= r2;
+}
+
 // pow() is undefined for x <= 0 in GLSL; every caller has y >= 0.
 float safe_pow(float x, float y) {
     return x > 0.0 ? pow(x, y) : (y == 0.0 ? 1.0 : 0.0);

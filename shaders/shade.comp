@@ -12,6 +12,9 @@
 // ones add to the image; each adds the number of lights the pixel summed to the HDR
 // image's alpha.
 //
+// Culled modes sum only the listed lights within their culling range of the pixel;
+// the far field (farfield.comp) adds or bounds the rest.
+//
 // Tiled: a workgroup is one block of its tile (BLOCK_SIZE^2 pixels) and sums the
 // block's refined list (refine.comp: the tile's lights whose sphere meets the
 // bounding box of the block's surface points).
@@ -67,22 +70,7 @@ layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refin
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
-// The tangent frame: x = the tangent made orthogonal to n, y = w (n × x). Without a
-// tangent, the basis of Duff et al. 2017, "Building an Orthonormal Basis, Revisited".
-void shading_frame(vec3 n, vec4 tangent, out vec3 x, out vec3 y) {
-    vec3 t = tangent.xyz - n * dot(n, tangent.xyz);
-    float len2 = dot(t, t);
-    if (len2 > 1e-12) {
-        x = t * inversesqrt(len2);
-        y = cross(n, x) * (tangent.w < 0.0 ? -1.0 : 1.0);
-    } else {
-        float s = n.z >= 0.0 ? 1.0 : -1.0;
-        float a = -1.0 / (s + n.z);
-        float b = n.x * n.y * a;
-        x = vec3(1.0 + s * n.x * n.x * a, s * b, -s * n.x);
-        y = cross(n, x);
-    }
-}
+#include "surface.glsl"
 
 // Invocation `lane`'s light, in every invocation of the subgroup.
 Light shuffle_light(Light l, uint lane) {
@@ -124,7 +112,10 @@ vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material
         Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
         uint batch = min(gl_SubgroupSize, end - j);
         for (uint k = 0u; k < batch; ++k) {
-            s += light_term(shuffle_light(own, k), kind, model, m, p, n, x, y, v);
+            Light l = shuffle_light(own, k);
+            vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+            // A listed light beyond its range at p is the far field's (farfield.comp).
+            s += from == FROM_LIGHTS || within_range(l, p) ? t : vec3(0.0);
         }
     }
     return s;
@@ -155,7 +146,9 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
         uint base = offsets[slot];
         uint last = min(counts[slot], pc.chunk_end);
         for (uint j = pc.chunk_begin; j < last; ++j) {
-            s += light_term(fetch_light(light_texels, light_at(FROM_LIST, base + j)), kind, model, m, p, n, x, y, v);
+            Light l = fetch_light(light_texels, light_at(FROM_LIST, base + j));
+            vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+            s += within_range(l, p) ? t : vec3(0.0);
         }
     }
     return s;
@@ -201,39 +194,6 @@ vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 
         }
     }
     return s;
-}
-
-// Pixel px's surface (`inside`: px lies in the image): position, normal, shading
-// frame (x, y), view vector and material; false (and a black surface of no model)
-// where nothing covers it. Loaded and computed for every invocation (at a pixel
-// clamped into the image) and replaced by the black surface once at the end rather
-// than returned early: llvmpipe runs every lane through the whole function anyway,
-// and each early return costs a blend of every output.
-bool load_surface(ivec2 px, bool inside, out vec3 p, out vec3 n, out vec3 x, out vec3 y, out vec3 v, out Material m) {
-    ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
-    vec4 position = imageLoad(g_position, at);
-    uint material_index = imageLoad(g_material, at).r;
-    bool covered = inside && position.w != 0.0 && material_index < pc.material_count;
-    m = fetch_material(material_texels, min(material_index, max(pc.material_count, 1u) - 1u));
-    // Vertex colour and base-colour texture multiply rho_a and rho_d (glTF: the base colour).
-    if (!LEAN) {
-        vec3 albedo = imageLoad(g_albedo, at).rgb;
-        m.diffuse *= albedo;
-        m.ambient *= albedo;
-    }
-    p = position.xyz;
-    n = normalize(imageLoad(g_normal, at).xyz);
-    v = pc.orthographic != 0u ? -pc.view_direction : normalize(pc.camera_position - p);
-    shading_frame(n, LEAN ? vec4(0.0) : imageLoad(g_tangent, at), x, y);
-    if (!covered) {
-        p = vec3(0.0);
-        n = vec3(0.0, 0.0, 1.0);
-        x = vec3(1.0, 0.0, 0.0);
-        y = vec3(0.0, 1.0, 0.0);
-        v = vec3(0.0, 0.0, 1.0);
-        m = Material(vec3(0.0), NO_MATERIAL, vec3(0.0), 1.0, vec3(0.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
-    }
-    return covered;
 }
 
 // Adds the lights' sum in `model` where the pixel's material has it; entered by

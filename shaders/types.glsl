@@ -69,13 +69,10 @@ struct Material {
 const uint LIGHT_TEXELS = 5u;
 const uint MATERIAL_TEXELS = 5u;
 
-Light fetch_light(utextureBuffer texels, uint i) {
-    int at = int(i * LIGHT_TEXELS);
-    uvec4 t0 = texelFetch(texels, at);
-    uvec4 t1 = texelFetch(texels, at + 1);
-    uvec4 t2 = texelFetch(texels, at + 2);
-    vec4 t3 = uintBitsToFloat(texelFetch(texels, at + 3));
-    vec4 t4 = uintBitsToFloat(texelFetch(texels, at + 4));
+// A light from its five texels.
+Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 u3, uvec4 u4) {
+    vec4 t3 = uintBitsToFloat(u3);
+    vec4 t4 = uintBitsToFloat(u4);
     Light l;
     l.position = uintBitsToFloat(t0.xyz);
     l.kind = t0.w;
@@ -92,6 +89,12 @@ Light fetch_light(utextureBuffer texels, uint i) {
     l.range = t4.z;
     l._pad2 = t4.w;
     return l;
+}
+
+Light fetch_light(utextureBuffer texels, uint i) {
+    int at = int(i * LIGHT_TEXELS);
+    return decode_light(texelFetch(texels, at), texelFetch(texels, at + 1), texelFetch(texels, at + 2),
+                        texelFetch(texels, at + 3), texelFetch(texels, at + 4));
 }
 
 Material fetch_material(utextureBuffer texels, uint i) {
@@ -150,6 +153,18 @@ struct ShadePush {
     uvec4 kind_end;      // one past the last light of each kind
     vec3 view_direction; // unit, camera to target
     uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)
+};
+
+// Push constants of the far-field pass (farfield.comp).
+struct FarfieldPush {
+    vec3 camera_position;
+    uint width;
+    vec3 view_direction; // unit, camera to target
+    uint height;
+    uint material_count;
+    uint orthographic;
+    float error;         // E: a node is refined while its bound exceeds E times the pixel's lower bound
+    uint cap;            // nodes a subgroup visits in one tree before it stops refining
 };
 
 // Per-frame parameters of the culling passes and of the shade pass's list lookup.

@@ -215,6 +215,7 @@ pub fn run_config(
         culling: Culling {
             mode: config.culling,
             epsilon,
+            ..Culling::default()
         },
         read_gbuffer: false,
         ..RenderSettings::new(config.width, config.height)

@@ -118,6 +118,43 @@ pub struct ShadePush {
     pub orthographic: u32,
 }
 
+/// `struct FarfieldPush` (push constants of the far-field pass, 48 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct FarfieldPush {
+    pub camera_position: [f32; 3],
+    pub width: u32,
+    pub view_direction: [f32; 3],
+    pub height: u32,
+    pub material_count: u32,
+    pub orthographic: u32,
+    pub error: f32,
+    pub cap: u32,
+}
+
+/// `struct TreeKind` (std430, 16 bytes): where one culled kind's lights and tree are.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuTreeKind {
+    pub first_light: u32,
+    pub count: u32,
+    pub leaves: u32,
+    pub node_base: u32,
+}
+
+/// `struct TreeInfo` (std430, 48 bytes): the trees of point, spot and smooth-spot lights.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct GpuTreeInfo {
+    pub kinds: [GpuTreeKind; 3],
+}
+
+/// `NODE_TEXELS` in `tree.glsl`: a `struct TreeNode` is this many RGBA32 texels.
+pub const NODE_TEXELS: u32 = 14;
+/// Bytes of a `struct TreeNode` (std430: fourteen vec4-sized rows), which only shaders
+/// write and read.
+pub const NODE_BYTES: u64 = NODE_TEXELS as u64 * 16;
+
 /// `struct CullFrame` (std430, 144 bytes): per-frame culling parameters.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -241,6 +278,10 @@ const _: () = {
     assert!(offset_of!(GpuCullFrame, culled_begin) == 112);
     assert!(offset_of!(GpuCullFrame, culled_end) == 128);
     assert!(size_of::<GpuCullStats>() == 20);
+    assert!(size_of::<FarfieldPush>() == 48);
+    assert!(offset_of!(FarfieldPush, view_direction) == 16);
+    assert!(offset_of!(FarfieldPush, error) == 40);
+    assert!(size_of::<GpuTreeInfo>() == 48);
     assert!(offset_of!(GpuCullStats, survivors) == 16);
     assert!(offset_of!(GpuLight, range) == 72);
     assert!(size_of::<GpuVertex>() == 64);

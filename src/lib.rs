@@ -47,6 +47,7 @@ pub const GPU_LIGHT_BYTES: usize = std::mem::size_of::<gpu_types::GpuLight>();
 pub use glam;
 pub use gpu::{ContextOptions, DeviceInfo, Fault, FaultInjection, Validation, ValidationLog};
 pub use renderer::{
-    CullMode, Culling, Frame, GBuffer, PassTimings, RenderSettings, Renderer, ToneOperator, Tonemap,
+    CullMode, Culling, FarField, Frame, GBuffer, PassTimings, RenderSettings, Renderer,
+    ToneOperator, Tonemap,
 };
 pub use scene::Scene;

@@ -7,7 +7,9 @@ use lightsum::scene::loaders::{load_file, LoadOptions};
 use lightsum::scene::{Attenuation, Light, BUILTIN_SCENES};
 use lightsum::views::{render_view, View};
 use lightsum::{ContextOptions, DeviceInfo, Validation};
-use lightsum::{CullMode, Culling, Error, RenderSettings, Renderer, Scene, ToneOperator, Tonemap};
+use lightsum::{
+    CullMode, Culling, Error, FarField, RenderSettings, Renderer, Scene, ToneOperator, Tonemap,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -33,6 +35,8 @@ enum CullArg {
     Naive,
     Tiled,
     Clustered,
+    Lightcuts,
+    Auto,
 }
 
 impl From<CullArg> for CullMode {
@@ -41,8 +45,18 @@ impl From<CullArg> for CullMode {
             CullArg::Naive => CullMode::Naive,
             CullArg::Tiled => CullMode::Tiled,
             CullArg::Clustered => CullMode::Clustered,
+            CullArg::Lightcuts => CullMode::Lightcuts,
+            CullArg::Auto => CullMode::Auto,
         }
     }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum FarArg {
+    /// Add the lights beyond their range from the light trees.
+    Tree,
+    /// Drop them; the error bound says how much they add.
+    Drop,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -53,6 +67,7 @@ enum ViewArg {
     Normal,
     Material,
     Depth,
+    ErrorBound,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -154,12 +169,20 @@ enum Command {
         /// compiler and caches) and report the GPU time of the last.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
         frames: u32,
-        /// Light culling.
-        #[arg(long, value_enum, default_value = "naive")]
+        /// Light culling: auto picks naive for few light-pixel pairs, else the
+        /// fastest certified mode.
+        #[arg(long, value_enum, default_value = "auto")]
         culling: CullArg,
-        /// Culling cut-off: lights are dropped where I·spot·att < EPSILON.
+        /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
         #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
         epsilon: f32,
+        /// The far field's error target E: a node of a pixel's cut is refined while
+        /// its certified bound exceeds E times the pixel's value.
+        #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
+        error: f32,
+        /// Tiled and clustered: what becomes of the lights beyond their range.
+        #[arg(long, value_enum, default_value = "tree")]
+        far_field: FarArg,
         /// What to write: the shaded image, or a debug view (PNG only).
         #[arg(long, value_enum, default_value = "final")]
         view: ViewArg,
@@ -386,6 +409,8 @@ fn run(cli: &Cli) -> Result<(), Error> {
             edit,
             culling,
             epsilon,
+            error,
+            far_field,
             view,
         } => {
             Format::from_path(output)?;
@@ -407,19 +432,32 @@ fn run(cli: &Cli) -> Result<(), Error> {
                 ViewArg::Normal => Some(View::Normal),
                 ViewArg::Material => Some(View::Material),
                 ViewArg::Depth => Some(View::Depth),
+                ViewArg::ErrorBound => Some(View::ErrorBound),
             };
-            if view.is_some() && Format::from_path(output)? != Format::Png {
+            let exr = Format::from_path(output)? == Format::Exr;
+            if exr && view.is_some_and(|v| v != View::ErrorBound) {
                 return Err(Error::invalid(
                     "--view",
-                    "debug views are written as PNG: use a .png output",
+                    "debug views are written as PNG (the error bound as PNG or EXR): use a .png output",
+                ));
+            }
+            if view == Some(View::ErrorBound) && *culling == CullArg::Naive {
+                return Err(Error::invalid(
+                    "--view",
+                    "error-bound: naive shading is exact and has no bound; choose another --culling",
                 ));
             }
             let settings = RenderSettings {
                 culling: Culling {
                     mode: (*culling).into(),
                     epsilon: *epsilon,
+                    error: *error,
+                    far_field: match far_field {
+                        FarArg::Tree => FarField::Tree,
+                        FarArg::Drop => FarField::Drop,
+                    },
                 },
-                read_gbuffer: view.is_some_and(|v| v != View::LightCount),
+                read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
                 ..settings
             };
             let mut renderer = Renderer::new(&context_options(cli)?)?;
@@ -433,27 +471,50 @@ fn run(cli: &Cli) -> Result<(), Error> {
             for _ in 1..*frames {
                 frame = renderer.render(&scene_value, &settings)?;
             }
-            match view {
-                None => write_frame(&frame, output)?,
-                Some(v) => lightsum::output::write_png(
+            match (view, frame.error_bound.as_ref()) {
+                (None, _) => write_frame(&frame, output)?,
+                (Some(View::ErrorBound), Some(bound)) if exr => {
+                    lightsum::output::write_exr(bound, frame.width, frame.height, output)?
+                }
+                (Some(v), _) => lightsum::output::write_png(
                     &render_view(&frame, &scene_value.camera, v),
                     output,
                 )?,
             }
-            if let Some(t) = frame.timings {
-                eprintln!(
-                    "lightsum: GPU time {:.2} ms: gbuffer {:.2}, cull {:.2}, shade {:.2}, tonemap {:.2}, readback {:.2}",
-                    t.total_ms(),
-                    t.gbuffer_ms,
-                    t.cull_ms,
-                    t.shade_ms,
-                    t.tonemap_ms,
-                    t.readback_ms
-                );
-            }
+            report_frame(&frame);
             println!("{}", output.display());
             Ok(())
         }
+    }
+}
+
+/// The mode, the cut statistics and the GPU time of a rendered frame, on stderr.
+fn report_frame(frame: &lightsum::Frame) {
+    if let Some(stats) = lightsum::views::cut_statistics(frame) {
+        eprintln!(
+            "lightsum: {}: cut {:.1} nodes mean, {} p99, {} pixels at the cap; certified bound {:.3} % mean, {:.3} % p99 of the pixel",
+            frame.culling.name(),
+            stats.mean_nodes,
+            stats.p99_nodes,
+            stats.capped,
+            stats.mean_relative_bound * 100.0,
+            stats.p99_relative_bound * 100.0
+        );
+    } else {
+        eprintln!("lightsum: {}", frame.culling.name());
+    }
+    if let Some(t) = frame.timings {
+        eprintln!(
+            "lightsum: GPU time {:.2} ms: tree {:.2}, gbuffer {:.2}, cull {:.2}, shade {:.2}, far field {:.2}, tonemap {:.2}, readback {:.2}",
+            t.total_ms(),
+            t.tree_ms,
+            t.gbuffer_ms,
+            t.cull_ms,
+            t.shade_ms,
+            t.far_field_ms,
+            t.tonemap_ms,
+            t.readback_ms
+        );
     }
 }
 

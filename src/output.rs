@@ -73,6 +73,23 @@ pub fn write_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     })
 }
 
+/// Writes linear RGB pixels (alpha dropped) of a `width`×`height` image as OpenEXR.
+pub fn write_exr(pixels: &[[f32; 4]], width: u32, height: u32, path: &Path) -> Result<()> {
+    write_atomically(path, |tmp| {
+        image::Rgba32FImage::from_raw(
+            width,
+            height,
+            pixels
+                .iter()
+                .flat_map(|p| [p[0], p[1], p[2], 1.0])
+                .collect(),
+        )
+        .ok_or_else(|| "image size does not match its pixels".to_string())?
+        .save_with_format(tmp, image::ImageFormat::OpenExr)
+        .map_err(|e| e.to_string())
+    })
+}
+
 /// Writes `frame` to `path` in the format its extension names.
 pub fn write_frame(frame: &Frame, path: &Path) -> Result<()> {
     let format = Format::from_path(path)?;

@@ -1,5 +1,6 @@
-//! Debug views of a frame: lights per pixel as a heat map with a legend, and the
-//! G-buffer's position, normal, material and depth.
+//! Debug views of a frame: lights per pixel and the certified error bound relative to
+//! the pixel's value as heat maps with a legend, and the G-buffer's position, normal,
+//! material and depth.
 
 use crate::label::{draw_text, text_width};
 use crate::scene::Camera;
@@ -20,6 +21,10 @@ pub enum View {
     Material,
     /// View depth, near white to far black.
     Depth,
+    /// The certified error bound relative to the pixel's value (the largest channel
+    /// of each), as a heat map from 0 to the frame's 99.9th percentile, with a legend;
+    /// pixels whose cut reached its cap are white.
+    ErrorBound,
 }
 
 /// A perceptual ramp (dark blue → cyan → yellow → red) for t in [0, 1].
@@ -39,48 +44,144 @@ pub fn heat(t: f32) -> [u8; 3] {
 
 const LEGEND_H: u32 = 28;
 
-/// Renders `view` of `frame` (which must have its G-buffer read back for every view
-/// but the light count). The light-count view is taller by a legend strip.
+/// The legend strip below a `w`×`h` heat map: the ramp, labelled `low` and `high`.
+fn legend(img: &mut RgbImage, w: u32, h: u32, low: &str, high: &str) {
+    let bar_x0 = 8 + text_width(low, 1) as i64 + 6;
+    let bar_x1 = (w as i64 - 14 - text_width(high, 1) as i64).max(bar_x0 + 8);
+    for x in bar_x0..bar_x1 {
+        let t = (x - bar_x0) as f32 / (bar_x1 - bar_x0 - 1).max(1) as f32;
+        for y in h + 6..h + LEGEND_H - 6 {
+            if x >= 0 && (x as u32) < w {
+                img.put_pixel(x as u32, y, Rgb(heat(t)));
+            }
+        }
+    }
+    draw_text(img, 8, (h + 10) as i64, low, 1, [230, 230, 230]);
+    draw_text(img, bar_x1 + 6, (h + 10) as i64, high, 1, [230, 230, 230]);
+}
+
+/// Lights summed per pixel.
+fn light_count(frame: &Frame) -> RgbImage {
+    let (w, h) = (frame.width, frame.height);
+    let counts: Vec<u32> = frame.lights_per_pixel().collect();
+    let max = counts.iter().copied().max().unwrap_or(0).max(1);
+    let mut img = RgbImage::new(w, h + LEGEND_H);
+    for (i, &c) in counts.iter().enumerate() {
+        let px = if c == 0 {
+            [0, 0, 0]
+        } else {
+            heat(c as f32 / max as f32)
+        };
+        img.put_pixel(i as u32 % w, i as u32 / w, Rgb(px));
+    }
+    legend(&mut img, w, h, "0", &format!("{max} lights"));
+    img
+}
+
+/// Per pixel, the certified bound relative to the pixel's value (largest channels),
+/// where the frame has a bound and the pixel a value.
+pub fn relative_bounds(frame: &Frame) -> Vec<Option<f32>> {
+    let Some(bound) = frame.error_bound.as_ref() else {
+        return vec![None; frame.hdr.len()];
+    };
+    bound
+        .iter()
+        .zip(&frame.hdr)
+        .map(|(b, v)| {
+            let value = v[0].max(v[1]).max(v[2]);
+            let covered = v[3] > 0.0 || b[3] != 0.0;
+            (covered && value > 0.0).then(|| b[0].max(b[1]).max(b[2]) / value)
+        })
+        .collect()
+}
+
+/// A frame's cuts of the far field, over its pixels that have a value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CutStatistics {
+    /// Mean nodes (and lights) per pixel's cut.
+    pub mean_nodes: f64,
+    /// 99th percentile of the nodes per cut.
+    pub p99_nodes: u32,
+    /// Pixels whose cut reached the cap.
+    pub capped: usize,
+    /// Mean certified bound relative to the pixel's value.
+    pub mean_relative_bound: f64,
+    /// 99th percentile of it.
+    pub p99_relative_bound: f64,
+}
+
+/// The cut statistics of `frame`, where it has an error bound (a mode but naive).
+pub fn cut_statistics(frame: &Frame) -> Option<CutStatistics> {
+    let bound = frame.error_bound.as_ref()?;
+    let rel = relative_bounds(frame);
+    let mut nodes: Vec<u32> = Vec::new();
+    let mut bounds: Vec<f64> = Vec::new();
+    let mut capped = 0;
+    for (b, r) in bound.iter().zip(&rel) {
+        if let Some(r) = r {
+            nodes.push(b[3].abs() as u32);
+            bounds.push(f64::from(*r));
+            capped += usize::from(b[3] < 0.0);
+        }
+    }
+    if nodes.is_empty() {
+        return Some(CutStatistics {
+            mean_nodes: 0.0,
+            p99_nodes: 0,
+            capped: 0,
+            mean_relative_bound: 0.0,
+            p99_relative_bound: 0.0,
+        });
+    }
+    nodes.sort_unstable();
+    bounds.sort_by(f64::total_cmp);
+    let p99 = |n: usize| ((n as f64 * 0.99) as usize).min(n - 1);
+    Some(CutStatistics {
+        mean_nodes: nodes.iter().map(|&n| f64::from(n)).sum::<f64>() / nodes.len() as f64,
+        p99_nodes: nodes[p99(nodes.len())],
+        capped,
+        mean_relative_bound: bounds.iter().sum::<f64>() / bounds.len() as f64,
+        p99_relative_bound: bounds[p99(bounds.len())],
+    })
+}
+
+/// The error bound relative to the pixel's value.
+fn error_bound(frame: &Frame) -> RgbImage {
+    let (w, h) = (frame.width, frame.height);
+    let rel = relative_bounds(frame);
+    let mut sorted: Vec<f32> = rel.iter().flatten().copied().collect();
+    sorted.sort_by(f32::total_cmp);
+    let top = sorted
+        .get((sorted.len() as f64 * 0.999) as usize)
+        .or(sorted.last())
+        .copied()
+        .unwrap_or(0.0)
+        .max(1e-6);
+    let capped = |i: usize| frame.error_bound.as_ref().is_some_and(|b| b[i][3] < 0.0);
+    let mut img = RgbImage::new(w, h + LEGEND_H);
+    for (i, r) in rel.iter().enumerate() {
+        let px = match r {
+            _ if capped(i) => [255, 255, 255],
+            Some(r) => heat(r / top),
+            None => [0, 0, 0],
+        };
+        img.put_pixel(i as u32 % w, i as u32 / w, Rgb(px));
+    }
+    let high = format!("{:.3} % of the pixel (p99.9)", top * 100.0);
+    legend(&mut img, w, h, "0", &high);
+    img
+}
+
+/// Renders `view` of `frame` (which must have its G-buffer read back for the
+/// G-buffer views, and an error bound for that view). The light-count and
+/// error-bound views are taller by a legend strip.
 pub fn render_view(frame: &Frame, camera: &Camera, view: View) -> RgbImage {
     let (w, h) = (frame.width, frame.height);
     let gb = frame.gbuffer.as_ref();
     let covered = |i: usize| gb.is_none_or(|g| g.position[i][3] != 0.0);
     match view {
-        View::LightCount => {
-            let counts: Vec<u32> = frame.lights_per_pixel().collect();
-            let max = counts.iter().copied().max().unwrap_or(0).max(1);
-            let mut img = RgbImage::new(w, h + LEGEND_H);
-            for (i, &c) in counts.iter().enumerate() {
-                let px = if c == 0 {
-                    [0, 0, 0]
-                } else {
-                    heat(c as f32 / max as f32)
-                };
-                img.put_pixel(i as u32 % w, i as u32 / w, Rgb(px));
-            }
-            // Legend: the ramp from 0 to the maximum, labelled at both ends.
-            let bar_x0 = 8 + text_width("0", 1) as i64 + 6;
-            let max_label = format!("{max} lights");
-            let bar_x1 = (w as i64 - 14 - text_width(&max_label, 1) as i64).max(bar_x0 + 8);
-            for x in bar_x0..bar_x1 {
-                let t = (x - bar_x0) as f32 / (bar_x1 - bar_x0 - 1).max(1) as f32;
-                for y in h + 6..h + LEGEND_H - 6 {
-                    if x >= 0 && (x as u32) < w {
-                        img.put_pixel(x as u32, y, Rgb(heat(t)));
-                    }
-                }
-            }
-            draw_text(&mut img, 8, (h + 10) as i64, "0", 1, [230, 230, 230]);
-            draw_text(
-                &mut img,
-                bar_x1 + 6,
-                (h + 10) as i64,
-                &max_label,
-                1,
-                [230, 230, 230],
-            );
-            img
-        }
+        View::LightCount => light_count(frame),
+        View::ErrorBound => error_bound(frame),
         _ => {
             let g = gb.expect("G-buffer views need the G-buffer read back");
             let mut img = RgbImage::new(w, h);

@@ -7,7 +7,7 @@ use common::*;
 use glam::{DVec3, Mat4, Vec3};
 use lightsum::reference;
 use lightsum::scene::{Attenuation, Camera, Light, LightKind, Material, Mesh, Object, SplitMix64};
-use lightsum::{CullMode, Culling, Frame, RenderSettings, Renderer, Scene};
+use lightsum::{CullMode, Culling, FarField, Frame, RenderSettings, Renderer, Scene};
 
 const W: u32 = 80;
 const H: u32 = 60;
@@ -15,7 +15,14 @@ const H: u32 = 60;
 fn render(r: &mut Renderer, scene: &Scene, mode: CullMode, epsilon: f32) -> Frame {
     let settings = RenderSettings {
         read_gbuffer: true,
-        culling: Culling { mode, epsilon },
+        // Dropping the lights beyond their range: what the ε bound is about (the far
+        // field's own tests are in tests/farfield.rs).
+        culling: Culling {
+            mode,
+            epsilon,
+            far_field: FarField::Drop,
+            ..Culling::default()
+        },
         ..RenderSettings::new(W, H)
     };
     r.render(scene, &settings).unwrap()
@@ -332,6 +339,7 @@ fn lights_covering_more_cells_than_one_invocation_visits() {
                 culling: Culling {
                     mode,
                     epsilon: 1e-9,
+                    ..Culling::default()
                 },
                 ..RenderSettings::new(1024, 640)
             };
@@ -405,6 +413,7 @@ fn a_light_whose_first_cells_are_empty_is_listed_in_its_later_ones() {
                 culling: Culling {
                     mode,
                     epsilon: 1e-9,
+                    ..Culling::default()
                 },
                 ..RenderSettings::new(w, h)
             };

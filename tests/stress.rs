@@ -18,6 +18,7 @@ fn render(r: &mut Renderer, scene: &Scene, w: u32, h: u32, mode: CullMode) -> Fr
         culling: Culling {
             mode,
             epsilon: EPSILON,
+            ..Culling::default()
         },
         ..RenderSettings::new(w, h)
     };

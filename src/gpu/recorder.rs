@@ -384,6 +384,23 @@ impl<'a> Recorder<'a> {
         };
     }
 
+    /// Clears all of `image` (a colour image) to `value`.
+    pub fn clear_image(&mut self, image: &'a Image, value: [f32; 4]) {
+        self.use_image(image, Use::TRANSFER_WRITE.discarding());
+        self.flush();
+        let range = subresource_range(image.desc.aspect()).layer_count(image.desc.layers);
+        let color = vk::ClearColorValue { float32: value };
+        unsafe {
+            self.ctx.device.cmd_clear_color_image(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &color,
+                &[range],
+            )
+        };
+    }
+
     /// Makes what the commands wrote to `buffers` visible to the host once the
     /// submission has finished.
     pub fn host_reads(&mut self, buffers: &[&Buffer]) {

@@ -11,13 +11,15 @@ use crate::gpu::recorder::Recorder;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Buffer, Context};
 use crate::gpu_types::{
-    GpuCullFrame, GpuCullStats, ShadePush, TonemapPush, BLOCKS_PER_TILE, TONEMAP_CLAMP,
-    TONEMAP_REINHARD,
+    FarfieldPush, GpuCullFrame, GpuCullStats, ShadePush, TonemapPush, BLOCKS_PER_TILE,
+    TONEMAP_CLAMP, TONEMAP_REINHARD,
 };
 use crate::passes::cull::{self, CullBuffers, CullFrame, CullPasses};
+use crate::passes::farfield::{self, FarfieldBindings, FarfieldPass};
 use crate::passes::gbuffer::GbufferPass;
 use crate::passes::shade::{self, ShadeBindings, ShadePass};
 use crate::passes::tonemap::TonemapPass;
+use crate::passes::tree::{TreeBindings, TreePass};
 use ash::vk;
 
 /// The G-buffer as read back: row-major, row 0 at the top.
@@ -39,12 +41,18 @@ pub struct GBuffer {
 /// GPU time of each pass, in milliseconds, from timestamp queries.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PassTimings {
+    /// Building the light trees (0 unless the lights changed and the frame cuts them).
+    pub tree_ms: f64,
     /// Raster G-buffer pass.
     pub gbuffer_ms: f64,
-    /// Light culling (depth bounds, binning, prefix sum, fill; 0 when naive).
+    /// Light culling (depth bounds, binning, prefix sum, fill; 0 unless tiled or
+    /// clustered).
     pub cull_ms: f64,
-    /// Lighting compute pass.
+    /// Lighting compute pass: every light, or the global and listed ones.
     pub shade_ms: f64,
+    /// The far field: the cut of the light trees (0 when naive or when there is no
+    /// far field).
+    pub far_field_ms: f64,
     /// Tonemap compute pass.
     pub tonemap_ms: f64,
     /// Copies of the results into host-visible memory.
@@ -54,7 +62,13 @@ pub struct PassTimings {
 impl PassTimings {
     /// Sum of all passes: the GPU time of the frame.
     pub fn total_ms(&self) -> f64 {
-        self.gbuffer_ms + self.cull_ms + self.shade_ms + self.tonemap_ms + self.readback_ms
+        self.tree_ms
+            + self.gbuffer_ms
+            + self.cull_ms
+            + self.shade_ms
+            + self.far_field_ms
+            + self.tonemap_ms
+            + self.readback_ms
     }
 }
 
@@ -71,6 +85,13 @@ pub struct Frame {
     pub ldr: Vec<[u8; 4]>,
     /// The G-buffer, when [`RenderSettings::read_gbuffer`] was set.
     pub gbuffer: Option<GBuffer>,
+    /// Every mode but naive: per pixel, the certified bound on |this image − the exact
+    /// sum| in each of R, G, B (linear, the HDR image's units), and in alpha the
+    /// number of nodes in the pixel's cut of the light trees, negative where the cut
+    /// reached its cap.
+    pub error_bound: Option<Vec<[f32; 4]>>,
+    /// The culling mode the frame used (what [`CullMode::Auto`] chose).
+    pub culling: CullMode,
     /// Per-pass GPU times, where the device has timestamps.
     pub timings: Option<PassTimings>,
     /// Entries in all the cells' light lists (0 when naive).
@@ -78,114 +99,179 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// Lights the shade pass summed at each pixel (0 where no geometry), row-major:
-    /// every light when naive, the global lights plus the pixel's cell list when
-    /// culling.
+    /// Terms summed at each pixel (0 where no geometry), row-major: every light when
+    /// naive, the global lights plus the pixel's cell list when culling, plus the
+    /// nodes and lights of its cut of the far field.
     pub fn lights_per_pixel(&self) -> impl Iterator<Item = u32> + '_ {
         self.hdr.iter().map(|p| p[3] as u32)
     }
 }
 
-/// Timestamps of a frame: before the G-buffer, after it, after the count pass; before
-/// the fill pass, after the culling, after shading, after tonemapping, after readback.
-pub(crate) const STAMPS: u32 = 8;
+/// Timestamps of a frame: first submission: its start, after the tree build, after
+/// the G-buffer, after the count pass; second: its start, after the fill pass, after
+/// shading, after the far field, after tonemapping, after readback.
+pub(crate) const STAMPS: u32 = 10;
 
 /// What a frame is drawn with, borrowed from the renderer.
 pub(super) struct FramePasses<'a> {
+    pub tree: &'a TreePass,
     pub gbuffer: &'a GbufferPass,
     pub cull: &'a CullPasses,
     pub shade: &'a ShadePass,
-    /// The variant of the shade pipeline for this frame.
-    pub shade_pipeline: vk::Pipeline,
+    pub farfield: &'a FarfieldPass,
     pub tonemap: &'a TonemapPass,
     pub timestamps: Option<&'a Timestamps>,
     pub sampler: vk::Sampler,
 }
 
-/// Renders one frame of the resident scene into `t` and reads it back: the G-buffer,
-/// then (culling) the first half of the culling, whose statistics size the lists;
-/// then the rest of the culling, shading, tonemapping and the copies to the host.
+/// What this frame does, decided by the renderer.
+pub(super) struct FramePlan {
+    /// The mode (never `Auto`).
+    pub mode: CullMode,
+    /// The G-buffer is drawn lean.
+    pub lean: bool,
+    /// The shade pipeline's variant.
+    pub shade: vk::Pipeline,
+    /// The light trees must be built first.
+    pub build_tree: bool,
+    /// The far-field pipeline, where the frame cuts the trees.
+    pub farfield: Option<vk::Pipeline>,
+    /// The far field's error target.
+    pub error: f32,
+}
+
+/// Renders one frame of the resident scene into `t` and reads it back: (the light
+/// trees,) the G-buffer, then (tiled, clustered) the first half of the culling, whose
+/// statistics size the lists; then the rest of the culling, shading, the far field,
+/// tonemapping and the copies to the host.
 pub(super) fn draw(
     ctx: &Context,
     p: &FramePasses<'_>,
     t: &mut Targets,
     r: &Resident,
     settings: &RenderSettings,
-    lean: bool,
+    plan: &FramePlan,
 ) -> Result<Frame> {
-    let mode = settings.culling.mode;
-    let culling = mode != CullMode::Naive;
+    let lists = plan.mode.lists();
     let culled = r.culled_end[2] - r.kind_end[3];
     t.cull
-        .write_frame(&cull_frame(&t.cull, r, mode, t.width, t.height));
-    if culling {
+        .write_frame(&cull_frame(&t.cull, r, plan.mode, t.width, t.height));
+    if lists {
         t.cull.ensure_survivors(ctx, culled)?;
     }
     let aspect = t.width as f32 / t.height as f32;
     ctx.record_and_wait("frame.gbuffer_and_count", |rec| {
         rec.time_with(p.timestamps);
         rec.stamp(TOP, 0);
-        p.gbuffer.record(
-            rec,
-            &t.gbuffer_targets(),
-            &r.gbuffer_scene(p.sampler),
-            aspect,
-            lean,
-        )?;
-        rec.stamp(BOTTOM, 1);
-        if culling {
-            p.cull.count(rec, &cull_inputs(t, r, mode, culled))?;
+        if plan.build_tree {
+            let tree = r.tree();
+            let bindings = TreeBindings {
+                light_texels: r.light_texels(),
+                nodes: &tree.nodes,
+                tree: &tree.info,
+            };
+            p.tree.record(rec, &bindings, &r.tree_info())?;
         }
+        rec.stamp(BOTTOM, 1);
+        let scene = r.gbuffer_scene(p.sampler);
+        p.gbuffer
+            .record(rec, &t.gbuffer_targets(), &scene, aspect, plan.lean)?;
         rec.stamp(BOTTOM, 2);
+        if lists {
+            p.cull.count(rec, &cull_inputs(t, r, plan.mode, culled))?;
+        }
+        rec.stamp(BOTTOM, 3);
         Ok::<(), Error>(())
     })??;
 
-    let stats = if culling {
+    let stats = if lists {
         t.cull.read_stats()
     } else {
         GpuCullStats::default()
     };
     let dispatches = shade_dispatches(r, &stats);
-    if culling {
-        size_lists(ctx, t, &stats, mode, dispatches)?;
+    if lists {
+        size_lists(ctx, t, &stats, plan.mode, dispatches)?;
     }
     ctx.record_and_wait("frame.shade", |rec| {
         rec.continue_timing(p.timestamps);
-        rec.stamp(TOP, 3);
-        if culling {
-            p.cull.fill(
-                rec,
-                &cull_inputs(t, r, mode, culled),
-                stats.survivors,
-                dispatches,
-            )?;
+        rec.stamp(TOP, 4);
+        if lists {
+            let inputs = cull_inputs(t, r, plan.mode, culled);
+            p.cull.fill(rec, &inputs, stats.survivors, dispatches)?;
         }
-        rec.stamp(BOTTOM, 4);
-        let push = |k| shade_push(r, t.width, t.height, k);
-        p.shade.record(
-            rec,
-            p.shade_pipeline,
-            &shade_bindings(t, r),
-            dispatches,
-            push,
-        )?;
         rec.stamp(BOTTOM, 5);
+        let push = |k| shade_push(r, t.width, t.height, k);
+        p.shade
+            .record(rec, plan.shade, &shade_bindings(t, r), dispatches, push)?;
+        rec.stamp(BOTTOM, 6);
+        far_field(rec, p, t, r, plan)?;
+        rec.stamp(BOTTOM, 7);
         p.tonemap.record(
             rec,
             &t.hdr,
             &t.ldr,
             &tonemap_push(settings, t.width, t.height),
         )?;
-        rec.stamp(BOTTOM, 6);
-        read_back(rec, t, settings.read_gbuffer);
-        rec.stamp(BOTTOM, 7);
+        rec.stamp(BOTTOM, 8);
+        read_back(rec, t, settings.read_gbuffer, plan.mode != CullMode::Naive);
+        rec.stamp(BOTTOM, 9);
         Ok::<(), Error>(())
     })??;
     let timings = match p.timestamps {
         Some(s) => Some(timings(&s.read_intervals_ms(ctx)?)),
         None => None,
     };
-    Ok(frame(t, settings.read_gbuffer, timings, stats.total))
+    Ok(frame(
+        t,
+        settings.read_gbuffer,
+        plan.mode,
+        timings,
+        stats.total,
+    ))
+}
+
+/// The cut of the light trees, or (a mode whose far field is zero) a cleared bound.
+fn far_field<'a>(
+    rec: &mut Recorder<'a>,
+    p: &FramePasses<'_>,
+    t: &'a Targets,
+    r: &'a Resident,
+    plan: &FramePlan,
+) -> Result<()> {
+    let Some((bound, _)) = t.bound.as_ref() else {
+        return Ok(()); // naive: exact, no bound
+    };
+    let Some(pipeline) = plan.farfield else {
+        rec.clear_image(bound, [0.0; 4]);
+        return Ok(());
+    };
+    let tree = r.tree();
+    let bindings = FarfieldBindings {
+        g_position: &t.gbuffer[POSITION],
+        g_normal: &t.gbuffer[NORMAL],
+        g_material: &t.gbuffer[MATERIAL],
+        g_tangent: &t.gbuffer[TANGENT],
+        g_albedo: &t.gbuffer[ALBEDO],
+        hdr: &t.hdr,
+        bound,
+        material_texels: r.material_texels(),
+        light_texels: r.light_texels(),
+        node_texels: tree.node_texels(),
+        tree: &tree.info,
+    };
+    let camera = &r.scene.camera;
+    let push = FarfieldPush {
+        camera_position: camera.position.to_array(),
+        width: t.width,
+        view_direction: (camera.target - camera.position).normalize().to_array(),
+        height: t.height,
+        material_count: r.scene.materials.len() as u32,
+        orthographic: u32::from(camera.orthographic.is_some()),
+        error: plan.error,
+        cap: farfield::CUT_CAP,
+    };
+    p.farfield.record(rec, pipeline, &bindings, &push)
 }
 
 const TOP: vk::PipelineStageFlags = vk::PipelineStageFlags::TOP_OF_PIPE;
@@ -315,10 +401,14 @@ fn tonemap_push(settings: &RenderSettings, width: u32, height: u32) -> TonemapPu
     }
 }
 
-/// Copies the HDR and LDR images (and, when asked, the G-buffer) to the host.
-fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, gbuffer: bool) {
+/// Copies the HDR and LDR images (and, when asked, the G-buffer, and the error bound
+/// where there is one) to the host.
+fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, gbuffer: bool, bound: bool) {
     let rb = &t.readback;
     let mut copies = vec![(&t.hdr, &rb.hdr), (&t.ldr, &rb.ldr)];
+    if let Some((image, buffer)) = t.bound.as_ref().filter(|_| bound) {
+        copies.push((image, buffer));
+    }
     if let Some(buffers) = rb.gbuffer.as_ref().filter(|_| gbuffer) {
         copies.extend(t.gbuffer.iter().zip(buffers));
     }
@@ -327,17 +417,27 @@ fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, gbuffer: bool) {
     rec.host_reads(&buffers);
 }
 
+/// From the intervals between the stamps ([`STAMPS`]; the fourth is the host's time
+/// between the submissions).
 fn timings(ms: &[f64]) -> PassTimings {
     PassTimings {
-        gbuffer_ms: ms[0],
-        cull_ms: ms[1] + ms[3],
-        shade_ms: ms[4],
-        tonemap_ms: ms[5],
-        readback_ms: ms[6],
+        tree_ms: ms[0],
+        gbuffer_ms: ms[1],
+        cull_ms: ms[2] + ms[4],
+        shade_ms: ms[5],
+        far_field_ms: ms[6],
+        tonemap_ms: ms[7],
+        readback_ms: ms[8],
     }
 }
 
-fn frame(t: &Targets, read_gbuffer: bool, timings: Option<PassTimings>, entries: u32) -> Frame {
+fn frame(
+    t: &Targets,
+    read_gbuffer: bool,
+    mode: CullMode,
+    timings: Option<PassTimings>,
+    entries: u32,
+) -> Frame {
     fn read(b: &Buffer) -> &[u8] {
         b.mapped().expect("readback memory is mapped")
     }
@@ -353,12 +453,19 @@ fn frame(t: &Targets, read_gbuffer: bool, timings: Option<PassTimings>, entries:
             tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
             albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
         });
+    let error_bound = t
+        .bound
+        .as_ref()
+        .filter(|_| mode != CullMode::Naive)
+        .map(|(_, b)| bytemuck::pod_collect_to_vec(read(b)));
     Frame {
         width: t.width,
         height: t.height,
         hdr: bytemuck::pod_collect_to_vec(read(&rb.hdr)),
         ldr: bytemuck::pod_collect_to_vec(read(&rb.ldr)),
         gbuffer,
+        error_bound,
+        culling: mode,
         timings,
         list_entries: u64::from(entries),
     }

@@ -17,16 +17,21 @@ mod settings;
 mod targets;
 
 pub use frame::{Frame, GBuffer, PassTimings};
-pub use settings::{CullMode, Culling, RenderSettings, ToneOperator, Tonemap};
+pub use settings::{
+    CullMode, Culling, FarField, RenderSettings, ToneOperator, Tonemap, AUTO_NAIVE_LIGHTS,
+    AUTO_NAIVE_PAIRS,
+};
 
 use crate::error::{Error, Result};
 use crate::gpu::buffer::TEXEL_BYTES;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Context, ContextOptions, DeviceInfo, ValidationLog};
 use crate::passes::cull::CullPasses;
+use crate::passes::farfield::{FarfieldPass, FarfieldVariant};
 use crate::passes::gbuffer::GbufferPass;
 use crate::passes::shade::ShadePass;
 use crate::passes::tonemap::TonemapPass;
+use crate::passes::tree::TreePass;
 use crate::scene::{Camera, Light, Material, Scene};
 use ash::vk;
 use resident::Resident;
@@ -71,6 +76,8 @@ pub struct MemoryUsage {
 /// # Ok::<(), lightsum::Error>(())
 /// ```
 pub struct Renderer {
+    tree: Option<TreePass>,
+    farfield: Option<FarfieldPass>,
     gbuffer: Option<GbufferPass>,
     shade: Option<ShadePass>,
     tonemap: Option<TonemapPass>,
@@ -105,6 +112,8 @@ impl Renderer {
 
     fn with_context(ctx: Context) -> Result<Self> {
         let mut r = Self {
+            tree: None,
+            farfield: None,
             gbuffer: None,
             shade: None,
             tonemap: None,
@@ -120,6 +129,8 @@ impl Renderer {
         r.shade = Some(ShadePass::new(&r.ctx)?);
         r.tonemap = Some(TonemapPass::new(&r.ctx)?);
         r.cull = Some(CullPasses::new(&r.ctx)?);
+        r.tree = Some(TreePass::new(&r.ctx)?);
+        r.farfield = Some(FarfieldPass::new(&r.ctx)?);
         r.timestamps = Timestamps::new(&r.ctx, frame::STAMPS, "frame.timestamps")?;
         r.sampler = r.ctx.create_linear_repeat_sampler("textures.sampler")?;
         Ok(r)
@@ -223,7 +234,7 @@ impl Renderer {
     /// it too). Fails with [`Error::OutOfMemory`] when the targets cannot fit in the
     /// device's memory.
     pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
-        check_size(self.ctx.info(), width, height, false)?;
+        check_size(self.ctx.info(), width, height, false, false)?;
         self.ensure_targets(width, height)
     }
 
@@ -241,24 +252,79 @@ impl Renderer {
         if settings.read_gbuffer {
             t.ensure_gbuffer_readback(&self.ctx)?;
         }
-        let r = self.resident.as_mut().expect("checked");
-        r.write_updates(&self.ctx, &settings.culling)?;
-        let lean = !settings.read_gbuffer && r.lean();
-        let early_out = !self.ctx.info().is_cpu();
-        let constants = r.shade_constants(settings.culling.mode, lean, early_out);
-        let shade = self.shade.as_mut().expect("built");
-        let shade_pipeline = shade.variant(&self.ctx, &constants)?;
+        let plan = self.plan(settings)?;
+        let t = self.targets.as_mut().expect("ensured");
+        if plan.mode != CullMode::Naive {
+            t.ensure_bound(&self.ctx)?;
+        }
         let passes = frame::FramePasses {
+            tree: self.tree.as_ref().expect("built"),
             gbuffer: self.gbuffer.as_ref().expect("built"),
             cull: self.cull.as_ref().expect("built"),
-            shade,
-            shade_pipeline,
+            shade: self.shade.as_ref().expect("built"),
+            farfield: self.farfield.as_ref().expect("built"),
             tonemap: self.tonemap.as_ref().expect("built"),
             timestamps: self.timestamps.as_ref(),
             sampler: self.sampler,
         };
-        let t = self.targets.as_mut().expect("ensured");
-        frame::draw(&self.ctx, &passes, t, r, settings, lean)
+        let r = self.resident.as_mut().expect("checked");
+        let frame = frame::draw(&self.ctx, &passes, t, r, settings, &plan)?;
+        if plan.build_tree {
+            r.tree_is_built();
+        }
+        Ok(frame)
+    }
+
+    /// Decides the frame: the mode ([`CullMode::Auto`] resolved), the light buffer's
+    /// layout written for it, lean or not, the shade and far-field variants, and
+    /// whether the light trees must be (re)built.
+    fn plan(&mut self, settings: &RenderSettings) -> Result<frame::FramePlan> {
+        let culling = &settings.culling;
+        let r = self.resident.as_mut().expect("checked by draw");
+        let (lights, pixels) = (
+            r.scene.lights.len(),
+            u64::from(settings.width) * u64::from(settings.height),
+        );
+        // Naive whatever the far field: then the lights are written for naive shading.
+        let cull = culling.mode.resolve(lights, pixels, true) != CullMode::Naive;
+        r.write_updates(&self.ctx, cull, culling.epsilon)?;
+        let mode = culling.mode.resolve(lights, pixels, r.far_field_zero);
+        let lean = !settings.read_gbuffer && r.lean();
+        let early_out = !self.ctx.info().is_cpu();
+        let constants = r.shade_constants(mode, lean, early_out);
+        let shade = self
+            .shade
+            .as_mut()
+            .expect("built")
+            .variant(&self.ctx, &constants)?;
+        let cuts = match mode {
+            CullMode::Lightcuts => r.tree_kinds() != 0,
+            CullMode::Tiled | CullMode::Clustered => !r.far_field_zero,
+            CullMode::Naive | CullMode::Auto => false,
+        };
+        let (farfield, build_tree) = if cuts {
+            let build = r.prepare_tree(&self.ctx)?;
+            let variant = FarfieldVariant {
+                models: r.scene.used_models_mask(),
+                kinds: r.tree_kinds(),
+                near_field: mode.lists(),
+                bound_only: mode.lists() && culling.far_field == FarField::Drop,
+                early_out,
+                lean,
+            };
+            let pass = self.farfield.as_mut().expect("built");
+            (Some(pass.variant(&self.ctx, &variant)?), build)
+        } else {
+            (None, false)
+        };
+        Ok(frame::FramePlan {
+            mode,
+            lean,
+            shade,
+            build_tree,
+            farfield,
+            error: culling.error,
+        })
     }
 
     fn check_light_buffer(&self, count: usize) -> Result<()> {
@@ -312,6 +378,12 @@ impl Drop for Renderer {
             self.ctx.destroy_sampler(self.sampler);
         }
         if let Some(p) = self.tonemap.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.farfield.take() {
+            p.destroy(&self.ctx);
+        }
+        if let Some(p) = self.tree.take() {
             p.destroy(&self.ctx);
         }
         if let Some(p) = self.cull.take() {

@@ -1,13 +1,14 @@
 //! The scene on the device: geometry, objects, textures, materials and lights, the
 //! host copy they were made from, and the updates that rewrite them in place.
 
-use super::settings::{CullMode, Culling};
+use super::settings::CullMode;
 use crate::error::{Error, Result};
 use crate::gpu::bind::{Sampled, Texels};
 use crate::gpu::buffer::DynamicBuffer;
 use crate::gpu::{Buffer, Context, Image, ImageDesc};
-use crate::gpu_types::{GpuLight, GpuVertex, NO_TEXTURE};
+use crate::gpu_types::{GpuLight, GpuTreeInfo, GpuVertex, NO_TEXTURE};
 use crate::passes::gbuffer::{self, Draw, GbufferBindings, GbufferScene};
+use crate::passes::tree::{self, TreeBuffers};
 use crate::scene::{Material, Scene};
 use ash::vk;
 
@@ -33,6 +34,12 @@ pub struct Resident {
     pub culled_end: [u32; 3],
     /// Every drawn vertex's colour is white.
     white_vertices: bool,
+    /// No culled light reaches past its culling range (see `GpuLights`).
+    pub far_field_zero: bool,
+    /// The light trees, once a frame needed them.
+    tree: Option<TreeBuffers>,
+    /// The trees were built from the lights as written.
+    tree_built: bool,
 }
 
 /// The scene's geometry as the G-buffer pass draws it.
@@ -154,6 +161,9 @@ impl Resident {
             kind_end: [0; 4],
             culled_end: [0; 3],
             white_vertices: geometry.white,
+            far_field_zero: true,
+            tree: None,
+            tree_built: false,
         })
     }
 
@@ -224,17 +234,18 @@ impl Resident {
         self.lights_written = None;
     }
 
-    /// Writes lights and materials that changed (or whose layout the culling
-    /// settings change) into their buffers.
-    pub fn write_updates(&mut self, ctx: &Context, culling: &Culling) -> Result<()> {
-        let cull = culling.mode != CullMode::Naive;
-        let key = (cull, culling.epsilon.to_bits());
+    /// Writes lights and materials that changed (or whose layout culling, `cull`,
+    /// and the cut-off `epsilon` change) into their buffers.
+    pub fn write_updates(&mut self, ctx: &Context, cull: bool, epsilon: f32) -> Result<()> {
+        let key = (cull, epsilon.to_bits());
         if self.lights_written != Some(key) {
-            let gpu = self.scene.gpu_lights(cull, culling.epsilon);
+            let gpu = self.scene.gpu_lights(cull, epsilon);
             ctx.write_dynamic_buffer(&mut self.lights, bytemuck::cast_slice(&gpu.lights))?;
             self.kind_end = gpu.kind_end;
             self.culled_end = gpu.culled_end;
+            self.far_field_zero = gpu.far_field_zero;
             self.lights_written = Some(key);
+            self.tree_built = false;
         }
         if self.materials_stale {
             let gpu = self.scene.gpu_materials();
@@ -258,7 +269,7 @@ impl Resident {
                 .fold(0, |mask, (i, &n)| mask | (u32::from(n > 0) << i))
         };
         let global = bits(&[e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]);
-        let lists = if mode != CullMode::Naive {
+        let lists = if mode.lists() {
             bits(&[c[0] - e[3], c[1] - c[0], c[2] - c[1]])
         } else {
             0
@@ -325,8 +336,52 @@ impl Resident {
         Ok(())
     }
 
+    /// Bit k set where culled kind k (point, spot, smooth spot) has lights.
+    pub fn tree_kinds(&self) -> u32 {
+        let info = self.tree_info();
+        (0..3).fold(0, |bits, k| {
+            bits | (u32::from(info.kinds[k].count > 0) << k)
+        })
+    }
+
+    /// Where each culled kind's lights and tree nodes are.
+    pub fn tree_info(&self) -> GpuTreeInfo {
+        let (e, c) = (self.kind_end, self.culled_end);
+        tree::tree_info([e[3], c[0], c[1], c[2]])
+    }
+
+    /// Makes the tree buffers hold the trees of the lights as written; true when the
+    /// trees must be built (again) before the next cut.
+    pub fn prepare_tree(&mut self, ctx: &Context) -> Result<bool> {
+        let info = self.tree_info();
+        let nodes = tree::node_count(&info);
+        if !self.tree.as_ref().is_some_and(|t| t.holds(nodes)) {
+            let fresh = TreeBuffers::new(ctx, nodes + nodes / 2)?;
+            if let Some(old) = self.tree.replace(fresh) {
+                old.destroy(ctx);
+            }
+            self.tree_built = false;
+        }
+        let t = self.tree.as_mut().expect("made above");
+        t.write_info(&info);
+        Ok(!self.tree_built)
+    }
+
+    /// Records that a frame built the trees of the lights as written.
+    pub fn tree_is_built(&mut self) {
+        self.tree_built = true;
+    }
+
+    /// The tree buffers ([`Resident::prepare_tree`] made them).
+    pub fn tree(&self) -> &TreeBuffers {
+        self.tree.as_ref().expect("prepared")
+    }
+
     /// Frees everything.
     pub fn destroy(self, ctx: &Context) {
+        if let Some(t) = self.tree {
+            t.destroy(ctx);
+        }
         for buffer in [self.vertices, self.indices, self.objects] {
             ctx.destroy_buffer(buffer);
         }

@@ -38,20 +38,40 @@ pub enum CullMode {
     /// Every pixel sums every light (the reference).
     #[default]
     Naive,
-    /// Screen tiles of 16×16 pixels with per-tile depth bounds.
+    /// Screen tiles of 16×16 pixels with per-tile depth bounds: each pixel sums the
+    /// lights whose range reaches it exactly, and the rest from the far field.
     Tiled,
-    /// Tiles × 24 exponential depth slices, binned only where there is geometry.
+    /// Tiles × 24 exponential depth slices, binned only where there is geometry; the
+    /// far field as tiled.
     Clustered,
+    /// Every pixel sums a cut of the light trees (Walter et al.'s lightcuts): each node
+    /// of the cut is estimated by one light and carries a certified error bound.
+    /// Directional and unattenuated lights are summed exactly.
+    Lightcuts,
+    /// Chosen per frame ([`CullMode::resolve`]): naive where lights × pixels is small,
+    /// else tiled where the far field is exactly zero (every culled light's window
+    /// ends within its culling range), else lightcuts.
+    Auto,
 }
 
+/// Light-pixel pairs below which [`CullMode::Auto`] shades naively.
+pub const AUTO_NAIVE_PAIRS: u64 = 1 << 28;
+/// Lights up to which [`CullMode::Auto`] shades naively at any size.
+pub const AUTO_NAIVE_LIGHTS: usize = 256;
+
 impl CullMode {
-    /// The shaders' `CULL_*` constant.
+    /// The shaders' `CULL_*` constant (lightcuts lists nothing).
     pub(crate) fn constant(self) -> u32 {
         match self {
-            CullMode::Naive => CULL_NONE,
             CullMode::Tiled => CULL_TILED,
             CullMode::Clustered => CULL_CLUSTERED,
+            CullMode::Naive | CullMode::Lightcuts | CullMode::Auto => CULL_NONE,
         }
+    }
+
+    /// Whether the mode builds cell lists.
+    pub(crate) fn lists(self) -> bool {
+        matches!(self, CullMode::Tiled | CullMode::Clustered)
     }
 
     /// The mode's name on the command line and in reports.
@@ -60,8 +80,37 @@ impl CullMode {
             CullMode::Naive => "naive",
             CullMode::Tiled => "tiled",
             CullMode::Clustered => "clustered",
+            CullMode::Lightcuts => "lightcuts",
+            CullMode::Auto => "auto",
         }
     }
+
+    /// The mode a frame of `lights` lights at `pixels` pixels uses: itself, or for
+    /// [`CullMode::Auto`] naive where `lights` ≤ [`AUTO_NAIVE_LIGHTS`] or lights ×
+    /// pixels ≤ [`AUTO_NAIVE_PAIRS`], else tiled where `far_field_zero` (no culled
+    /// light reaches past its culling range), else lightcuts.
+    pub fn resolve(self, lights: usize, pixels: u64, far_field_zero: bool) -> CullMode {
+        if self != CullMode::Auto {
+            return self;
+        }
+        if lights <= AUTO_NAIVE_LIGHTS || lights as u64 * pixels <= AUTO_NAIVE_PAIRS {
+            CullMode::Naive
+        } else if far_field_zero {
+            CullMode::Tiled
+        } else {
+            CullMode::Lightcuts
+        }
+    }
+}
+
+/// What tiled and clustered do with the lights their lists leave out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum FarField {
+    /// Add them from the light trees' cut, with its certified bound.
+    #[default]
+    Tree,
+    /// Drop them (faster); the certified bound is an upper bound of what they add.
+    Drop,
 }
 
 /// Culling settings.
@@ -69,9 +118,14 @@ impl CullMode {
 pub struct Culling {
     /// The mode.
     pub mode: CullMode,
-    /// The cut-off ε: a light is dropped where its incident radiance I·spot·att is
-    /// below ε in every channel (see [`crate::scene::Light::cull_range`]).
+    /// The cut-off ε: tiled and clustered list a light where its incident radiance
+    /// I·spot·att reaches ε in some channel (see [`crate::scene::Light::cull_range`]).
     pub epsilon: f32,
+    /// The far field's error target E: a node of a cut is refined while its certified
+    /// bound exceeds E times a lower bound of the pixel's value.
+    pub error: f32,
+    /// Tiled and clustered: what becomes of the lights beyond their range.
+    pub far_field: FarField,
 }
 
 impl Default for Culling {
@@ -79,6 +133,8 @@ impl Default for Culling {
         Self {
             mode: CullMode::Naive,
             epsilon: 1e-3,
+            error: 0.02,
+            far_field: FarField::Tree,
         }
     }
 }
@@ -111,14 +167,22 @@ impl RenderSettings {
     }
 
     /// Checks the settings against `info`'s device: image size (its largest image
-    /// and its memory), ε and exposure. [`Renderer::draw`] does this first.
+    /// and its memory), ε, E and exposure. [`super::Renderer::draw`] does this first.
     pub fn validate_for(&self, info: &DeviceInfo) -> Result<()> {
-        check_size(info, self.width, self.height, self.read_gbuffer)?;
+        let bound = self.culling.mode != CullMode::Naive;
+        check_size(info, self.width, self.height, self.read_gbuffer, bound)?;
         let eps = self.culling.epsilon;
         if !(eps.is_finite() && eps > 0.0) {
             return Err(Error::invalid(
                 "epsilon",
                 format!("{eps} is not a finite number > 0"),
+            ));
+        }
+        let error = self.culling.error;
+        if !(error.is_finite() && error > 0.0) {
+            return Err(Error::invalid(
+                "error",
+                format!("{error} is not a finite number > 0"),
             ));
         }
         let e = self.tonemap.exposure;
@@ -136,6 +200,9 @@ impl RenderSettings {
 /// (4 × RGBA32F + R32UI), depth (D32), HDR (RGBA32F), LDR (RGBA8) and the HDR + LDR
 /// readback buffers.
 const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 4 + 16 + 4 + 16 + 4;
+/// More bytes per pixel for a mode other than naive: the error bound (RGBA32F) and
+/// its readback buffer.
+const BOUND_BYTES_PER_PIXEL: u64 = 16 + 16;
 /// More bytes per pixel when the G-buffer is read back too.
 const GBUFFER_READBACK_BYTES_PER_PIXEL: u64 = 4 * 16 + 4;
 
@@ -145,6 +212,7 @@ pub(crate) fn check_size(
     width: u32,
     height: u32,
     read_gbuffer: bool,
+    bound: bool,
 ) -> Result<()> {
     let max = info.max_image_dimension_2d;
     for (name, v) in [("width", width), ("height", height)] {
@@ -160,7 +228,8 @@ pub(crate) fn check_size(
             GBUFFER_READBACK_BYTES_PER_PIXEL
         } else {
             0
-        };
+        }
+        + if bound { BOUND_BYTES_PER_PIXEL } else { 0 };
     let bytes = u64::from(width) * u64::from(height) * per_pixel;
     if bytes > info.device_local_bytes {
         let gib = |b: u64| b as f64 / f64::from(1u32 << 30);

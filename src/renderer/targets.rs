@@ -6,7 +6,7 @@ use crate::error::Result;
 use crate::gpu::{Buffer, BufferDesc, Context, Image, ImageDesc};
 use crate::passes::cull::CullBuffers;
 use crate::passes::gbuffer::{self, Framebuffers, GbufferPass, GbufferTargets};
-use crate::passes::{shade, tonemap};
+use crate::passes::{farfield, shade, tonemap};
 use ash::vk;
 
 /// Index of each G-buffer colour attachment in [`Targets::gbuffer`].
@@ -32,6 +32,9 @@ pub struct Targets {
     pub framebuffers: Framebuffers,
     pub cull: CullBuffers,
     pub readback: Readback,
+    /// The error-bound image and its readback buffer, made on the first frame of a
+    /// mode other than naive.
+    pub bound: Option<(Image, Buffer)>,
 }
 
 /// Host-visible copies of the results.
@@ -131,7 +134,31 @@ impl Targets {
             framebuffers,
             cull,
             readback,
+            bound: None,
         })
+    }
+
+    /// Makes the error-bound image and its readback buffer, once.
+    pub fn ensure_bound(&mut self, ctx: &Context) -> Result<()> {
+        if self.bound.is_some() {
+            return Ok(());
+        }
+        let usage = vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::TRANSFER_SRC
+            | vk::ImageUsageFlags::TRANSFER_DST;
+        let desc = ImageDesc::new_2d(self.width, self.height, farfield::BOUND_FORMAT).usage(usage);
+        let image = ctx.create_image(desc, "bound")?;
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        match ctx.create_buffer(BufferDesc::readback(pixels * 16), "readback.bound") {
+            Ok(buffer) => {
+                self.bound = Some((image, buffer));
+                Ok(())
+            }
+            Err(e) => {
+                ctx.destroy_image(image);
+                Err(e)
+            }
+        }
     }
 
     /// The G-buffer pass's view of the targets.
@@ -177,6 +204,10 @@ impl Targets {
             ctx.destroy_image(i);
         }
         self.cull.destroy(ctx);
+        if let Some((image, buffer)) = self.bound {
+            ctx.destroy_image(image);
+            ctx.destroy_buffer(buffer);
+        }
         let r = self.readback;
         for b in [r.hdr, r.ldr]
             .into_iter()

@@ -517,7 +517,8 @@ impl Scene {
         // kind, culled lights go in Morton order of their position, so that lights
         // near each other in space are near each other in memory and in a culling
         // pass's SIMD batch: neighbouring lanes then bin into similar cells, and the
-        // cells' lists read the light buffer with fewer cache misses.
+        // cells' lists read the light buffer with fewer cache misses; and the far
+        // field's trees are built over this order.
         let (lo, hi) = lights.iter().filter(|l| culled(l)).fold(
             (Vec3::INFINITY, Vec3::NEG_INFINITY),
             |(lo, hi), l| {
@@ -525,7 +526,10 @@ impl Scene {
                 (lo.min(p), hi.max(p))
             },
         );
-        let scale = 1023.0 / (hi - lo).max(Vec3::splat(1e-30));
+        // One scale for all three axes, so that a Morton cell is a cube: the light
+        // trees (tree.glsl) group consecutive lights, and flat scenes would give
+        // clusters as wide as the scene otherwise.
+        let scale = Vec3::splat(1023.0 / (hi - lo).max_element().max(1e-30));
         lights.sort_by_cached_key(|l| {
             let key = if culled(l) {
                 let q = ((Vec3::from_array(l.position) - lo) * scale)
@@ -548,10 +552,16 @@ impl Scene {
             g + tail.partition_point(|l| l.kind <= LIGHT_SPOT) as u32,
             g + tail.len() as u32,
         ];
+        // A windowed light whose culling range reaches its window's end adds nothing
+        // beyond it.
+        let far_field_zero = tail
+            .iter()
+            .all(|l| l.inv_range > 0.0 && l.range * l.inv_range >= 1.0);
         GpuLights {
             lights,
             kind_end,
             culled_end,
+            far_field_zero,
         }
     }
 
@@ -719,6 +729,9 @@ pub(crate) struct GpuLights {
     pub kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
     pub culled_end: [u32; 3],
+    /// No culled light reaches past its culling range (each is windowed and its
+    /// window ends within it), so the far field of tiled and clustered is zero.
+    pub far_field_zero: bool,
 }
 
 /// A small, fixed pseudo-random sequence (SplitMix64), so that a seed gives the

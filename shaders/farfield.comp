@@ -1,0 +1,290 @@
+#version 460
+// The far field: each pixel sums a cut of the light trees (tree.glsl), estimating
+// every node of the cut by one light per child and adding the node's certified
+// error bound (farfield.glsl) to the pixel's bound image. Nodes whose children are
+// lights add those two lights exactly.
+//
+// Two passes walk the trees depth-first from the root without a stack (node i's
+// children are 2i and 2i + 1). The first estimates the pixel's value T (what the
+// shade pass summed exactly, plus a Barnes-Hut cut of the trees); the second is the
+// certified cut: a node is refined while its bound exceeds E T (Walter et al.'s
+// criterion, against that estimate of the total). A subgroup walks one cut for all
+// its invocations, refining a node where any of them asks (llvmpipe loads a node once
+// for all lanes and runs one path); after `cap` nodes visited it refines no more, and
+// the pixels that still asked are counted as capped (a negative node count in the
+// bound image).
+//
+// NEAR_FIELD (tiled, clustered): lights whose range reaches the pixel came from the
+// cell lists, so the cut sums only the others: a node wholly out of its lights'
+// ranges is far, one wholly within them near (skipped), and one in between is always
+// refined. BOUND_ONLY (a culled mode that drops its far lights): the cut adds
+// nothing and bounds what is dropped.
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_shuffle : require
+#define LIGHTSUM_SUBGROUP_SHUFFLE
+#include "types.glsl"
+#include "lighting.glsl"
+#include "cull.glsl"
+#include "tree.glsl"
+layout(constant_id = 6) const uint DEBUG = 0u;
+#include "farfield.glsl"
+
+layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
+
+// Bit m of USED_MODELS: model m is in use; bit k of TREE_KINDS: culled kind k (point,
+// spot, smooth spot) has lights. constant_id 4 is lighting.glsl's EARLY_OUT; LEAN as
+// in shade.comp.
+layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
+layout(constant_id = 1) const uint TREE_KINDS = 0x7u;
+layout(constant_id = 2) const bool NEAR_FIELD = false;
+layout(constant_id = 3) const bool BOUND_ONLY = false;
+layout(constant_id = 5) const bool LEAN = false;
+#define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
+
+layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
+layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
+layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
+layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
+layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
+layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
+layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D bound;
+layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_material
+layout(set = 0, binding = 8) uniform utextureBuffer light_texels;    // fetch_light
+layout(set = 0, binding = 9) uniform utextureBuffer node_texels;     // fetch_node
+layout(std430, set = 0, binding = 10) readonly buffer Tree { TreeInfo tree; };
+
+layout(push_constant) uniform Push { FarfieldPush pc; };
+
+#include "surface.glsl"
+
+// The estimate of a pixel's value that the criterion compares bounds with: a
+// Barnes-Hut pass over the same trees, which opens a node while its box's diagonal
+// exceeds OPENING times its distance, and stops after ESTIMATE_CAP nodes.
+const float OPENING = 3.0;
+const uint ESTIMATE_CAP = 256u;
+
+const uint FAR = 0u;
+const uint NEAR = 1u;
+const uint MIXED = 2u;
+
+// What a pixel's cuts add up to.
+struct Cut {
+    vec3 sum;
+    vec3 bound;
+    vec3 estimate; // the pixel's value as the estimate pass has it
+    uint nodes;
+    bool capped;
+};
+
+// Lights j0 and j0 + 1 of the light buffer, loaded by the whole subgroup together
+// (as fetch_node_shared): invocation k loads texel k of the ten, then k + 8.
+void fetch_light_pair(uint j0, out Light a, out Light b) {
+    if (gl_SubgroupSize < 8u) {
+        a = fetch_light(light_texels, j0);
+        b = fetch_light(light_texels, j0 + 1u);
+        return;
+    }
+    uint lane = gl_SubgroupInvocationID;
+    int at = int(j0 * LIGHT_TEXELS);
+    uvec4 x0 = texelFetch(light_texels, at + int(lane));
+    uvec4 x1 = texelFetch(light_texels, at + int(min(lane + 8u, 2u * LIGHT_TEXELS - 1u)));
+    uvec4 w[2u * LIGHT_TEXELS];
+    for (uint k = 0u; k < 8u; ++k) {
+        w[k] = subgroupShuffle(x0, k);
+    }
+    for (uint k = 8u; k < 2u * LIGHT_TEXELS; ++k) {
+        w[k] = subgroupShuffle(x1, k - 8u);
+    }
+    a = decode_light(w[0], w[1], w[2], w[3], w[4]);
+    b = decode_light(w[5], w[6], w[7], w[8], w[9]);
+}
+
+// The two lights of node i, whose children are lights: exact (near ones skipped).
+vec3 light_pair(TreeKind tk, uint i, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 sum = vec3(0.0);
+    if ((DEBUG & 8u) != 0u) {
+        return sum;
+    }
+    uint j = 2u * i - tk.leaves;
+    Light l[2];
+    // The buffer holds more lights after the kind's (or a texel past its end is 0).
+    fetch_light_pair(tk.first_light + j, l[0], l[1]);
+    for (uint c = 0u; c < 2u; ++c) {
+        vec3 term = light_term(l[c], kind, model, m, p, n, x, y, v);
+        bool skip = j + c >= tk.count || (NEAR_FIELD && within_range(l[c], p));
+        sum += skip ? vec3(0.0) : term;
+    }
+    return sum;
+}
+
+// Whether node t is far (all of its lights beyond their range of p), near (all
+// within) or mixed: with a margin, so that far and near agree with within_range for
+// every light.
+uint classify(TreeNode t, Range d) {
+    if (!NEAR_FIELD) {
+        return FAR;
+    }
+    if (d.hi * (1.0 + 1e-5) < t.ranges.x) {
+        return NEAR;
+    }
+    return d.lo > t.ranges.y * (1.0 + 1e-5) ? FAR : MIXED;
+}
+
+// The node's estimate: one light per child at the child's mean position with its
+// intensity and the node's weighted parameters.
+vec3 estimate(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    Light a = representative(t, kind, t.left_position, left_intensity(t));
+    Light b = representative(t, kind, t.right_position, right_intensity(t));
+    return light_term(a, kind, model, m, p, n, x, y, v) + light_term(b, kind, model, m, p, n, x, y, v);
+}
+
+// The next subtree after i in depth-first order: up past every right child, then to
+// the right sibling; 1 (the root) when the walk is over.
+uint next_subtree(uint i) {
+    return (i >> findLSB(~i)) + 1u;
+}
+
+// Pass 1: the Barnes-Hut estimate of tree k's far field at the pixel.
+vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 sum = vec3(0.0);
+    uint i = 1u;
+    uint visits = 0u;
+    do {
+        ++visits;
+        if (2u * i >= tk.leaves) {
+            sum += light_pair(tk, i, kind, model, m, p, n, x, y, v);
+        } else {
+            TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, false, kind != LIGHT_POINT);
+            Range d = box_distance(p, t.lo, t.hi);
+            uint cls = classify(t, d);
+            bool open = cls == MIXED || length(t.hi - t.lo) > OPENING * d.lo;
+            if (subgroupAny(mine && open) && visits < ESTIMATE_CAP) {
+                i *= 2u;
+                continue;
+            }
+            Light l = representative(t, kind, t.mean_position, node_intensity(t));
+            vec3 e = light_term(l, kind, model, m, p, n, x, y, v);
+            sum += cls == FAR ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
+        }
+        i = next_subtree(i);
+    } while (i != 1u);
+    return sum;
+}
+
+// Pass 2: adds tree k's certified cut to `cut` for the invocations with `mine` (the
+// subgroup's invocations all call it together).
+void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+    float target = pc.error * max3(cut.estimate);
+    uint i = 1u;
+    uint visits = 0u;
+    do {
+        ++visits;
+        NodeEval e;
+        uint cls = FAR;
+        if (2u * i >= tk.leaves) {
+            vec3 s = light_pair(tk, i, kind, model, m, p, n, x, y, v);
+            e = NodeEval(BOUND_ONLY ? vec3(0.0) : s, s, s);
+        } else {
+            TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, !BOUND_ONLY, kind != LIGHT_POINT);
+            Range d = box_distance(p, t.lo, t.hi);
+            cls = classify(t, d);
+            e = cls == NEAR ? NodeEval(vec3(0.0), vec3(0.0), vec3(0.0)) : bound_node(t, kind, model, m, p, n, x, y, v, d);
+            if (!BOUND_ONLY && cls == FAR) {
+                e.est = (DEBUG & 2u) != 0u ? 0.5 * (e.lo + e.hi) : estimate(t, kind, model, m, p, n, x, y, v);
+            }
+        }
+        vec3 b = max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
+        // A node across the surface's horizon (some lights lit, others not) is
+        // estimated with a bias that its neighbours share, not one that cancels:
+        // such nodes are refined four times further.
+        bool horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
+        bool coarse_enough = BOUND_ONLY || max3(b) <= (horizon ? 0.25 * target : target);
+        bool wants = mine && 2u * i < tk.leaves && (cls == MIXED || !coarse_enough);
+        if (subgroupAny(wants) && visits < pc.cap) {
+            i *= 2u;
+            continue;
+        }
+        if (cls == MIXED) {
+            // Accepted at the cap: its far lights add up to somewhere in [0, hi].
+            e.est = BOUND_ONLY ? vec3(0.0) : 0.5 * e.hi;
+            b = BOUND_ONLY ? e.hi : 0.5 * e.hi;
+        }
+        if (mine) {
+            cut.capped = cut.capped || wants;
+            cut.sum += e.est;
+            cut.bound += b;
+            cut.nodes += 1u;
+        }
+        i = next_subtree(i);
+    } while (i != 1u);
+}
+
+// One light of tree k alone: exact (or, as near, nothing).
+vec3 single_light(TreeKind tk, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    Light l = fetch_light(light_texels, tk.first_light);
+    vec3 term = light_term(l, kind, model, m, p, n, x, y, v);
+    return NEAR_FIELD && within_range(l, p) ? vec3(0.0) : term;
+}
+
+// Both passes over the trees of every kind, for the pixels of `model`.
+void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+    if (!HAS(USED_MODELS, model) || !subgroupAny(shaded && m.model == model)) {
+        return;
+    }
+    bool mine = shaded && m.model == model;
+    uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
+    // The estimate first, over every tree: the criterion compares with the whole.
+    if (!BOUND_ONLY && (DEBUG & 1u) == 0u) {
+        for (uint k = 0u; k < 3u; ++k) {
+            TreeKind tk = tree.kinds[k];
+            if (HAS(TREE_KINDS, k) && tk.leaves > 1u) {
+                vec3 e = estimate_pass(tk, kinds[k], model, mine, m, p, n, x, y, v);
+                cut.estimate += mine ? e : vec3(0.0);
+            }
+        }
+    }
+    for (uint k = 0u; k < 3u; ++k) {
+        TreeKind tk = tree.kinds[k];
+        if (!HAS(TREE_KINDS, k) || tk.count == 0u) {
+            continue;
+        }
+        if (tk.leaves == 1u) {
+            vec3 s = single_light(tk, kinds[k], model, m, p, n, x, y, v);
+            if (mine) {
+                cut.sum += BOUND_ONLY ? vec3(0.0) : s;
+                cut.bound += BOUND_ONLY ? s : vec3(0.0);
+                cut.nodes += 1u;
+            }
+        } else {
+            cut_pass(tk, kinds[k], model, mine, m, p, n, x, y, v, cut);
+        }
+    }
+}
+
+void main() {
+    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    vec3 p, n, x, y, v;
+    Material m;
+    bool shaded = load_surface(px, inside, p, n, x, y, v, m);
+    ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
+    vec4 previous = imageLoad(hdr, at);
+    // What the shade pass summed is exact: it starts the pixel's estimate.
+    Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)) + ((DEBUG & 1u) != 0u ? vec3(1.0) : vec3(0.0)), 0u, false);
+    // Written out, so that the model is a constant in each.
+    cut_model(MODEL_PHONG, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_BLINN_PHONG, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_LAMBERT, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_COOK_TORRANCE_GGX, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_WARD, shaded, m, p, n, x, y, v, cut);
+    cut_model(MODEL_GLTF, shaded, m, p, n, x, y, v, cut);
+    if (inside) {
+        if (shaded) {
+            imageStore(hdr, px, vec4(previous.rgb + cut.sum, previous.a + float(cut.nodes)));
+        }
+        float nodes = float(cut.nodes);
+        imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
+    }
+}

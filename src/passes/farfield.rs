@@ -1,0 +1,116 @@
+//! The far field (`farfield.comp`): every pixel sums a cut of the light trees and
+//! writes the cut's certified error bound. In lightcuts mode the cut holds every
+//! attenuated light; tiled and clustered take from it only the lights their lists
+//! leave out (those beyond their culling range), or, dropping those, bound them.
+//!
+//! Reads: the G-buffer, materials, lights, tree nodes and layout, and the HDR image
+//! the shade pass wrote. Writes: the HDR image (adding the cut's estimates) and the
+//! error-bound image (RGB bound, alpha the cut's node count, negative where the cap
+//! stopped refinement).
+
+use super::compute::ComputePass;
+use crate::error::Result;
+use crate::gpu::bind::bindings;
+use crate::gpu::pipeline::group_count;
+use crate::gpu::recorder::Recorder;
+use crate::gpu::{shaders, Context};
+use crate::gpu_types::{FarfieldPush, BLOCK_SIZE};
+use ash::vk;
+
+/// Error-bound image format: RGB bound, alpha node count.
+pub const BOUND_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+/// Nodes a subgroup visits in one tree before it stops refining: the cap on a
+/// pixel's cut (beyond it, at most the tree's depth more are accepted unrefined).
+/// llvmpipe ends a shader's loops after 65535 iterations in all, which seven models
+/// times three trees of this many visits (and their 32-node coarse levels) stay below.
+pub const CUT_CAP: u32 = 2048;
+
+bindings! {
+    /// What the far-field pass reads and writes.
+    pub struct FarfieldBindings {
+        g_position: image,
+        g_normal: image,
+        g_material: image,
+        g_tangent: image,
+        g_albedo: image,
+        hdr: image,
+        bound: image,
+        material_texels: texels,
+        light_texels: texels,
+        node_texels: texels,
+        tree: buffer,
+    }
+}
+
+/// How a frame's far field is cut (`farfield.comp`'s specialization constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FarfieldVariant {
+    /// Models in use (bit per model).
+    pub models: u32,
+    /// Culled kinds with lights (bit per kind: point, spot, smooth spot).
+    pub kinds: u32,
+    /// The lists hold the lights within range: cut only the others.
+    pub near_field: bool,
+    /// Add nothing; bound what is left out.
+    pub bound_only: bool,
+    /// Light terms return early where zero (GPUs).
+    pub early_out: bool,
+    /// The G-buffer was drawn lean.
+    pub lean: bool,
+}
+
+impl FarfieldVariant {
+    fn constants(&self) -> [u32; 7] {
+        let debug = std::env::var("LIGHTSUM_FF_DEBUG")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
+        [
+            self.models,
+            self.kinds,
+            u32::from(self.near_field),
+            u32::from(self.bound_only),
+            u32::from(self.early_out),
+            u32::from(self.lean),
+            debug,
+        ]
+    }
+}
+
+/// The far-field pipeline and its specialized variants.
+pub struct FarfieldPass(ComputePass);
+
+impl FarfieldPass {
+    /// Builds the pipeline.
+    pub fn new(ctx: &Context) -> Result<Self> {
+        ComputePass::new::<FarfieldBindings>(ctx, &shaders::FARFIELD_COMP, "farfield").map(Self)
+    }
+
+    /// The pipeline of `variant`, built on first use.
+    pub fn variant(&mut self, ctx: &Context, variant: &FarfieldVariant) -> Result<vk::Pipeline> {
+        self.0.variant(ctx, &variant.constants())
+    }
+
+    /// Records the pass over the whole image.
+    pub fn record<'a>(
+        &self,
+        rec: &mut Recorder<'a>,
+        pipeline: vk::Pipeline,
+        bindings: &FarfieldBindings<'a>,
+        push: &FarfieldPush,
+    ) -> Result<()> {
+        let groups = [
+            group_count(push.width, BLOCK_SIZE),
+            group_count(push.height, BLOCK_SIZE),
+            1,
+        ];
+        self.0
+            .dispatch(rec, pipeline, bindings, bytemuck::bytes_of(push), groups)
+    }
+
+    /// Destroys the pipelines.
+    pub fn destroy(self, ctx: &Context) {
+        self.0.destroy(ctx);
+    }
+}

@@ -1,0 +1,467 @@
+//! The far field: lightcuts, and tiled and clustered with the lights beyond their
+//! range taken from the light trees. Every pixel's certified bound must hold against
+//! naive summation, |mode − naive| ≤ bound + the images' float tolerance, for every
+//! distribution of lights, light kind, attenuation form and reflection model; and on
+//! the far-field scene the measured error meets the targets.
+
+mod common;
+
+use common::*;
+use glam::Vec3;
+use lightsum::reference;
+use lightsum::scene::loaders::{load_file, LoadOptions};
+use lightsum::scene::{Attenuation, Light, Material, SplitMix64};
+use lightsum::{CullMode, Culling, FarField, Frame, RenderSettings, Renderer, Scene};
+use std::path::Path;
+
+fn settings(mode: CullMode, w: u32, h: u32) -> RenderSettings {
+    RenderSettings {
+        culling: Culling {
+            mode,
+            ..Culling::default()
+        },
+        ..RenderSettings::new(w, h)
+    }
+}
+
+/// What a comparison of a mode with naive found.
+#[derive(Debug, Default)]
+struct Measured {
+    /// Largest |mode − naive| / (bound + tolerance) over channels.
+    worst_use_of_bound: f64,
+    /// Per-pixel relative error (largest channel of the difference over the largest
+    /// of naive), sorted.
+    errors: Vec<f64>,
+    /// Per-pixel certified bound relative to the pixel, sorted.
+    bounds: Vec<f64>,
+}
+
+impl Measured {
+    fn percentile(v: &[f64], q: f64) -> f64 {
+        v.get(((v.len() as f64 * q) as usize).min(v.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+    }
+}
+
+/// Renders `scene` naively and in `mode` and asserts, at every covered pixel and
+/// channel, |mode − naive| ≤ bound + 2 × the reference's float tolerance (of naive's
+/// sum, which also covers the exactly summed part of the mode) + 10⁻⁵ of the pixel
+/// (the rounding of a cut's few hundred estimates) + 10⁻⁷.
+fn assert_certified(
+    r: &mut Renderer,
+    name: &str,
+    scene: &Scene,
+    mode: CullMode,
+    w: u32,
+    h: u32,
+) -> Measured {
+    let naive = r
+        .render(
+            scene,
+            &RenderSettings {
+                read_gbuffer: true,
+                ..settings(CullMode::Naive, w, h)
+            },
+        )
+        .expect("naive");
+    let frame = r.draw(&settings(mode, w, h)).expect("mode");
+    assert_eq!(frame.culling, mode);
+    let gb = naive.gbuffer.as_ref().unwrap();
+    let tolerance = reference::shade_gbuffer(scene, gb, w, h).tolerance;
+    compare(name, &naive, &frame, &tolerance)
+}
+
+fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> Measured {
+    let bound = frame.error_bound.as_ref().expect("an error bound");
+    let gb = naive.gbuffer.as_ref().unwrap();
+    let mut m = Measured::default();
+    for i in 0..naive.hdr.len() {
+        if gb.position[i][3] == 0.0 {
+            assert_eq!(
+                bound[i][0..3],
+                [0.0; 3],
+                "{name}: background pixel {i} has a bound"
+            );
+            continue;
+        }
+        let (a, b) = (frame.hdr[i], naive.hdr[i]);
+        let mut diff = 0.0f64;
+        for c in 0..3 {
+            let d = f64::from((a[c] - b[c]).abs());
+            let allowed = f64::from(bound[i][c])
+                + 2.0 * f64::from(tolerance[i][c])
+                + 1e-5 * f64::from(b[c].abs())
+                + 1e-7;
+            assert!(
+                d <= allowed,
+                "{name}: pixel ({}, {}) channel {c}: |{} − naive {}| = {d} > bound {} + tolerance",
+                i as u32 % naive.width,
+                i as u32 / naive.width,
+                a[c],
+                b[c],
+                bound[i][c]
+            );
+            m.worst_use_of_bound = m.worst_use_of_bound.max(d / allowed);
+            diff = diff.max(d);
+        }
+        let value = f64::from(b[0].max(b[1]).max(b[2]));
+        if value > 1e-6 {
+            m.errors.push(diff / value);
+            let bmax = bound[i][0].max(bound[i][1]).max(bound[i][2]);
+            m.bounds.push(f64::from(bmax) / value);
+        }
+    }
+    if std::env::var_os("LIGHTSUM_TEST_WORST").is_some() {
+        let mut worst: Vec<(f64, usize)> = (0..naive.hdr.len())
+            .filter(|&i| gb.position[i][3] != 0.0)
+            .map(|i| {
+                let v = naive.hdr[i][0].max(naive.hdr[i][1]).max(naive.hdr[i][2]);
+                let d = (frame.hdr[i][0] - naive.hdr[i][0]).abs();
+                (f64::from(d / v.max(1e-9)), i)
+            })
+            .collect();
+        worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for &(e, i) in worst.iter().take(8) {
+            println!(
+                "  ({}, {}): error {e:.4} naive {:?} mode {:?} bound {:?} p {:?} n {:?}",
+                i as u32 % naive.width,
+                i as u32 / naive.width,
+                naive.hdr[i],
+                frame.hdr[i],
+                bound[i],
+                gb.position[i],
+                gb.normal[i]
+            );
+        }
+    }
+    m.errors.sort_by(f64::total_cmp);
+    m.bounds.sort_by(f64::total_cmp);
+    println!(
+        "{name}: error p99 {:.4} max {:.4}; bound p99 {:.3}; |error| ≤ {:.2} of bound + tolerance",
+        Measured::percentile(&m.errors, 0.99),
+        m.errors.last().copied().unwrap_or(0.0),
+        Measured::percentile(&m.bounds, 0.99),
+        m.worst_use_of_bound
+    );
+    m
+}
+
+fn far_field_scene() -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/far_field.toml");
+    load_file(&path, &LoadOptions::default()).expect("the far-field scene")
+}
+
+#[test]
+fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
+    with_renderer(|r| {
+        let scene = far_field_scene();
+        let m = assert_certified(r, "far_field", &scene, CullMode::Lightcuts, 96, 54);
+        let p99 = Measured::percentile(&m.errors, 0.99);
+        let max = m.errors.last().copied().unwrap_or(1.0);
+        assert!(p99 <= 0.02, "p99 relative error {p99}");
+        assert!(max <= 0.05, "max relative error {max}");
+    });
+}
+
+const W: u32 = 48;
+const H: u32 = 32;
+
+fn matte_stage() -> Scene {
+    let mut s = stage(
+        Material::lambert("ground", Vec3::splat(0.6)),
+        Material::plastic("ball", Vec3::new(0.8, 0.4, 0.2), 0.5, 24.0),
+    );
+    s.ambient = Vec3::ZERO;
+    s
+}
+
+/// Mixed light kinds and attenuation forms, `n` of them, placed by `place`.
+fn mixed_lights(n: usize, seed: u64, place: impl Fn(&mut SplitMix64) -> Vec3) -> Vec<Light> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|i| {
+            let p = place(&mut rng);
+            let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.3;
+            let att = match i % 4 {
+                0 => Attenuation::InverseSquare { r_min: 0.05 },
+                1 => Attenuation::Polynomial {
+                    a1: 1.0,
+                    a2: 0.2,
+                    a3: 0.5,
+                },
+                2 => Attenuation::Windowed {
+                    r_min: 0.05,
+                    range: 4.0,
+                },
+                _ => Attenuation::InverseSquare { r_min: 0.5 },
+            };
+            let down = Vec3::new(rng.range(-0.5, 0.5), -1.0, rng.range(-0.5, 0.5));
+            match i % 3 {
+                0 => Light::point(p, c, att),
+                1 => Light::spot(p, down, rng.range(20.0, 80.0), rng.range(0.0, 8.0), c, att),
+                _ => Light::spot_smooth(p, down, 10.0, rng.range(20.0, 70.0), c, att),
+            }
+        })
+        .collect()
+}
+
+fn with_lights(mut scene: Scene, lights: Vec<Light>) -> Scene {
+    scene.lights = lights;
+    scene
+}
+
+#[test]
+fn the_bound_holds_for_every_distribution_of_lights() {
+    with_renderer(|r| {
+        let base = matte_stage();
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let cases: Vec<(&str, Vec<Light>)> = vec![
+            (
+                "uniform in a box much larger than the view",
+                point_lights(
+                    3000,
+                    1,
+                    in_box(Vec3::new(-60.0, 0.2, -60.0), Vec3::new(60.0, 6.0, 60.0)),
+                    1.0,
+                    inverse,
+                ),
+            ),
+            (
+                "on a shell around the scene",
+                point_lights(
+                    2000,
+                    2,
+                    |rng| {
+                        let d = Vec3::new(
+                            rng.range(-1.0, 1.0),
+                            rng.range(-1.0, 1.0),
+                            rng.range(-1.0, 1.0),
+                        );
+                        d.normalize_or(Vec3::Y) * 12.0
+                    },
+                    2.0,
+                    inverse,
+                ),
+            ),
+            ("clustered hot spots", {
+                let mut v = Vec::new();
+                for (k, c) in [
+                    Vec3::new(-2.0, 1.5, 0.0),
+                    Vec3::new(2.0, 0.5, 1.0),
+                    Vec3::new(0.0, 3.0, -3.0),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    v.extend(point_lights(
+                        800,
+                        10 + k as u64,
+                        in_box(c - 0.3, c + 0.3),
+                        0.05,
+                        inverse,
+                    ));
+                }
+                v
+            }),
+            (
+                "behind the camera and inside the geometry",
+                point_lights(
+                    1500,
+                    3,
+                    in_box(Vec3::new(-3.0, -1.0, -1.0), Vec3::new(3.0, 3.0, 12.0)),
+                    0.5,
+                    inverse,
+                ),
+            ),
+            (
+                "mixed kinds and attenuation forms",
+                mixed_lights(
+                    2400,
+                    4,
+                    in_box(Vec3::new(-8.0, 0.3, -8.0), Vec3::new(8.0, 5.0, 8.0)),
+                ),
+            ),
+        ];
+        for (name, lights) in cases {
+            let scene = with_lights(base.clone(), lights);
+            assert_certified(r, name, &scene, CullMode::Lightcuts, W, H);
+        }
+    });
+}
+
+#[test]
+fn the_bound_holds_for_every_reflection_model() {
+    with_renderer(|r| {
+        let lights = mixed_lights(
+            1800,
+            5,
+            in_box(Vec3::new(-10.0, 0.3, -10.0), Vec3::new(10.0, 6.0, 10.0)),
+        );
+        let models = [
+            Material::plastic("phong", Vec3::new(0.7, 0.3, 0.2), 0.6, 16.0),
+            Material {
+                model: lightsum::scene::ShadingModel::BlinnPhong,
+                ..Material::plastic("blinn", Vec3::new(0.3, 0.6, 0.2), 0.6, 12.0)
+            },
+            Material::lambert("lambert", Vec3::new(0.8, 0.8, 0.5)),
+            Material::cook_torrance(
+                "ggx",
+                Vec3::new(0.5, 0.2, 0.2),
+                Vec3::splat(0.04),
+                0.3,
+                true,
+            ),
+            Material::cook_torrance(
+                "beckmann",
+                Vec3::new(0.2, 0.5, 0.2),
+                Vec3::splat(0.5),
+                0.4,
+                false,
+            ),
+            Material::ward(
+                "ward",
+                Vec3::new(0.3, 0.3, 0.6),
+                Vec3::splat(0.3),
+                0.15,
+                0.45,
+            ),
+            Material::gltf("gltf", Vec3::new(0.9, 0.6, 0.3), 0.7, 0.35),
+        ];
+        for m in models {
+            let name = m.name.clone();
+            let ground =
+                Material::cook_torrance("ground", Vec3::splat(0.4), Vec3::splat(0.04), 0.2, true);
+            let mut scene = stage(ground, m);
+            scene.ambient = Vec3::ZERO;
+            let scene = with_lights(scene, lights.clone());
+            assert_certified(r, &name, &scene, CullMode::Lightcuts, W, H);
+        }
+    });
+}
+
+#[test]
+fn degenerate_trees() {
+    with_renderer(|r| {
+        let base = matte_stage();
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let one = point_lights(
+            1,
+            1,
+            in_box(Vec3::new(-1.0, 2.0, -1.0), Vec3::new(1.0, 3.0, 1.0)),
+            3.0,
+            inverse,
+        );
+        let two = point_lights(
+            2,
+            2,
+            in_box(Vec3::new(-3.0, 1.0, -3.0), Vec3::new(3.0, 3.0, 3.0)),
+            3.0,
+            inverse,
+        );
+        let same = point_lights(700, 3, |_| Vec3::new(0.5, 2.5, 0.5), 0.01, inverse);
+        let odd = point_lights(
+            1000 + 37,
+            4,
+            in_box(Vec3::new(-20.0, 0.2, -20.0), Vec3::new(20.0, 4.0, 20.0)),
+            1.0,
+            inverse,
+        );
+        let directional = vec![Light::directional(
+            Vec3::new(0.3, -1.0, 0.2),
+            Vec3::splat(0.8),
+        )];
+        for (name, lights) in [
+            ("one light", one),
+            ("two lights", two),
+            ("all lights at one point", same),
+            ("a count that is not a power of two", odd),
+            ("no light in the trees", directional),
+        ] {
+            let scene = with_lights(base.clone(), lights);
+            assert_certified(r, name, &scene, CullMode::Lightcuts, W, H);
+        }
+    });
+}
+
+#[test]
+fn the_trees_follow_lights_updated_every_frame() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let mut scene = with_lights(
+            matte_stage(),
+            point_lights(
+                600,
+                9,
+                in_box(Vec3::new(-6.0, 0.5, -6.0), Vec3::new(6.0, 4.0, 6.0)),
+                0.3,
+                inverse,
+            ),
+        );
+        r.set_scene(&scene).unwrap();
+        let lc = settings(CullMode::Lightcuts, W, H);
+        for frame in 0..3 {
+            for (k, l) in scene.lights.iter_mut().enumerate() {
+                if let lightsum::scene::LightKind::Point { position } = &mut l.kind {
+                    position.x += 0.7 * ((k + frame) % 5) as f32 - 1.4;
+                }
+            }
+            r.update_lights(&scene.lights).unwrap();
+            let updated = r.draw(&lc).unwrap();
+            let naive = r
+                .draw(&RenderSettings {
+                    read_gbuffer: true,
+                    ..settings(CullMode::Naive, W, H)
+                })
+                .unwrap();
+            let gb = naive.gbuffer.as_ref().unwrap();
+            let tolerance = reference::shade_gbuffer(&scene, gb, W, H).tolerance;
+            compare(&format!("frame {frame}"), &naive, &updated, &tolerance);
+        }
+    });
+}
+
+#[test]
+fn tiled_and_clustered_take_what_their_lists_leave_from_the_far_field() {
+    with_renderer(|r| {
+        let scene = with_lights(
+            matte_stage(),
+            mixed_lights(
+                2400,
+                6,
+                in_box(Vec3::new(-20.0, 0.3, -20.0), Vec3::new(20.0, 5.0, 20.0)),
+            ),
+        );
+        for mode in [CullMode::Tiled, CullMode::Clustered] {
+            assert_certified(r, mode.name(), &scene, mode, W, H);
+            // Dropping the far lights: the bound says how much they add.
+            let drop = RenderSettings {
+                culling: Culling {
+                    mode,
+                    far_field: FarField::Drop,
+                    ..Culling::default()
+                },
+                ..RenderSettings::new(W, H)
+            };
+            let naive = r
+                .draw(&RenderSettings {
+                    read_gbuffer: true,
+                    ..settings(CullMode::Naive, W, H)
+                })
+                .unwrap();
+            let dropped = r.draw(&drop).unwrap();
+            let gb = naive.gbuffer.as_ref().unwrap();
+            let tolerance = reference::shade_gbuffer(&scene, gb, W, H).tolerance;
+            let m = compare(
+                &format!("{} dropping", mode.name()),
+                &naive,
+                &dropped,
+                &tolerance,
+            );
+            assert!(
+                m.errors.last().copied().unwrap_or(0.0) > 0.0,
+                "dropping changed nothing"
+            );
+        }
+    });
+}
