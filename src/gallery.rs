@@ -97,30 +97,59 @@ fn red_plastic() -> Material {
     Material::plastic("red plastic", Vec3::new(0.75, 0.08, 0.06), 0.8, 32.0)
 }
 
+/// The stage's sphere in the light and attenuation figures.
+fn white() -> Material {
+    Material::plastic("white", Vec3::splat(0.8), 0.5, 32.0)
+}
+
 /// The figures, in the lecture's order.
 pub fn figures() -> Vec<Figure> {
-    let terms = |file, title, label: &str, ambient: bool, diffuse: bool, specular: bool| {
-        let mut m = red_plastic();
-        if !ambient {
-            m.ambient = Vec3::ZERO;
-        }
-        if !diffuse {
-            m.diffuse = Vec3::ZERO;
-        }
-        if !specular {
-            m.specular = Vec3::ZERO;
-        }
-        Figure {
-            file,
-            title,
-            columns: 1,
-            panels: vec![Panel {
-                label: label.into(),
-                scene: sphere(m, vec![key(1.0)], 0.25),
-            }],
-        }
-    };
-    let mut figs = vec![
+    let mut figs = term_figures();
+    figs.extend([
+        parameters(),
+        plastics_metals(),
+        phong_blinn(),
+        light_types(),
+        attenuations(),
+        cook_torrance(),
+        ward(),
+    ]);
+    figs
+}
+
+/// One sphere of red plastic with only the chosen terms of the Phong sum.
+fn terms(
+    file: &'static str,
+    title: &'static str,
+    label: &str,
+    ambient: bool,
+    diffuse: bool,
+    specular: bool,
+) -> Figure {
+    let mut m = red_plastic();
+    if !ambient {
+        m.ambient = Vec3::ZERO;
+    }
+    if !diffuse {
+        m.diffuse = Vec3::ZERO;
+    }
+    if !specular {
+        m.specular = Vec3::ZERO;
+    }
+    Figure {
+        file,
+        title,
+        columns: 1,
+        panels: vec![Panel {
+            label: label.into(),
+            scene: sphere(m, vec![key(1.0)], 0.25),
+        }],
+    }
+}
+
+/// Figures 1–4: the terms of the Phong sum, then the sum.
+fn term_figures() -> Vec<Figure> {
+    vec![
         terms("01_ambient", "Ambient only", "ρa·Ia", true, false, false),
         terms(
             "02_diffuse_ambient",
@@ -146,8 +175,11 @@ pub fn figures() -> Vec<Figure> {
             true,
             true,
         ),
-    ];
+    ]
+}
 
+/// Figure 5: ρs across, k down.
+fn parameters() -> Figure {
     let mut params = Vec::new();
     for k in [2.0, 8.0, 32.0, 128.0] {
         for rho_s in [0.1, 0.3, 0.5, 0.7, 0.9] {
@@ -158,13 +190,16 @@ pub fn figures() -> Vec<Figure> {
             });
         }
     }
-    figs.push(Figure {
+    Figure {
         file: "05_parameters",
         title: "Effect of parameters: ρs across, k down",
         columns: 5,
         panels: params,
-    });
+    }
+}
 
+/// Figure 6: plastics against metals.
+fn plastics_metals() -> Figure {
     let materials = [
         Material::plastic("red plastic", Vec3::new(0.75, 0.08, 0.06), 0.6, 48.0),
         Material::plastic("green plastic", Vec3::new(0.1, 0.55, 0.12), 0.6, 48.0),
@@ -175,7 +210,7 @@ pub fn figures() -> Vec<Figure> {
         Material::silver(),
         Material::aluminium(),
     ];
-    figs.push(Figure {
+    Figure {
         file: "06_plastics_metals",
         title: "Plastics (white highlight) vs metals (coloured highlight)",
         columns: 4,
@@ -186,8 +221,11 @@ pub fn figures() -> Vec<Figure> {
                 scene: sphere(m, vec![key(1.0), fill(0.5)], 0.1),
             })
             .collect(),
-    });
+    }
+}
 
+/// Figure 7: Phong against Blinn-Phong at matching exponents.
+fn phong_blinn() -> Figure {
     let mut blinn = Vec::new();
     for model in [ShadingModel::Phong, ShadingModel::BlinnPhong] {
         for k in [4.0, 16.0, 64.0, 256.0] {
@@ -203,14 +241,16 @@ pub fn figures() -> Vec<Figure> {
             });
         }
     }
-    figs.push(Figure {
+    Figure {
         file: "07_phong_blinn",
         title: "Phong (top) vs Blinn-Phong (bottom)",
         columns: 4,
         panels: blinn,
-    });
+    }
+}
 
-    let white = || Material::plastic("white", Vec3::splat(0.8), 0.5, 32.0);
+/// Figure 8: the four kinds of light on the stage.
+fn light_types() -> Figure {
     let light_types = vec![
         (
             "point",
@@ -247,7 +287,7 @@ pub fn figures() -> Vec<Figure> {
             ),
         ),
     ];
-    figs.push(Figure {
+    Figure {
         file: "08_light_types",
         title: "Point vs directional vs spot lights",
         columns: 4,
@@ -258,8 +298,11 @@ pub fn figures() -> Vec<Figure> {
                 scene: stage(white(), vec![light]),
             })
             .collect(),
-    });
+    }
+}
 
+/// Figure 9: two forms of distance attenuation and none.
+fn attenuations() -> Figure {
     let p = Vec3::new(1.5, 1.3, 1.0);
     let attenuations = vec![
         (
@@ -278,7 +321,7 @@ pub fn figures() -> Vec<Figure> {
         ),
         ("none", Attenuation::None, 0.6),
     ];
-    figs.push(Figure {
+    Figure {
         file: "09_attenuation",
         title: "Distance attenuation: two forms and none",
         columns: 3,
@@ -289,8 +332,11 @@ pub fn figures() -> Vec<Figure> {
                 scene: stage(white(), vec![Light::point(p, Vec3::splat(i), a)]),
             })
             .collect(),
-    });
+    }
+}
 
+/// Figure 10: Cook-Torrance gold across roughness, GGX and Beckmann.
+fn cook_torrance() -> Figure {
     let mut ct = Vec::new();
     for ggx in [true, false] {
         for alpha in [0.05, 0.1, 0.2, 0.4, 0.7] {
@@ -303,13 +349,16 @@ pub fn figures() -> Vec<Figure> {
             });
         }
     }
-    figs.push(Figure {
+    Figure {
         file: "10_cook_torrance",
         title: "Cook-Torrance gold across roughness: GGX (top), Beckmann (bottom)",
         columns: 5,
         panels: ct,
-    });
+    }
+}
 
+/// Figure 11: Ward across anisotropy.
+fn ward() -> Figure {
     let ward = [
         (0.15, 0.15),
         (0.08, 0.3),
@@ -329,13 +378,12 @@ pub fn figures() -> Vec<Figure> {
         }
     })
     .collect();
-    figs.push(Figure {
+    Figure {
         file: "11_ward",
         title: "Ward across anisotropy (x along the parallels)",
         columns: 5,
         panels: ward,
-    });
-    figs
+    }
 }
 
 /// Panel sizes the gallery accepts, in pixels.
