@@ -169,26 +169,8 @@ fn incidence(light: &Light, p: DVec3) -> Option<Incidence> {
             exponent,
         } => {
             let (l, d) = towards(position)?;
-            // θ: between the cone axis and the direction from the light to p.
-            let cos_theta = direction.as_dvec3().normalize().dot(-l);
-            let cos_cutoff = (cutoff_degrees as f64).to_radians().cos();
-            let spot_edge = (cos_theta - cos_cutoff).abs() <= EDGE_BAND;
-            let inside = cos_theta >= cos_cutoff;
-            if !inside && !spot_edge {
-                return None;
-            }
-            let spot = if exponent == 0.0 {
-                1.0
-            } else {
-                cos_theta.max(0.0).powf(exponent as f64)
-            };
-            Some(Incidence {
-                l,
-                factor: spot * attenuation(&light.attenuation, d),
-                factor_rel: 0.0,
-                inside,
-                spot_edge,
-            })
+            let att = attenuation(&light.attenuation, d);
+            spot_incidence(l, att, direction, cutoff_degrees, exponent)
         }
         LightKind::SpotSmooth {
             position,
@@ -197,29 +179,73 @@ fn incidence(light: &Light, p: DVec3) -> Option<Incidence> {
             outer_degrees,
         } => {
             let (l, d) = towards(position)?;
-            let cos_theta = direction.as_dvec3().normalize().dot(-l);
-            let cos_outer = (outer_degrees as f64).to_radians().cos();
-            let cos_inner = (inner_degrees as f64).to_radians().cos();
-            // KHR_lights_punctual's reference: scale 1 / max(cos_inner − cos_outer, 0.001),
-            // then the square of the clamped ramp.
-            let width = (cos_inner - cos_outer).max(0.001);
-            let t = ((cos_theta - cos_outer) / width).clamp(0.0, 1.0);
-            // cos θ − cos θ_outer cancels near the outer edge: its ~32ε absolute error
-            // (cos θ, and the host's f32 cosines) becomes 32ε/width in t, 2δt/t in t².
-            let delta_t = 32.0 * EPS32 / width;
-            (t > 0.0).then(|| Incidence {
-                l,
-                factor: t * t * attenuation(&light.attenuation, d),
-                factor_rel: if t < 1.0 {
-                    2.0 * delta_t / t + (delta_t / t).powi(2)
-                } else {
-                    0.0
-                },
-                inside: true,
-                spot_edge: false,
-            })
+            let att = attenuation(&light.attenuation, d);
+            smooth_spot_incidence(l, att, direction, inner_degrees, outer_degrees)
         }
     }
+}
+
+/// A spot light's incidence from direction `l` to the light, attenuated by `att`:
+/// cos^k θ inside a hard cone.
+fn spot_incidence(
+    l: DVec3,
+    att: f64,
+    direction: glam::Vec3,
+    cutoff_degrees: f32,
+    exponent: f32,
+) -> Option<Incidence> {
+    // θ: between the cone axis and the direction from the light to p.
+    let cos_theta = direction.as_dvec3().normalize().dot(-l);
+    let cos_cutoff = (cutoff_degrees as f64).to_radians().cos();
+    let spot_edge = (cos_theta - cos_cutoff).abs() <= EDGE_BAND;
+    let inside = cos_theta >= cos_cutoff;
+    if !inside && !spot_edge {
+        return None;
+    }
+    let spot = if exponent == 0.0 {
+        1.0
+    } else {
+        cos_theta.max(0.0).powf(exponent as f64)
+    };
+    Some(Incidence {
+        l,
+        factor: spot * att,
+        factor_rel: 0.0,
+        inside,
+        spot_edge,
+    })
+}
+
+/// A smooth spot light's incidence from direction `l` to the light, attenuated by
+/// `att`: a ramp from the outer cone to the inner one.
+fn smooth_spot_incidence(
+    l: DVec3,
+    att: f64,
+    direction: glam::Vec3,
+    inner_degrees: f32,
+    outer_degrees: f32,
+) -> Option<Incidence> {
+    let cos_theta = direction.as_dvec3().normalize().dot(-l);
+    let cos_outer = (outer_degrees as f64).to_radians().cos();
+    let cos_inner = (inner_degrees as f64).to_radians().cos();
+    // KHR_lights_punctual's reference: scale 1 / max(cos_inner − cos_outer, 0.001),
+    // then the square of the clamped ramp.
+    let width = (cos_inner - cos_outer).max(0.001);
+    let t = ((cos_theta - cos_outer) / width).clamp(0.0, 1.0);
+    // cos θ − cos θ_outer cancels near the outer edge: its ~32ε absolute error
+    // (cos θ, and the host's f32 cosines) becomes 32ε/width in t, 2δt/t in t².
+    let delta_t = 32.0 * EPS32 / width;
+    (t > 0.0).then(|| Incidence {
+        l,
+        factor: t * t * att,
+        factor_rel: if t < 1.0 {
+            2.0 * delta_t / t + (delta_t / t).powi(2)
+        } else {
+            0.0
+        },
+        inside: true,
+        spot_edge: false,
+    })
 }
 
 /// The term of `light` at surface `s` with material `m`, and its bound.
