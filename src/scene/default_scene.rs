@@ -65,95 +65,11 @@ impl Scene {
     /// 1/max(r, r_min)², half with 1/(a1 + a2 r + a3 r²)), a spot light whose cone
     /// falls on the ground at the front left, and a dim directional light.
     pub fn default_scene() -> Scene {
-        let mut materials = vec![Material::plastic("ground", Vec3::splat(0.32), 0.2, 16.0)];
-        let plastics = [
-            ("red plastic", Vec3::new(0.80, 0.08, 0.06)),
-            ("green plastic", Vec3::new(0.10, 0.60, 0.12)),
-            ("blue plastic", Vec3::new(0.08, 0.18, 0.80)),
-            ("yellow plastic", Vec3::new(0.85, 0.65, 0.05)),
-            ("white plastic", Vec3::splat(0.85)),
-        ];
-        for (name, color) in plastics {
-            materials.push(Material::plastic(name, color, 0.6, 48.0));
-        }
-        materials.extend([
-            Material::copper(),
-            Material::gold(),
-            Material::silver(),
-            Material::aluminium(),
-            Material::brass(),
-        ]);
-        for k in [2.0, 8.0, 32.0, 128.0, 512.0] {
-            materials.push(Material::plastic(
-                &format!("k={k}"),
-                Vec3::new(0.35, 0.38, 0.45),
-                0.8,
-                k,
-            ));
-        }
-
-        let meshes = vec![Mesh::plane(16.0), Mesh::uv_sphere(64, 32)];
-        let mut objects = vec![Object {
-            mesh: 0,
-            transform: Mat4::IDENTITY,
-            material: 0,
-        }];
-        let radius = 0.5;
-        for row in 0..3 {
-            for col in 0..5 {
-                let center =
-                    Vec3::new((col as f32 - 2.0) * 1.25, radius, (1.0 - row as f32) * 1.45);
-                objects.push(Object {
-                    mesh: 1,
-                    transform: Mat4::from_translation(center)
-                        * Mat4::from_scale(Vec3::splat(radius)),
-                    material: 1 + row * 5 + col,
-                });
-            }
-        }
-
-        let mut rng = SplitMix64::new(0x1164_756d);
-        let mut lights = Vec::new();
-        for i in 0..128 {
-            let angle = std::f32::consts::TAU * (i as f32 + rng.next_f32()) / 128.0;
-            let radius = rng.range(2.0, 6.0);
-            let position = Vec3::new(
-                angle.cos() * radius,
-                rng.range(0.4, 2.6),
-                angle.sin() * radius * 0.8,
-            );
-            let color = hue(rng.next_f32()).lerp(Vec3::ONE, 0.1);
-            let attenuation = if i % 2 == 0 {
-                Attenuation::InverseSquare { r_min: 0.25 }
-            } else {
-                Attenuation::Polynomial {
-                    a1: 1.0,
-                    a2: 0.0,
-                    a3: 1.5,
-                }
-            };
-            lights.push(Light::point(position, color * 0.2, attenuation));
-        }
-        let spot_target = Vec3::new(-2.6, 0.0, 2.7);
-        let spot_position = Vec3::new(-1.2, 5.0, 4.2);
-        lights.push(Light::spot(
-            spot_position,
-            spot_target - spot_position,
-            16.0,
-            6.0,
-            Vec3::new(1.0, 0.95, 0.85) * 14.0,
-            Attenuation::InverseSquare { r_min: 0.5 },
-        ));
-        lights.push(Light::directional(
-            Vec3::new(-0.4, -1.0, -0.5),
-            Vec3::new(0.16, 0.15, 0.13),
-        ));
-
         Scene {
-            meshes,
-            objects,
-            materials,
-            lights,
+            meshes: vec![Mesh::plane(16.0), Mesh::uv_sphere(64, 32)],
+            objects: showcase_objects(),
+            materials: showcase_materials(),
+            lights: showcase_lights(),
             camera: Camera::look_at(Vec3::new(0.0, 4.6, 7.0), Vec3::new(0.0, 0.2, 0.1)),
             ambient: Vec3::splat(0.04),
             background: Vec3::new(0.015, 0.02, 0.03),
@@ -187,4 +103,100 @@ impl Scene {
             textures: Vec::new(),
         }
     }
+}
+
+/// The showcase's ground, then its spheres' materials row by row: plastics, metals,
+/// the shininess sweep.
+fn showcase_materials() -> Vec<Material> {
+    let mut materials = vec![Material::plastic("ground", Vec3::splat(0.32), 0.2, 16.0)];
+    let plastics = [
+        ("red plastic", Vec3::new(0.80, 0.08, 0.06)),
+        ("green plastic", Vec3::new(0.10, 0.60, 0.12)),
+        ("blue plastic", Vec3::new(0.08, 0.18, 0.80)),
+        ("yellow plastic", Vec3::new(0.85, 0.65, 0.05)),
+        ("white plastic", Vec3::splat(0.85)),
+    ];
+    for (name, color) in plastics {
+        materials.push(Material::plastic(name, color, 0.6, 48.0));
+    }
+    materials.extend([
+        Material::copper(),
+        Material::gold(),
+        Material::silver(),
+        Material::aluminium(),
+        Material::brass(),
+    ]);
+    for k in [2.0, 8.0, 32.0, 128.0, 512.0] {
+        materials.push(Material::plastic(
+            &format!("k={k}"),
+            Vec3::new(0.35, 0.38, 0.45),
+            0.8,
+            k,
+        ));
+    }
+    materials
+}
+
+/// The ground plane (mesh 0) and a 5 × 3 grid of spheres (mesh 1) standing on it,
+/// each in its own material.
+fn showcase_objects() -> Vec<Object> {
+    let mut objects = vec![Object {
+        mesh: 0,
+        transform: Mat4::IDENTITY,
+        material: 0,
+    }];
+    let radius = 0.5;
+    for row in 0..3 {
+        for col in 0..5 {
+            let center = Vec3::new((col as f32 - 2.0) * 1.25, radius, (1.0 - row as f32) * 1.45);
+            objects.push(Object {
+                mesh: 1,
+                transform: Mat4::from_translation(center) * Mat4::from_scale(Vec3::splat(radius)),
+                material: 1 + row * 5 + col,
+            });
+        }
+    }
+    objects
+}
+
+/// 128 coloured point lights in a ring around the spheres, a spot light and a dim
+/// directional light.
+fn showcase_lights() -> Vec<Light> {
+    let mut rng = SplitMix64::new(0x1164_756d);
+    let mut lights = Vec::new();
+    for i in 0..128 {
+        let angle = std::f32::consts::TAU * (i as f32 + rng.next_f32()) / 128.0;
+        let radius = rng.range(2.0, 6.0);
+        let position = Vec3::new(
+            angle.cos() * radius,
+            rng.range(0.4, 2.6),
+            angle.sin() * radius * 0.8,
+        );
+        let color = hue(rng.next_f32()).lerp(Vec3::ONE, 0.1);
+        let attenuation = if i % 2 == 0 {
+            Attenuation::InverseSquare { r_min: 0.25 }
+        } else {
+            Attenuation::Polynomial {
+                a1: 1.0,
+                a2: 0.0,
+                a3: 1.5,
+            }
+        };
+        lights.push(Light::point(position, color * 0.2, attenuation));
+    }
+    let spot_target = Vec3::new(-2.6, 0.0, 2.7);
+    let spot_position = Vec3::new(-1.2, 5.0, 4.2);
+    lights.push(Light::spot(
+        spot_position,
+        spot_target - spot_position,
+        16.0,
+        6.0,
+        Vec3::new(1.0, 0.95, 0.85) * 14.0,
+        Attenuation::InverseSquare { r_min: 0.5 },
+    ));
+    lights.push(Light::directional(
+        Vec3::new(-0.4, -1.0, -0.5),
+        Vec3::new(0.16, 0.15, 0.13),
+    ));
+    lights
 }
