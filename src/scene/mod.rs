@@ -235,85 +235,97 @@ pub(crate) fn check_lights(lights: &[Light]) -> Result<()> {
     for (i, l) in lights.iter().enumerate() {
         let f = |name: &str| format!("lights[{i}].{name}");
         check_range(|| f("intensity"), l.intensity, 0.0, f32::MAX)?;
-        match l.kind {
-            LightKind::Point { position } => {
-                check_finite(|| f("position"), &position.to_array())?;
-            }
-            LightKind::Directional { direction } => check_direction(|| f("direction"), direction)?,
-            LightKind::Spot {
-                position,
-                direction,
+        check_light_kind(&f, &l.kind)?;
+        check_attenuation(&f, &l.attenuation)?;
+    }
+    Ok(())
+}
+
+/// Checks what each kind of light has of its own: position, direction, cone.
+fn check_light_kind(f: &impl Fn(&str) -> String, kind: &LightKind) -> Result<()> {
+    match *kind {
+        LightKind::Point { position } => {
+            check_finite(|| f("position"), &position.to_array())?;
+        }
+        LightKind::Directional { direction } => check_direction(|| f("direction"), direction)?,
+        LightKind::Spot {
+            position,
+            direction,
+            cutoff_degrees,
+            exponent,
+        } => {
+            check_cone(f, position, direction)?;
+            check_in(
+                f,
+                "cutoff_degrees",
                 cutoff_degrees,
+                cutoff_degrees > 0.0 && cutoff_degrees <= 90.0,
+                "(0, 90]",
+            )?;
+            check_in(
+                f,
+                "exponent",
                 exponent,
-            } => {
-                check_cone(&f, position, direction)?;
-                check_in(
-                    &f,
-                    "cutoff_degrees",
-                    cutoff_degrees,
-                    cutoff_degrees > 0.0 && cutoff_degrees <= 90.0,
-                    "(0, 90]",
-                )?;
-                check_in(
-                    &f,
-                    "exponent",
-                    exponent,
-                    exponent.is_finite() && exponent >= 0.0,
-                    "[0, ∞)",
-                )?;
-            }
-            LightKind::SpotSmooth {
-                position,
-                direction,
-                inner_degrees,
+                exponent.is_finite() && exponent >= 0.0,
+                "[0, ∞)",
+            )?;
+        }
+        LightKind::SpotSmooth {
+            position,
+            direction,
+            inner_degrees,
+            outer_degrees,
+        } => {
+            check_cone(f, position, direction)?;
+            check_in(
+                f,
+                "outer_degrees",
                 outer_degrees,
-            } => {
-                check_cone(&f, position, direction)?;
-                check_in(
-                    &f,
-                    "outer_degrees",
-                    outer_degrees,
-                    outer_degrees > 0.0 && outer_degrees <= 90.0,
-                    "(0, 90]",
-                )?;
-                let inner_ok = inner_degrees >= 0.0 && inner_degrees < outer_degrees;
-                check_in(
-                    &f,
-                    "inner_degrees",
-                    inner_degrees,
-                    inner_ok,
-                    &format!("[0, outer_degrees = {outer_degrees})"),
-                )?;
+                outer_degrees > 0.0 && outer_degrees <= 90.0,
+                "(0, 90]",
+            )?;
+            let inner_ok = inner_degrees >= 0.0 && inner_degrees < outer_degrees;
+            check_in(
+                f,
+                "inner_degrees",
+                inner_degrees,
+                inner_ok,
+                &format!("[0, outer_degrees = {outer_degrees})"),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Checks a light's attenuation: positive radii, and a finite att at r = 0.
+fn check_attenuation(f: &impl Fn(&str) -> String, attenuation: &Attenuation) -> Result<()> {
+    match *attenuation {
+        Attenuation::None => {}
+        Attenuation::InverseSquare { r_min } => {
+            if !(r_min.is_finite() && r_min > 0.0) {
+                return Err(Error::invalid(
+                    f("attenuation.r_min"),
+                    format!("{r_min} is not > 0"),
+                ));
             }
         }
-        match l.attenuation {
-            Attenuation::None => {}
-            Attenuation::InverseSquare { r_min } => {
-                if !(r_min.is_finite() && r_min > 0.0) {
+        Attenuation::Windowed { r_min, range } => {
+            for (name, v) in [("r_min", r_min), ("range", range)] {
+                if !(v.is_finite() && v > 0.0) {
                     return Err(Error::invalid(
-                        f("attenuation.r_min"),
-                        format!("{r_min} is not > 0"),
+                        f(&format!("attenuation.{name}")),
+                        format!("{v} is not > 0"),
                     ));
                 }
             }
-            Attenuation::Windowed { r_min, range } => {
-                for (name, v) in [("r_min", r_min), ("range", range)] {
-                    if !(v.is_finite() && v > 0.0) {
-                        return Err(Error::invalid(
-                            f(&format!("attenuation.{name}")),
-                            format!("{v} is not > 0"),
-                        ));
-                    }
-                }
-            }
-            Attenuation::Polynomial { a1, a2, a3 } => {
-                check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
-                if a1 <= 0.0 {
-                    return Err(Error::invalid(
-                        f("attenuation.a1"),
-                        format!("{a1} is not > 0 (att would be infinite at r = 0)"),
-                    ));
-                }
+        }
+        Attenuation::Polynomial { a1, a2, a3 } => {
+            check_range(|| f("attenuation"), Vec3::new(a1, a2, a3), 0.0, f32::MAX)?;
+            if a1 <= 0.0 {
+                return Err(Error::invalid(
+                    f("attenuation.a1"),
+                    format!("{a1} is not > 0 (att would be infinite at r = 0)"),
+                ));
             }
         }
     }
@@ -374,6 +386,20 @@ impl Scene {
 
     /// [`Scene::validate`] with other size limits.
     pub fn validate_with(&self, limits: &Limits) -> Result<()> {
+        self.check_sizes(limits)?;
+        self.check_meshes()?;
+        self.check_objects()?;
+        self.check_textures()?;
+        check_materials(&self.materials, self.textures.len())?;
+        check_lights(&self.lights)?;
+        check_camera(&self.camera)?;
+        check_range(|| "ambient".into(), self.ambient, 0.0, f32::MAX)?;
+        check_range(|| "background".into(), self.background, 0.0, f32::MAX)?;
+        Ok(())
+    }
+
+    /// The light, material and triangle counts against `limits`.
+    fn check_sizes(&self, limits: &Limits) -> Result<()> {
         if self.lights.len() > limits.max_lights {
             return Err(Error::invalid(
                 "lights",
@@ -404,6 +430,12 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Every mesh's indices (whole triangles, in range) and vertices (finite, with
+    /// non-zero normals).
+    fn check_meshes(&self) -> Result<()> {
         for (i, m) in self.meshes.iter().enumerate() {
             if m.indices.len() % 3 != 0 {
                 return Err(Error::invalid(
@@ -436,6 +468,12 @@ impl Scene {
                 )?;
             }
         }
+        Ok(())
+    }
+
+    /// Every object's mesh and material index, and its transform (finite, not
+    /// singular).
+    fn check_objects(&self) -> Result<()> {
         for (i, o) in self.objects.iter().enumerate() {
             if o.mesh >= self.meshes.len() {
                 return Err(Error::invalid(
@@ -468,6 +506,11 @@ impl Scene {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Every texture's size, and that its pixels fill it.
+    fn check_textures(&self) -> Result<()> {
         for (i, t) in self.textures.iter().enumerate() {
             let f = format!("textures[{i}] ({})", t.name);
             if t.width == 0
@@ -490,11 +533,6 @@ impl Scene {
                 ));
             }
         }
-        check_materials(&self.materials, self.textures.len())?;
-        check_lights(&self.lights)?;
-        check_camera(&self.camera)?;
-        check_range(|| "ambient".into(), self.ambient, 0.0, f32::MAX)?;
-        check_range(|| "background".into(), self.background, 0.0, f32::MAX)?;
         Ok(())
     }
 
