@@ -230,77 +230,12 @@ impl Context {
         let entry =
             unsafe { ash::Entry::load() }.map_err(|e| Error::NoVulkanLoader(e.to_string()))?;
         let validation_log = options.validation_log.clone().unwrap_or_default();
-
-        let layers = unsafe { entry.enumerate_instance_layer_properties() }
-            .vk("vkEnumerateInstanceLayerProperties")?;
-        let has_layer = |name: &CStr| {
-            layers
-                .iter()
-                .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == name))
-        };
-        let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
-            .vk("vkEnumerateInstanceExtensionProperties")?;
-        let has_debug_utils = extensions.iter().any(|e| {
-            e.extension_name_as_c_str()
-                .is_ok_and(|n| n == ash::ext::debug_utils::NAME)
-        });
-
-        let validate = options.validation != Validation::Off;
-        if validate && !has_layer(VALIDATION_LAYER) {
-            return Err(Error::Unsupported(
-                "validation was requested but VK_LAYER_KHRONOS_validation is not installed \
-                 (Debian package `vulkan-validationlayers`)"
-                    .into(),
-            ));
-        }
-        if validate && !has_debug_utils {
-            return Err(Error::Unsupported(
-                "validation needs VK_EXT_debug_utils, which the loader does not offer".into(),
-            ));
-        }
-
-        let app_name = c"lightsum";
-        let app_info = vk::ApplicationInfo::default()
-            .application_name(app_name)
-            .application_version(1)
-            .engine_name(app_name)
-            .engine_version(1)
-            .api_version(vk::API_VERSION_1_2);
-        let layer_ptrs: Vec<*const c_char> = if validate {
-            vec![VALIDATION_LAYER.as_ptr()]
-        } else {
-            Vec::new()
-        };
-        let mut ext_ptrs: Vec<*const c_char> = Vec::new();
-        if has_debug_utils {
-            ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
-        }
-        let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-        let mut validation_features =
-            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
-        // Also catches messages from vkCreateInstance/vkDestroyInstance themselves.
-        let mut instance_messenger = messenger_create_info(&validation_log);
-        let mut instance_info = vk::InstanceCreateInfo::default()
-            .application_info(&app_info)
-            .enabled_layer_names(&layer_ptrs)
-            .enabled_extension_names(&ext_ptrs);
-        if validate {
-            instance_info = instance_info.push_next(&mut instance_messenger);
-        }
-        if options.validation == Validation::Synchronization {
-            instance_info = instance_info.push_next(&mut validation_features);
-        }
+        let has_debug_utils = check_instance_support(&entry, options.validation)?;
         let instance =
-            unsafe { entry.create_instance(&instance_info, None) }.map_err(|r| match r {
-                vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice {
-                    required: "1.2".into(),
-                    detail: " (the loader found no compatible driver)".into(),
-                },
-                result => Error::from_vk("vkCreateInstance", result),
-            })?;
+            create_instance(&entry, options.validation, has_debug_utils, &validation_log)?;
 
         // From here on, destroy the instance if anything fails.
-        let debug = if validate {
+        let debug = if options.validation != Validation::Off {
             match DebugMessenger::new(&entry, &instance, validation_log.clone()) {
                 Ok(d) => Some(d),
                 Err(result) => {
@@ -325,61 +260,26 @@ impl Context {
                 return Err(e);
             }
         };
-
-        let priorities = [1.0f32];
-        let queue_infos = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(picked.queue_family)
-            .queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_infos);
-        let device = match unsafe { instance.create_device(picked.physical, &device_info, None) } {
-            Ok(d) => d,
-            Err(result) => {
-                destroy_instance(debug);
-                return Err(Error::from_vk("vkCreateDevice", result));
-            }
-        };
-        let queue = unsafe { device.get_device_queue(picked.queue_family, 0) };
-
-        let mut debug_settings = gpu_allocator::AllocatorDebugSettings::default();
-        debug_settings.log_leaks_on_shutdown = true;
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: picked.physical,
-            debug_settings,
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        });
-        let allocator = match allocator {
-            Ok(a) => a,
+        let opened = match open_device(&instance, picked.physical, picked.queue_family) {
+            Ok(o) => o,
             Err(e) => {
-                unsafe { device.destroy_device(None) };
-                destroy_instance(debug);
-                return Err(Error::from_allocation("allocator", 0, e));
-            }
-        };
-
-        let submitter = match Submitter::new(&device, picked.queue_family) {
-            Ok(s) => s,
-            Err(e) => {
-                drop(allocator);
-                unsafe { device.destroy_device(None) };
                 destroy_instance(debug);
                 return Err(e);
             }
         };
 
+        let queue = opened.queue;
         let debug_utils =
-            has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+            has_debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &opened.device));
         let ctx = Self {
             _entry: entry,
             instance,
             debug,
             debug_utils,
-            device,
+            device: opened.device,
             queue,
-            allocator: ManuallyDrop::new(Mutex::new(allocator)),
-            submitter: Mutex::new(submitter),
+            allocator: ManuallyDrop::new(Mutex::new(opened.allocator)),
+            submitter: Mutex::new(opened.submitter),
             validation_log,
             fence_timeout: options.fence_timeout,
             info: picked.info,
@@ -412,37 +312,8 @@ impl Context {
             queue,
             debug_utils,
         } = device;
-        let props = unsafe { instance.get_physical_device_properties(physical_device) };
-        if props.api_version < vk::API_VERSION_1_2 {
-            return Err(Error::Unsupported(format!(
-                "the device supports Vulkan {}; lightsum needs 1.2",
-                version_string(props.api_version)
-            )));
-        }
-        let families =
-            unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
-        let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
-        let Some(family_props) = families.get(queue_family_index as usize).copied() else {
-            return Err(Error::invalid(
-                "queue_family_index",
-                format!(
-                    "{queue_family_index} is out of range for {} queue families",
-                    families.len()
-                ),
-            ));
-        };
-        if !family_props.queue_flags.contains(wanted) {
-            return Err(Error::invalid(
-                "queue_family_index",
-                format!(
-                    "family {queue_family_index} ({:?}) lacks graphics and compute",
-                    family_props.queue_flags
-                ),
-            ));
-        }
-        if let Some(why) = missing_subgroup_support(&instance, physical_device) {
-            return Err(Error::Unsupported(format!("the device has {why}")));
-        }
+        let (props, family_props) =
+            check_external_device(&instance, physical_device, queue_family_index)?;
         let info = describe(
             &instance,
             physical_device,
@@ -450,18 +321,8 @@ impl Context {
             &family_props,
             Vec::new(),
         );
-        let mut debug_settings = gpu_allocator::AllocatorDebugSettings::default();
-        debug_settings.log_leaks_on_shutdown = true;
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device,
-            debug_settings,
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        })
-        .map_err(|e| Error::from_allocation("allocator", 0, e))?;
-        let submitter = Submitter::new(&device, queue_family_index)?;
+        let (allocator, submitter) =
+            allocator_and_submitter(&instance, &device, physical_device, queue_family_index)?;
         let debug_utils =
             debug_utils.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
         let ctx = Self {
@@ -623,6 +484,88 @@ impl Drop for Context {
             self.instance.destroy_instance(None);
         }
     }
+}
+
+/// Whether the loader offers what `validation` needs (the layer, and
+/// VK_EXT_debug_utils for its messages); returns whether it offers debug utils.
+fn check_instance_support(entry: &ash::Entry, validation: Validation) -> Result<bool> {
+    let layers = unsafe { entry.enumerate_instance_layer_properties() }
+        .vk("vkEnumerateInstanceLayerProperties")?;
+    let has_layer = |name: &CStr| {
+        layers
+            .iter()
+            .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == name))
+    };
+    let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
+        .vk("vkEnumerateInstanceExtensionProperties")?;
+    let has_debug_utils = extensions.iter().any(|e| {
+        e.extension_name_as_c_str()
+            .is_ok_and(|n| n == ash::ext::debug_utils::NAME)
+    });
+
+    let validate = validation != Validation::Off;
+    if validate && !has_layer(VALIDATION_LAYER) {
+        return Err(Error::Unsupported(
+            "validation was requested but VK_LAYER_KHRONOS_validation is not installed \
+             (Debian package `vulkan-validationlayers`)"
+                .into(),
+        ));
+    }
+    if validate && !has_debug_utils {
+        return Err(Error::Unsupported(
+            "validation needs VK_EXT_debug_utils, which the loader does not offer".into(),
+        ));
+    }
+    Ok(has_debug_utils)
+}
+
+/// A Vulkan 1.2 instance with the validation layer (and its messenger) as
+/// `validation` asks, and debug utils where the loader has them.
+fn create_instance(
+    entry: &ash::Entry,
+    validation: Validation,
+    has_debug_utils: bool,
+    validation_log: &Arc<ValidationLog>,
+) -> Result<ash::Instance> {
+    let validate = validation != Validation::Off;
+    let app_name = c"lightsum";
+    let app_info = vk::ApplicationInfo::default()
+        .application_name(app_name)
+        .application_version(1)
+        .engine_name(app_name)
+        .engine_version(1)
+        .api_version(vk::API_VERSION_1_2);
+    let layer_ptrs: Vec<*const c_char> = if validate {
+        vec![VALIDATION_LAYER.as_ptr()]
+    } else {
+        Vec::new()
+    };
+    let mut ext_ptrs: Vec<*const c_char> = Vec::new();
+    if has_debug_utils {
+        ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut validation_features =
+        vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
+    // Also catches messages from vkCreateInstance/vkDestroyInstance themselves.
+    let mut instance_messenger = messenger_create_info(validation_log);
+    let mut instance_info = vk::InstanceCreateInfo::default()
+        .application_info(&app_info)
+        .enabled_layer_names(&layer_ptrs)
+        .enabled_extension_names(&ext_ptrs);
+    if validate {
+        instance_info = instance_info.push_next(&mut instance_messenger);
+    }
+    if validation == Validation::Synchronization {
+        instance_info = instance_info.push_next(&mut validation_features);
+    }
+    unsafe { entry.create_instance(&instance_info, None) }.map_err(|r| match r {
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice {
+            required: "1.2".into(),
+            detail: " (the loader found no compatible driver)".into(),
+        },
+        result => Error::from_vk("vkCreateInstance", result),
+    })
 }
 
 struct Picked {
@@ -798,4 +741,105 @@ fn describe(
         device_local_bytes,
         other_devices: others,
     }
+}
+
+/// A logical device of ours, with its queue, allocator and submitter.
+struct Opened {
+    device: ash::Device,
+    queue: vk::Queue,
+    allocator: Allocator,
+    submitter: Submitter,
+}
+
+/// Creates the logical device with one queue of `queue_family`, and what lightsum
+/// keeps with it. On failure destroys what it made.
+fn open_device(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+) -> Result<Opened> {
+    let priorities = [1.0f32];
+    let queue_infos = [vk::DeviceQueueCreateInfo::default()
+        .queue_family_index(queue_family)
+        .queue_priorities(&priorities)];
+    let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_infos);
+    let device = unsafe { instance.create_device(physical, &device_info, None) }
+        .map_err(|result| Error::from_vk("vkCreateDevice", result))?;
+    let queue = unsafe { device.get_device_queue(queue_family, 0) };
+    match allocator_and_submitter(instance, &device, physical, queue_family) {
+        Ok((allocator, submitter)) => Ok(Opened {
+            device,
+            queue,
+            allocator,
+            submitter,
+        }),
+        Err(e) => {
+            unsafe { device.destroy_device(None) };
+            Err(e)
+        }
+    }
+}
+
+/// The memory allocator (which logs leaks when dropped) and the submitter of a
+/// device. On failure drops what it made.
+fn allocator_and_submitter(
+    instance: &ash::Instance,
+    device: &ash::Device,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+) -> Result<(Allocator, Submitter)> {
+    let mut debug_settings = gpu_allocator::AllocatorDebugSettings::default();
+    debug_settings.log_leaks_on_shutdown = true;
+    let allocator = Allocator::new(&AllocatorCreateDesc {
+        instance: instance.clone(),
+        device: device.clone(),
+        physical_device: physical,
+        debug_settings,
+        buffer_device_address: false,
+        allocation_sizes: Default::default(),
+    })
+    .map_err(|e| Error::from_allocation("allocator", 0, e))?;
+    let submitter = Submitter::new(device, queue_family)?;
+    Ok((allocator, submitter))
+}
+
+/// Checks that a caller's device does Vulkan 1.2 and what the shade pass needs of
+/// subgroups, and that its queue family does graphics and compute; returns the
+/// device's and the family's properties.
+fn check_external_device(
+    instance: &ash::Instance,
+    physical_device: vk::PhysicalDevice,
+    queue_family_index: u32,
+) -> Result<(vk::PhysicalDeviceProperties, vk::QueueFamilyProperties)> {
+    let props = unsafe { instance.get_physical_device_properties(physical_device) };
+    if props.api_version < vk::API_VERSION_1_2 {
+        return Err(Error::Unsupported(format!(
+            "the device supports Vulkan {}; lightsum needs 1.2",
+            version_string(props.api_version)
+        )));
+    }
+    let families = unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+    let wanted = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+    let Some(family_props) = families.get(queue_family_index as usize).copied() else {
+        return Err(Error::invalid(
+            "queue_family_index",
+            format!(
+                "{queue_family_index} is out of range for {} queue families",
+                families.len()
+            ),
+        ));
+    };
+    if !family_props.queue_flags.contains(wanted) {
+        return Err(Error::invalid(
+            "queue_family_index",
+            format!(
+                "family {queue_family_index} ({:?}) lacks graphics and compute",
+                family_props.queue_flags
+            ),
+        ));
+    }
+    if let Some(why) = missing_subgroup_support(instance, physical_device) {
+        return Err(Error::Unsupported(format!("the device has {why}")));
+    }
+    Ok((props, family_props))
 }
