@@ -298,62 +298,96 @@ mod layout_probe {
         }
     }
 
-    #[test]
-    fn shader_reads_every_field_where_the_host_wrote_it() {
-        let mut seq = Seq(0);
-        let lights: Vec<GpuLight> = (0..2)
-            .map(|_| GpuLight {
-                position: seq.v3(),
-                kind: seq.u(),
-                direction: seq.v3(),
-                r_min: seq.f(),
-                intensity: seq.v3(),
-                spot_exponent: seq.f(),
-                cos_cutoff: seq.f(),
-                a1: seq.f(),
-                a2: seq.f(),
-                a3: seq.f(),
-                cos_inner: seq.f(),
-                inv_range: seq.f(),
-                range: seq.f(),
-                _pad: -1.0,
-            })
-            .collect();
-        let materials: Vec<GpuMaterial> = (0..2)
-            .map(|_| GpuMaterial {
-                emission: seq.v3(),
-                model: seq.u(),
-                ambient: seq.v3(),
-                shininess: seq.f(),
-                diffuse: seq.v3(),
-                roughness: seq.f(),
-                specular: seq.v3(),
-                roughness_y: seq.f(),
-                metallic: seq.f(),
+    /// What the probe reads: two of each struct, then the push constants of every
+    /// pass, each field a distinct value.
+    struct ProbeInputs {
+        lights: Vec<GpuLight>,
+        materials: Vec<GpuMaterial>,
+        objects: Vec<GpuObject>,
+        gbuffer_push: GbufferPush,
+        tonemap_push: TonemapPush,
+        shade_push: ShadePush,
+        cull: GpuCullFrame,
+    }
+
+    impl ProbeInputs {
+        /// The fields numbered in declaration order, struct after struct.
+        fn new() -> Self {
+            let mut seq = Seq(0);
+            let lights = (0..2).map(|_| probe_light(&mut seq)).collect();
+            let materials = (0..2).map(|_| probe_material(&mut seq)).collect();
+            let objects = (0..2).map(|_| probe_object(&mut seq)).collect();
+            let gbuffer_push = GbufferPush {
+                view_proj: seq.m4(),
+                object: seq.u(),
                 _pad: [u32::MAX; 3],
-            })
-            .collect();
-        let objects: Vec<GpuObject> = (0..2)
-            .map(|_| GpuObject {
-                model: seq.m4(),
-                normal_matrix: seq.m4(),
-                material: seq.u(),
-                texture: seq.u(),
-                _pad: [u32::MAX; 2],
-            })
-            .collect();
-        let gbuffer_push = GbufferPush {
-            view_proj: seq.m4(),
-            object: seq.u(),
+            };
+            let tonemap_push = TonemapPush {
+                exposure: seq.f(),
+                mode: seq.u(),
+                width: seq.u(),
+                height: seq.u(),
+            };
+            let shade_push = probe_shade_push(&mut seq);
+            let cull = probe_cull_frame(&mut seq);
+            Self {
+                lights,
+                materials,
+                objects,
+                gbuffer_push,
+                tonemap_push,
+                shade_push,
+                cull,
+            }
+        }
+    }
+
+    fn probe_light(seq: &mut Seq) -> GpuLight {
+        GpuLight {
+            position: seq.v3(),
+            kind: seq.u(),
+            direction: seq.v3(),
+            r_min: seq.f(),
+            intensity: seq.v3(),
+            spot_exponent: seq.f(),
+            cos_cutoff: seq.f(),
+            a1: seq.f(),
+            a2: seq.f(),
+            a3: seq.f(),
+            cos_inner: seq.f(),
+            inv_range: seq.f(),
+            range: seq.f(),
+            _pad: -1.0,
+        }
+    }
+
+    fn probe_material(seq: &mut Seq) -> GpuMaterial {
+        GpuMaterial {
+            emission: seq.v3(),
+            model: seq.u(),
+            ambient: seq.v3(),
+            shininess: seq.f(),
+            diffuse: seq.v3(),
+            roughness: seq.f(),
+            specular: seq.v3(),
+            roughness_y: seq.f(),
+            metallic: seq.f(),
             _pad: [u32::MAX; 3],
-        };
-        let tonemap_push = TonemapPush {
-            exposure: seq.f(),
-            mode: seq.u(),
-            width: seq.u(),
-            height: seq.u(),
-        };
-        let shade_push = ShadePush {
+        }
+    }
+
+    fn probe_object(seq: &mut Seq) -> GpuObject {
+        GpuObject {
+            model: seq.m4(),
+            normal_matrix: seq.m4(),
+            material: seq.u(),
+            texture: seq.u(),
+            _pad: [u32::MAX; 2],
+        }
+    }
+
+    fn probe_shade_push(seq: &mut Seq) -> ShadePush {
+        ShadePush {
             camera_position: seq.v3(),
             chunk_end: seq.u(),
             ambient: seq.v3(),
@@ -367,9 +401,11 @@ mod layout_probe {
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
             view_direction: seq.v3(),
             orthographic: seq.u(),
-        };
+        }
+    }
 
-        let cull = GpuCullFrame {
+    fn probe_cull_frame(seq: &mut Seq) -> GpuCullFrame {
+        GpuCullFrame {
             view_proj: seq.m4(),
             eye: seq.v3(),
             width: seq.u(),
@@ -383,19 +419,58 @@ mod layout_probe {
             slots: seq.u(),
             _pad: [u32::MAX; 2],
             culled_end: [seq.u(), seq.u(), seq.u(), seq.u()],
-        };
+        }
+    }
 
-        // What the shader must write: the same fields, in the same order.
+    /// The constants `types.glsl` shares with the host, in the order the probe writes
+    /// them.
+    const SHARED_CONSTANTS: [u32; 20] = [
+        LIGHT_POINT,
+        LIGHT_DIRECTIONAL,
+        LIGHT_SPOT,
+        LIGHT_SPOT_SMOOTH,
+        MODEL_PHONG,
+        MODEL_BLINN_PHONG,
+        MODEL_LAMBERT,
+        MODEL_COOK_TORRANCE_GGX,
+        MODEL_COOK_TORRANCE_BECKMANN,
+        MODEL_WARD,
+        MODEL_GLTF,
+        TONEMAP_CLAMP,
+        TONEMAP_REINHARD,
+        NO_MATERIAL,
+        NO_TEXTURE,
+        CULL_NONE,
+        CULL_TILED,
+        CULL_CLUSTERED,
+        TILE_SIZE,
+        BLOCK_SIZE,
+    ];
+
+    fn put_f(e: &mut Vec<u32>, x: &[f32]) {
+        e.extend(x.iter().map(|f| f.to_bits()));
+    }
+
+    /// What the shader must write: the same fields, in the same order.
+    fn expected_words(inputs: &ProbeInputs) -> Vec<u32> {
         let mut expected: Vec<u32> = Vec::new();
-        let put_f = |e: &mut Vec<u32>, x: &[f32]| e.extend(x.iter().map(|f| f.to_bits()));
-        for l in &lights {
-            put_f(&mut expected, &l.position);
+        put_structs(&mut expected, inputs);
+        put_pushes(&mut expected, inputs);
+        put_cull_frame(&mut expected, &inputs.cull);
+        expected.extend(SHARED_CONSTANTS);
+        expected
+    }
+
+    /// The lights', materials' and objects' fields (without padding).
+    fn put_structs(expected: &mut Vec<u32>, inputs: &ProbeInputs) {
+        for l in &inputs.lights {
+            put_f(expected, &l.position);
             expected.push(l.kind);
-            put_f(&mut expected, &l.direction);
-            put_f(&mut expected, &[l.r_min]);
-            put_f(&mut expected, &l.intensity);
+            put_f(expected, &l.direction);
+            put_f(expected, &[l.r_min]);
+            put_f(expected, &l.intensity);
             put_f(
-                &mut expected,
+                expected,
                 &[
                     l.spot_exponent,
                     l.cos_cutoff,
@@ -407,31 +482,40 @@ mod layout_probe {
                 ],
             );
         }
-        for m in &materials {
-            put_f(&mut expected, &m.emission);
+        for m in &inputs.materials {
+            put_f(expected, &m.emission);
             expected.push(m.model);
-            put_f(&mut expected, &m.ambient);
-            put_f(&mut expected, &[m.shininess]);
-            put_f(&mut expected, &m.diffuse);
-            put_f(&mut expected, &[m.roughness]);
-            put_f(&mut expected, &m.specular);
-            put_f(&mut expected, &[m.roughness_y, m.metallic]);
+            put_f(expected, &m.ambient);
+            put_f(expected, &[m.shininess]);
+            put_f(expected, &m.diffuse);
+            put_f(expected, &[m.roughness]);
+            put_f(expected, &m.specular);
+            put_f(expected, &[m.roughness_y, m.metallic]);
         }
-        for o in &objects {
-            put_f(&mut expected, o.model.as_flattened());
-            put_f(&mut expected, o.normal_matrix.as_flattened());
+        for o in &inputs.objects {
+            put_f(expected, o.model.as_flattened());
+            put_f(expected, o.normal_matrix.as_flattened());
             expected.push(o.material);
             expected.push(o.texture);
         }
-        put_f(&mut expected, gbuffer_push.view_proj.as_flattened());
+    }
+
+    /// The G-buffer, tone-map and shade push constants' fields.
+    fn put_pushes(expected: &mut Vec<u32>, inputs: &ProbeInputs) {
+        let (gbuffer_push, tonemap_push, shade_push) = (
+            &inputs.gbuffer_push,
+            &inputs.tonemap_push,
+            &inputs.shade_push,
+        );
+        put_f(expected, gbuffer_push.view_proj.as_flattened());
         expected.push(gbuffer_push.object);
-        put_f(&mut expected, &[tonemap_push.exposure]);
+        put_f(expected, &[tonemap_push.exposure]);
         expected.extend([tonemap_push.mode, tonemap_push.width, tonemap_push.height]);
-        put_f(&mut expected, &shade_push.camera_position);
+        put_f(expected, &shade_push.camera_position);
         expected.push(shade_push.chunk_end);
-        put_f(&mut expected, &shade_push.ambient);
+        put_f(expected, &shade_push.ambient);
         expected.push(shade_push.material_count);
-        put_f(&mut expected, &shade_push.background);
+        put_f(expected, &shade_push.background);
         expected.extend([
             shade_push.width,
             shade_push.height,
@@ -439,12 +523,15 @@ mod layout_probe {
             shade_push.chunk,
         ]);
         expected.extend(shade_push.kind_end);
-        put_f(&mut expected, &shade_push.view_direction);
+        put_f(expected, &shade_push.view_direction);
         expected.push(shade_push.orthographic);
-        put_f(&mut expected, cull.view_proj.as_flattened());
-        put_f(&mut expected, &cull.eye);
+    }
+
+    fn put_cull_frame(expected: &mut Vec<u32>, cull: &GpuCullFrame) {
+        put_f(expected, cull.view_proj.as_flattened());
+        put_f(expected, &cull.eye);
         expected.push(cull.width);
-        put_f(&mut expected, &cull.forward);
+        put_f(expected, &cull.forward);
         expected.push(cull.height);
         expected.extend([
             cull.tiles_x,
@@ -455,52 +542,43 @@ mod layout_probe {
             cull.slots,
         ]);
         expected.extend(cull.culled_end);
-        expected.extend([
-            LIGHT_POINT,
-            LIGHT_DIRECTIONAL,
-            LIGHT_SPOT,
-            LIGHT_SPOT_SMOOTH,
-            MODEL_PHONG,
-            MODEL_BLINN_PHONG,
-            MODEL_LAMBERT,
-            MODEL_COOK_TORRANCE_GGX,
-            MODEL_COOK_TORRANCE_BECKMANN,
-            MODEL_WARD,
-            MODEL_GLTF,
-            TONEMAP_CLAMP,
-            TONEMAP_REINHARD,
-            NO_MATERIAL,
-            NO_TEXTURE,
-            CULL_NONE,
-            CULL_TILED,
-            CULL_CLUSTERED,
-            TILE_SIZE,
-            BLOCK_SIZE,
-        ]);
+    }
 
+    /// Runs the probe on `inputs` with synchronization validation, into a buffer of
+    /// `words` words; returns what it wrote and the validation messages. Checks that
+    /// it leaks no allocation.
+    fn run_probe(inputs: &ProbeInputs, words: usize) -> (Vec<u32>, Vec<String>) {
         let mut options = ContextOptions::from_env().unwrap();
         options.validation = Validation::Synchronization;
         let ctx = Context::new(&options).expect("Vulkan device");
         let log = ctx.validation_log();
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let mut pushes = bytemuck::bytes_of(&gbuffer_push).to_vec();
-        pushes.extend_from_slice(bytemuck::bytes_of(&tonemap_push));
-        pushes.extend_from_slice(bytemuck::bytes_of(&cull));
-        let inputs = [
-            ctx.create_buffer_with_data(bytemuck::cast_slice(&lights), storage, "probe.lights")
-                .unwrap(),
+        let mut pushes = bytemuck::bytes_of(&inputs.gbuffer_push).to_vec();
+        pushes.extend_from_slice(bytemuck::bytes_of(&inputs.tonemap_push));
+        pushes.extend_from_slice(bytemuck::bytes_of(&inputs.cull));
+        let buffers = [
             ctx.create_buffer_with_data(
-                bytemuck::cast_slice(&materials),
+                bytemuck::cast_slice(&inputs.lights),
+                storage,
+                "probe.lights",
+            )
+            .unwrap(),
+            ctx.create_buffer_with_data(
+                bytemuck::cast_slice(&inputs.materials),
                 storage,
                 "probe.materials",
             )
             .unwrap(),
-            ctx.create_buffer_with_data(bytemuck::cast_slice(&objects), storage, "probe.objects")
-                .unwrap(),
+            ctx.create_buffer_with_data(
+                bytemuck::cast_slice(&inputs.objects),
+                storage,
+                "probe.objects",
+            )
+            .unwrap(),
             ctx.create_buffer_with_data(&pushes, storage, "probe.pushes")
                 .unwrap(),
         ];
-        let out_size = (expected.len() * 4) as u64;
+        let out_size = (words * 4) as u64;
         let out = ctx
             .create_buffer(
                 BufferDesc {
@@ -513,14 +591,14 @@ mod layout_probe {
         let pass =
             ComputePass::new::<Probe>(&ctx, &shaders::LAYOUT_PROBE_COMP, "layout_probe").unwrap();
         let probe = Probe {
-            lights: &inputs[0],
-            materials: &inputs[1],
-            objects: &inputs[2],
-            pushes: &inputs[3],
+            lights: &buffers[0],
+            materials: &buffers[1],
+            objects: &buffers[2],
+            pushes: &buffers[3],
             out: &out,
         };
         ctx.record_and_wait("layout probe", |rec| {
-            let push = bytemuck::bytes_of(&shade_push);
+            let push = bytemuck::bytes_of(&inputs.shade_push);
             pass.dispatch(rec, pass.pipeline(), &probe, push, [1, 1, 1])?;
             rec.host_reads(&[&out]);
             Ok::<(), crate::Error>(())
@@ -530,9 +608,17 @@ mod layout_probe {
         let got: Vec<u32> = bytemuck::pod_collect_to_vec(out.mapped().unwrap());
         pass.destroy(&ctx);
         ctx.destroy_buffer(out);
-        inputs.into_iter().for_each(|b| ctx.destroy_buffer(b));
+        buffers.into_iter().for_each(|b| ctx.destroy_buffer(b));
         assert_eq!(ctx.live_allocations(), 0);
         drop(ctx);
+        (got, log.messages())
+    }
+
+    #[test]
+    fn shader_reads_every_field_where_the_host_wrote_it() {
+        let inputs = ProbeInputs::new();
+        let expected = expected_words(&inputs);
+        let (got, messages) = run_probe(&inputs, expected.len());
         for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
             assert_eq!(
                 g,
@@ -542,6 +628,6 @@ mod layout_probe {
                 f32::from_bits(*e)
             );
         }
-        assert!(log.messages().is_empty(), "{:?}", log.messages());
+        assert!(messages.is_empty(), "{messages:?}");
     }
 }
