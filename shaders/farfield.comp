@@ -27,7 +27,6 @@
 #include "lighting.glsl"
 #include "cull.glsl"
 #include "tree.glsl"
-layout(constant_id = 6) const uint DEBUG = 0u;
 #include "farfield.glsl"
 
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
@@ -50,9 +49,8 @@ layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D bound;
 layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_material
-layout(set = 0, binding = 8) uniform utextureBuffer light_texels;    // fetch_light
-layout(set = 0, binding = 9) uniform utextureBuffer node_texels;     // fetch_node
-layout(std430, set = 0, binding = 10) readonly buffer Tree { TreeInfo tree; };
+layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node_shared
+layout(std430, set = 0, binding = 9) readonly buffer Tree { TreeInfo tree; };
 
 layout(push_constant) uniform Push { FarfieldPush pc; };
 
@@ -77,47 +75,6 @@ struct Cut {
     bool capped;
 };
 
-// Lights j0 and j0 + 1 of the light buffer, loaded by the whole subgroup together
-// (as fetch_node_shared): invocation k loads texel k of the ten, then k + 8.
-void fetch_light_pair(uint j0, out Light a, out Light b) {
-    if (gl_SubgroupSize < 8u) {
-        a = fetch_light(light_texels, j0);
-        b = fetch_light(light_texels, j0 + 1u);
-        return;
-    }
-    uint lane = gl_SubgroupInvocationID;
-    int at = int(j0 * LIGHT_TEXELS);
-    uvec4 x0 = texelFetch(light_texels, at + int(lane));
-    uvec4 x1 = texelFetch(light_texels, at + int(min(lane + 8u, 2u * LIGHT_TEXELS - 1u)));
-    uvec4 w[2u * LIGHT_TEXELS];
-    for (uint k = 0u; k < 8u; ++k) {
-        w[k] = subgroupShuffle(x0, k);
-    }
-    for (uint k = 8u; k < 2u * LIGHT_TEXELS; ++k) {
-        w[k] = subgroupShuffle(x1, k - 8u);
-    }
-    a = decode_light(w[0], w[1], w[2], w[3], w[4]);
-    b = decode_light(w[5], w[6], w[7], w[8], w[9]);
-}
-
-// The two lights of node i, whose children are lights: exact (near ones skipped).
-vec3 light_pair(TreeKind tk, uint i, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    vec3 sum = vec3(0.0);
-    if ((DEBUG & 8u) != 0u) {
-        return sum;
-    }
-    uint j = 2u * i - tk.leaves;
-    Light l[2];
-    // The buffer holds more lights after the kind's (or a texel past its end is 0).
-    fetch_light_pair(tk.first_light + j, l[0], l[1]);
-    for (uint c = 0u; c < 2u; ++c) {
-        vec3 term = light_term(l[c], kind, model, m, p, n, x, y, v);
-        bool skip = j + c >= tk.count || (NEAR_FIELD && within_range(l[c], p));
-        sum += skip ? vec3(0.0) : term;
-    }
-    return sum;
-}
-
 // Whether node t is far (all of its lights beyond their range of p), near (all
 // within) or mixed: with a margin, so that far and near agree with within_range for
 // every light.
@@ -131,12 +88,17 @@ uint classify(TreeNode t, Range d) {
     return d.lo > t.ranges.y * (1.0 + 1e-5) ? FAR : MIXED;
 }
 
-// The node's estimate: one light per child at the child's mean position with its
-// intensity and the node's weighted parameters.
+// The node's estimate: its children's summaries shaded. Where the children are
+// lights this is exact (NEAR_FIELD: without the lights within range, which the lists
+// hold).
 vec3 estimate(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    Light a = representative(t, kind, t.left_position, left_intensity(t));
-    Light b = representative(t, kind, t.right_position, right_intensity(t));
-    return light_term(a, kind, model, m, p, n, x, y, v) + light_term(b, kind, model, m, p, n, x, y, v);
+    vec3 a = light_term(t.left, kind, model, m, p, n, x, y, v);
+    vec3 b = light_term(t.right, kind, model, m, p, n, x, y, v);
+    if (NEAR_FIELD && t.exact != 0u) {
+        a = within_range(t.left, p) ? vec3(0.0) : a;
+        b = within_range(t.right, p) ? vec3(0.0) : b;
+    }
+    return a + b;
 }
 
 // The next subtree after i in depth-first order: up past every right child, then to
@@ -152,21 +114,16 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
     uint visits = 0u;
     do {
         ++visits;
-        if (2u * i >= tk.leaves) {
-            sum += light_pair(tk, i, kind, model, m, p, n, x, y, v);
-        } else {
-            TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, false, kind != LIGHT_POINT);
-            Range d = box_distance(p, t.lo, t.hi);
-            uint cls = classify(t, d);
-            bool open = cls == MIXED || length(t.hi - t.lo) > OPENING * d.lo;
-            if (subgroupAny(mine && open) && visits < ESTIMATE_CAP) {
-                i *= 2u;
-                continue;
-            }
-            Light l = representative(t, kind, t.mean_position, node_intensity(t));
-            vec3 e = light_term(l, kind, model, m, p, n, x, y, v);
-            sum += cls == FAR ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
+        TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+        Range d = box_distance(p, t.lo, t.hi);
+        uint cls = classify(t, d);
+        bool open = t.exact == 0u && (cls == MIXED || length(t.hi - t.lo) > OPENING * d.lo);
+        if (subgroupAny(mine && open) && visits < ESTIMATE_CAP) {
+            i *= 2u;
+            continue;
         }
+        vec3 e = estimate(t, kind, model, m, p, n, x, y, v);
+        sum += cls == FAR || t.exact != 0u ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
         i = next_subtree(i);
     } while (i != 1u);
     return sum;
@@ -180,35 +137,36 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
     uint visits = 0u;
     do {
         ++visits;
-        NodeEval e;
-        uint cls = FAR;
-        if (2u * i >= tk.leaves) {
-            vec3 s = light_pair(tk, i, kind, model, m, p, n, x, y, v);
-            e = NodeEval(BOUND_ONLY ? vec3(0.0) : s, s, s);
-        } else {
-            TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, !BOUND_ONLY, kind != LIGHT_POINT);
-            Range d = box_distance(p, t.lo, t.hi);
-            cls = classify(t, d);
-            e = cls == NEAR ? NodeEval(vec3(0.0), vec3(0.0), vec3(0.0)) : bound_node(t, kind, model, m, p, n, x, y, v, d);
-            if (!BOUND_ONLY && cls == FAR) {
-                e.est = (DEBUG & 2u) != 0u ? 0.5 * (e.lo + e.hi) : estimate(t, kind, model, m, p, n, x, y, v);
-            }
+        TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+        Range d = box_distance(p, t.lo, t.hi);
+        uint cls = classify(t, d);
+        bool exact = t.exact != 0u;
+        NodeEval e = bound_node(t, kind, model, m, p, n, v, d);
+        e.est = estimate(t, kind, model, m, p, n, x, y, v);
+        if (cls == NEAR) {
+            e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
         }
-        vec3 b = max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
+        // A node of two lights, summed exactly, has no error (and no far part to guess).
+        vec3 b = exact ? vec3(0.0) : max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
+        cls = exact ? FAR : cls;
         // A node across the surface's horizon (some lights lit, others not) is
         // estimated with a bias that its neighbours share, not one that cancels:
         // such nodes are refined four times further.
         bool horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
-        bool coarse_enough = BOUND_ONLY || max3(b) <= (horizon ? 0.25 * target : target);
-        bool wants = mine && 2u * i < tk.leaves && (cls == MIXED || !coarse_enough);
+        bool coarse_enough = max3(b) <= (horizon ? 0.25 * target : target);
+        bool wants = mine && !exact && (cls == MIXED || (!BOUND_ONLY && !coarse_enough));
         if (subgroupAny(wants) && visits < pc.cap) {
             i *= 2u;
             continue;
         }
-        if (cls == MIXED) {
+        if (BOUND_ONLY) {
+            // Nothing is added: the bound is all that this node may add.
+            b = cls == NEAR ? vec3(0.0) : (exact ? e.est : e.hi);
+            e.est = vec3(0.0);
+        } else if (cls == MIXED) {
             // Accepted at the cap: its far lights add up to somewhere in [0, hi].
-            e.est = BOUND_ONLY ? vec3(0.0) : 0.5 * e.hi;
-            b = BOUND_ONLY ? e.hi : 0.5 * e.hi;
+            e.est = 0.5 * e.hi;
+            b = 0.5 * e.hi;
         }
         if (mine) {
             cut.capped = cut.capped || wants;
@@ -220,13 +178,6 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
     } while (i != 1u);
 }
 
-// One light of tree k alone: exact (or, as near, nothing).
-vec3 single_light(TreeKind tk, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    Light l = fetch_light(light_texels, tk.first_light);
-    vec3 term = light_term(l, kind, model, m, p, n, x, y, v);
-    return NEAR_FIELD && within_range(l, p) ? vec3(0.0) : term;
-}
-
 // Both passes over the trees of every kind, for the pixels of `model`.
 void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
     if (!HAS(USED_MODELS, model) || !subgroupAny(shaded && m.model == model)) {
@@ -235,29 +186,17 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
     bool mine = shaded && m.model == model;
     uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
     // The estimate first, over every tree: the criterion compares with the whole.
-    if (!BOUND_ONLY && (DEBUG & 1u) == 0u) {
+    if (!BOUND_ONLY) {
         for (uint k = 0u; k < 3u; ++k) {
-            TreeKind tk = tree.kinds[k];
-            if (HAS(TREE_KINDS, k) && tk.leaves > 1u) {
-                vec3 e = estimate_pass(tk, kinds[k], model, mine, m, p, n, x, y, v);
+            if (HAS(TREE_KINDS, k)) {
+                vec3 e = estimate_pass(tree.kinds[k], kinds[k], model, mine, m, p, n, x, y, v);
                 cut.estimate += mine ? e : vec3(0.0);
             }
         }
     }
     for (uint k = 0u; k < 3u; ++k) {
-        TreeKind tk = tree.kinds[k];
-        if (!HAS(TREE_KINDS, k) || tk.count == 0u) {
-            continue;
-        }
-        if (tk.leaves == 1u) {
-            vec3 s = single_light(tk, kinds[k], model, m, p, n, x, y, v);
-            if (mine) {
-                cut.sum += BOUND_ONLY ? vec3(0.0) : s;
-                cut.bound += BOUND_ONLY ? s : vec3(0.0);
-                cut.nodes += 1u;
-            }
-        } else {
-            cut_pass(tk, kinds[k], model, mine, m, p, n, x, y, v, cut);
+        if (HAS(TREE_KINDS, k)) {
+            cut_pass(tree.kinds[k], kinds[k], model, mine, m, p, n, x, y, v, cut);
         }
     }
 }
@@ -271,7 +210,7 @@ void main() {
     ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
     vec4 previous = imageLoad(hdr, at);
     // What the shade pass summed is exact: it starts the pixel's estimate.
-    Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)) + ((DEBUG & 1u) != 0u ? vec3(1.0) : vec3(0.0)), 0u, false);
+    Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)), 0u, false);
     // Written out, so that the model is a constant in each.
     cut_model(MODEL_PHONG, shaded, m, p, n, x, y, v, cut);
     cut_model(MODEL_BLINN_PHONG, shaded, m, p, n, x, y, v, cut);

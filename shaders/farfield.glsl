@@ -4,9 +4,10 @@
 // gets an interval [lo, hi] that holds for every light of the node at every position
 // in its box, and the node's true contribution (the sum over its lights) lies in
 // I_sum [lo, hi] per channel, since each factor is non-negative. The estimate shades
-// one light at the intensity-weighted mean_position with the weighted parameters and the
-// summed intensity, which lies in the same interval, so the error of the estimate is
-// at most max(hi - est, est - lo): that is the node's certified bound.
+// one light per child, standing for the child (tree.glsl): its lights' summed
+// intensity at their weighted mean position, with their weighted parameters, all
+// within the node's box and ranges; so the estimate lies in the same interval, and
+// its error is at most max(hi - est, est - lo): that is the node's certified bound.
 //
 // Factors, for a light at x in the box, l = (x - p)/|x - p|, d = |x - p|:
 //   - distance: d in [dmin, dmax], the distances from p to the box;
@@ -14,7 +15,8 @@
 //     inv_range, so in [att(dmax; largest), att(dmin; smallest)];
 //   - directions: <a, l> for an axis a lies in [num_lo/d, num_hi/d] where <a, x - p>
 //     is linear over the box (its extremes are at corners), which bounds <n,l>,
-//     <l,v> and, for Phong, <l,r> with r the mirror of v;
+//     <l,v> and, for Phong, <l,r> with r the mirror of v; the geometry <n,l> att is
+//     bounded by the products of the ends;
 //   - reflection models: each is monotone in <n,l>, <n,h> and <v,h> on the pieces
 //     below (or unimodal, Beckmann's D and Ward's lobe, whose extremes are at the
 //     ends or the mode), <n,h> = (<n,l> + <n,v>)/sqrt(2 + 2<l,v>) and
@@ -205,51 +207,6 @@ void brdf_range(uint model, Material m, float nv, Range nl, Range lv, out vec3 l
     }
 }
 
-// The geometry G = <n,l> att(d) over the node, bounded jointly: in the shading frame
-// (x, y, n), a light's offset t = x_j - p has t_n = <n,t> in [tn_lo, tn_hi] and a
-// lateral distance c = |(t_x, t_y)| in [c_lo, c_hi] (intervals of linear functions
-// over the box), G = (t_n/r) att(r) with r = sqrt(t_n^2 + c^2) >= dmin, decreasing in
-// c; and on each of GEOMETRY_PIECES pieces [t0, t1] of the t_n interval, t_n/r is
-// increasing and att(r) decreasing in t_n, so G <= (t1/r(t1)) att(r(t0)) at c_lo and
-// G >= (t0/r(t0)) att(r(t1)) at c_hi.
-const uint GEOMETRY_PIECES = 4u;
-
-Range geometry_range(TreeNode t, Range tn, Range c, Range d) {
-    if (tn.hi <= 0.0) {
-        return Range(0.0, 0.0);
-    }
-    float a = max(tn.lo, 0.0);
-    float step = (tn.hi - a) / float(GEOMETRY_PIECES);
-    float hi = 0.0;
-    float lo = tn.lo > 0.0 ? FLOAT_MAX : 0.0;
-    for (uint k = 0u; k < GEOMETRY_PIECES; ++k) {
-        float t0 = a + step * float(k);
-        float t1 = k + 1u == GEOMETRY_PIECES ? tn.hi : a + step * float(k + 1u);
-        float near0 = max(sqrt(t0 * t0 + c.lo * c.lo), d.lo);
-        float near1 = max(sqrt(t1 * t1 + c.lo * c.lo), 1e-30);
-        hi = max(hi, min(t1 / near1, 1.0) * att_at(t.att_min, t.window.y, near0));
-        float far0 = max(sqrt(t0 * t0 + c.hi * c.hi), 1e-30);
-        float far1 = min(sqrt(t1 * t1 + c.hi * c.hi), d.hi);
-        lo = min(lo, (t0 / far0) * att_at(t.att_max, t.window.z, far1));
-    }
-    return Range(max(lo, 0.0), hi);
-}
-
-// The distance of 0 from [lo, hi] and the farthest of its ends.
-Range abs_range(Range r) {
-    float near = r.lo > 0.0 ? r.lo : (r.hi < 0.0 ? -r.hi : 0.0);
-    return Range(near, max(abs(r.lo), abs(r.hi)));
-}
-
-// <a, x - p> over the box (exact: a linear function's extremes are at corners).
-Range linear_range(vec3 a, vec3 p, vec3 lo, vec3 hi) {
-    vec3 u = a * (lo - p);
-    vec3 w = a * (hi - p);
-    vec3 mn = min(u, w);
-    vec3 mx = max(u, w);
-    return Range(mn.x + mn.y + mn.z, mx.x + mx.y + mx.z);
-}
-
 // spot over the node's lights at every position in its box (kind constant).
 Range spot_range(uint kind, TreeNode t, vec3 p, Range d) {
     if (kind == LIGHT_POINT) {
@@ -263,13 +220,13 @@ Range spot_range(uint kind, TreeNode t, vec3 p, Range d) {
     float cos_lo = cos(theta_hi);
     if (kind == LIGHT_SPOT) {
         // Lit where cos >= cos_cutoff; cos^k is decreasing in k.
-        float hi = cos_hi >= t.cutoff.y ? pow01(cos_hi, t.shape.y) : 0.0;
-        float lo = cos_lo >= t.cutoff.z ? pow01(cos_lo, t.shape.z) : 0.0;
+        float hi = cos_hi >= t.spot.x ? pow01(cos_hi, t.spot.z) : 0.0;
+        float lo = cos_lo >= t.spot.y ? pow01(cos_lo, t.spot.w) : 0.0;
         return Range(lo, hi);
     }
     // Smooth: t^2, t decreasing in cos_outer and cos_inner.
-    float s_hi = clamp((cos_hi - t.cutoff.y) / max(t.shape.y - t.cutoff.y, 0.001), 0.0, 1.0);
-    float s_lo = clamp((cos_lo - t.cutoff.z) / max(t.shape.z - t.cutoff.z, 0.001), 0.0, 1.0);
+    float s_hi = clamp((cos_hi - t.spot.x) / max(t.spot.z - t.spot.x, 0.001), 0.0, 1.0);
+    float s_lo = clamp((cos_lo - t.spot.y) / max(t.spot.w - t.spot.y, 0.001), 0.0, 1.0);
     return Range(s_lo * s_lo, s_hi * s_hi);
 }
 
@@ -280,64 +237,39 @@ struct NodeEval {
     vec3 hi;
 };
 
-// Lower and upper bounds of the node's contribution (the estimate is left 0); x, y:
-// the shading frame.
-NodeEval bound_node(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, Range d) {
+// Lower and upper bounds of the node's contribution (the estimate is left 0).
+NodeEval bound_node(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 v, Range d) {
     NodeEval e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
     Range nl = cos_range(n, p, t.lo, t.hi, d);
     if (nl.hi <= 0.0) {
         return e; // behind the surface: every light's term is zero
     }
-    Range tn = linear_range(n, p, t.lo, t.hi);
-    Range cx = abs_range(linear_range(x, p, t.lo, t.hi));
-    Range cy = abs_range(linear_range(y, p, t.lo, t.hi));
-    Range c = Range(length(vec2(cx.lo, cy.lo)), length(vec2(cx.hi, cy.hi)));
-    Range g = (DEBUG & 4u) != 0u ? Range(0.0, FLOAT_MAX) : geometry_range(t, tn, c, d);
-    // The plain bounds, each factor on its own: sometimes the tighter.
-    float att_hi = att_at(t.att_min, t.window.y, d.lo);
-    float att_lo = att_at(t.att_max, t.window.z, d.hi);
-    g.hi = min(g.hi, nl.hi * att_hi);
-    g.lo = max(g.lo, max(nl.lo, 0.0) * att_lo);
+    float att_hi = att_at(t.att_min, t.inv_range_min, d.lo);
+    float att_lo = att_at(t.att_max, t.inv_range_max, d.hi);
+    // G = <n,l> att.
+    Range g = Range(max(nl.lo, 0.0) * att_lo, nl.hi * att_hi);
     float nv = dot(n, v);
     Range lv = cos_range(v, p, t.lo, t.hi, d);
-    vec3 f_lo, f_hi;
     if (model == MODEL_PHONG || model == MODEL_BLINN_PHONG) {
         // (rho_d <n,l> + rho_s spec) att = rho_d G + rho_s spec att.
         Range s = model == MODEL_PHONG ? cos_range(n * (2.0 * nv) - v, p, t.lo, t.hi, d) : half_range(nl, lv, nv);
         float k = model == MODEL_PHONG ? m.shininess : 4.0 * m.shininess;
         e.hi = m.diffuse * g.hi + m.specular * (pow01(s.hi, k) * att_hi);
-        e.lo = nl.lo > 0.0 ? m.diffuse * g.lo + m.specular * (pow01(s.lo, k) * att_lo) : vec3(0.0);
+        e.lo = m.diffuse * g.lo + m.specular * (pow01(s.lo, k) * att_lo);
     } else {
+        vec3 f_lo, f_hi;
         brdf_range(model, m, nv, nl, lv, f_lo, f_hi);
         e.hi = f_hi * g.hi;
-        e.lo = nl.lo > 0.0 ? f_lo * g.lo : vec3(0.0);
+        e.lo = f_lo * g.lo;
+    }
+    if (nl.lo <= 0.0) {
+        e.lo = vec3(0.0); // some lights may face away
     }
     Range s = spot_range(kind, t, p, d);
     vec3 intensity = node_intensity(t);
     e.lo = intensity * e.lo * (s.lo * (1.0 - 1e-4));
     e.hi = min(intensity * e.hi * (s.hi * (1.0 + 1e-4)), vec3(1e30));
     return e;
-}
-
-// A light that stands for (part of) the node: `intensity` at `position`, with the
-// node's weighted parameters.
-Light representative(TreeNode t, uint kind, vec3 position, vec3 intensity) {
-    Light l;
-    l.position = position;
-    l.kind = kind;
-    l.direction = t.axis.xyz;
-    l.r_min = t.att.w;
-    l.intensity = intensity;
-    l.spot_exponent = t.shape.x;
-    l.cos_cutoff = t.cutoff.x;
-    l.a1 = t.att.x;
-    l.a2 = t.att.y;
-    l.a3 = t.att.z;
-    l.cos_inner = t.shape.x;
-    l.inv_range = t.window.x;
-    l.range = FLOAT_MAX;
-    l._pad2 = 0.0;
-    return l;
 }
 
 #endif

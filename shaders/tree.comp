@@ -1,7 +1,8 @@
 #version 460
 // Builds one level of the light trees (tree.glsl): node i of a kind merges its
-// children 2i and 2i + 1, nodes or lights. The host dispatches the levels from the
-// deepest up to the root, so the whole build costs O(lights).
+// children 2i and 2i + 1, lights on the deepest level, nodes above it. The host
+// dispatches the levels from the deepest up to the root, so the whole build costs
+// O(lights).
 #include "types.glsl"
 #include "tree.glsl"
 #include "cull.glsl"
@@ -16,84 +17,178 @@ layout(std430, set = 0, binding = 2) readonly buffer Tree { TreeInfo tree; };
 // The level built: its nodes are [2^level, 2^(level + 1)).
 layout(push_constant) uniform Push { uint level; } pc;
 
+// What the build knows of a child: the bounds over its lights, and its summary.
+struct Child {
+    TreeNode bounds; // every field but left and right
+    Light summary;
+    bool empty;
+};
+
+Light dark_light() {
+    return Light(vec3(0.0), 0u, vec3(0.0, 0.0, 1.0), 0.0, vec3(0.0), 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+}
+
+// Light j of the kind (of its lights) as a child: its own bounds and itself.
+Child light_child(uint k, TreeKind t, uint j) {
+    Child c;
+    c.empty = j >= t.count;
+    Light l = c.empty ? dark_light() : fetch_light(light_texels, t.first_light + j);
+    c.summary = l;
+    TreeNode n;
+    n.lo = l.position;
+    n.hi = l.position;
+    n.intensity_r = l.intensity.r;
+    n.intensity_g = l.intensity.g;
+    n.intensity_b = l.intensity.b;
+    n.att_min = vec4(l.a1, l.a2, l.a3, l.r_min);
+    n.att_max = n.att_min;
+    n.inv_range_min = l.inv_range;
+    n.inv_range_max = l.inv_range;
+    n.exact = 1u;
+    n.ranges = vec4(l.range, l.range, 0.0, 0.0);
+    n.axis = vec4(l.direction, 0.0);
+    float shape = k == 1u ? l.spot_exponent : l.cos_inner;
+    n.spot = vec4(l.cos_cutoff, l.cos_cutoff, shape, shape);
+    n.left = l;
+    n.right = l;
+    c.bounds = n;
+    return c;
+}
+
+float weight(vec3 intensity) {
+    return intensity.r + intensity.g + intensity.b;
+}
+
+// One light standing for two: at their intensity-weighted mean position, with their
+// summed intensity and weighted parameters (by count where both are dark).
+Light summarize(Light a, Light b, float na, float nb) {
+    float wa = weight(a.intensity);
+    float wb = weight(b.intensity);
+    if (!(wa + wb > 0.0)) {
+        wa = na;
+        wb = nb;
+    }
+    float fa = wa / max(wa + wb, 1e-30);
+    float fb = 1.0 - fa;
+    Light s;
+    s.position = fa * a.position + fb * b.position;
+    s.kind = a.kind;
+    vec3 axis = fa * a.direction + fb * b.direction;
+    s.direction = length(axis) > 1e-6 ? normalize(axis) : a.direction;
+    s.r_min = fa * a.r_min + fb * b.r_min;
+    s.intensity = a.intensity + b.intensity;
+    s.spot_exponent = fa * a.spot_exponent + fb * b.spot_exponent;
+    s.cos_cutoff = fa * a.cos_cutoff + fb * b.cos_cutoff;
+    s.a1 = fa * a.a1 + fb * b.a1;
+    s.a2 = fa * a.a2 + fb * b.a2;
+    s.a3 = fa * a.a3 + fb * b.a3;
+    s.cos_inner = fa * a.cos_inner + fb * b.cos_inner;
+    s.inv_range = fa * a.inv_range + fb * b.inv_range;
+    s.range = max(a.range, b.range);
+    s._pad2 = 0.0;
+    return s;
+}
+
+// Member by member: a whole-struct copy between the buffer's layout and a local
+// struct is not valid SPIR-V before 1.4.
+Light load_light_of(uint i, bool left) {
+    return left
+        ? Light(nodes[i].left.position, nodes[i].left.kind, nodes[i].left.direction, nodes[i].left.r_min,
+                nodes[i].left.intensity, nodes[i].left.spot_exponent, nodes[i].left.cos_cutoff, nodes[i].left.a1,
+                nodes[i].left.a2, nodes[i].left.a3, nodes[i].left.cos_inner, nodes[i].left.inv_range,
+                nodes[i].left.range, 0.0)
+        : Light(nodes[i].right.position, nodes[i].right.kind, nodes[i].right.direction, nodes[i].right.r_min,
+                nodes[i].right.intensity, nodes[i].right.spot_exponent, nodes[i].right.cos_cutoff, nodes[i].right.a1,
+                nodes[i].right.a2, nodes[i].right.a3, nodes[i].right.cos_inner, nodes[i].right.inv_range,
+                nodes[i].right.range, 0.0);
+}
+
+// Node i of the level below as a child: its bounds, and the summary of its two.
+Child node_child(uint i) {
+    Child c;
+    TreeNode n;
+    n.lo = nodes[i].lo;
+    n.intensity_r = nodes[i].intensity_r;
+    n.hi = nodes[i].hi;
+    n.intensity_g = nodes[i].intensity_g;
+    n.att_min = nodes[i].att_min;
+    n.att_max = nodes[i].att_max;
+    n.inv_range_min = nodes[i].inv_range_min;
+    n.inv_range_max = nodes[i].inv_range_max;
+    n.intensity_b = nodes[i].intensity_b;
+    n.exact = nodes[i].exact;
+    n.ranges = nodes[i].ranges;
+    n.axis = nodes[i].axis;
+    n.spot = nodes[i].spot;
+    Light a = load_light_of(i, true);
+    Light b = load_light_of(i, false);
+    n.left = a;
+    n.right = b;
+    c.bounds = n;
+    // A node's lights: its summed intensity is zero only where all are dark or absent.
+    c.empty = n.lo.x > n.hi.x;
+    c.summary = summarize(a, b, 1.0, 1.0);
+    return c;
+}
+
+Child child(uint k, TreeKind t, uint c) {
+    return c >= t.leaves ? light_child(k, t, c - t.leaves) : node_child(t.node_base + c);
+}
+
+float angle_between(vec3 a, vec3 b) {
+    return acos(clamp(dot(a, b), -1.0, 1.0));
+}
+
 TreeNode empty_node() {
     TreeNode t;
     t.lo = vec3(FLOAT_MAX);
     t.intensity_r = 0.0;
     t.hi = vec3(-FLOAT_MAX);
     t.intensity_g = 0.0;
-    t.mean_position = vec3(0.0);
-    t.intensity_b = 0.0;
-    t.att = vec4(0.0);
     t.att_min = vec4(0.0);
     t.att_max = vec4(0.0);
-    t.window = vec4(0.0, 0.0, 0.0, uintBitsToFloat(0u));
+    t.inv_range_min = 0.0;
+    t.inv_range_max = 0.0;
+    t.intensity_b = 0.0;
+    t.exact = 1u;
     t.ranges = vec4(0.0);
-    t.left_position = vec3(0.0);
-    t.left_r = 0.0;
-    t.left_gb_right_rg = vec4(0.0);
-    t.right_position = vec3(0.0);
-    t.right_b = 0.0;
     t.axis = vec4(0.0, 0.0, 1.0, 0.0);
-    t.cutoff = vec4(0.0);
-    t.shape = vec4(0.0);
+    t.spot = vec4(0.0);
+    t.left = dark_light();
+    t.right = dark_light();
     return t;
 }
 
-// Light j of kind k (of its kind's lights) as a node of one light.
-TreeNode leaf(uint k, TreeKind t, uint j) {
-    if (j >= t.count) {
+// The bounds over both children's lights.
+TreeNode merge(Child a, Child b, bool exact) {
+    if (a.empty && b.empty) {
         return empty_node();
     }
-    Light l = fetch_light(light_texels, t.first_light + j);
+    TreeNode x = a.empty ? b.bounds : a.bounds;
+    TreeNode y = b.empty ? a.bounds : b.bounds;
     TreeNode n;
-    n.lo = l.position;
-    n.hi = l.position;
-    n.mean_position = l.position;
-    n.intensity_r = l.intensity.r;
-    n.intensity_g = l.intensity.g;
-    n.intensity_b = l.intensity.b;
-    n.att = vec4(l.a1, l.a2, l.a3, l.r_min);
-    n.att_min = n.att;
-    n.att_max = n.att;
-    n.window = vec4(vec3(l.inv_range), uintBitsToFloat(1u));
-    n.ranges = vec4(l.range, l.range, 0.0, 0.0);
-    // A light has no children; its own position and intensity stand in.
-    n.left_position = l.position;
-    n.left_r = l.intensity.r;
-    n.left_gb_right_rg = vec4(l.intensity.gb, 0.0, 0.0);
-    n.right_position = l.position;
-    n.right_b = 0.0;
-    n.axis = vec4(l.direction, 0.0);
-    n.cutoff = vec4(vec3(l.cos_cutoff), 0.0);
-    n.shape = vec4(vec3(k == 1u ? l.spot_exponent : l.cos_inner), 0.0);
+    n.lo = min(x.lo, y.lo);
+    n.hi = max(x.hi, y.hi);
+    vec3 intensity = (a.empty ? vec3(0.0) : node_intensity(a.bounds)) + (b.empty ? vec3(0.0) : node_intensity(b.bounds));
+    n.intensity_r = intensity.r;
+    n.intensity_g = intensity.g;
+    n.intensity_b = intensity.b;
+    n.att_min = min(x.att_min, y.att_min);
+    n.att_max = max(x.att_max, y.att_max);
+    n.inv_range_min = min(x.inv_range_min, y.inv_range_min);
+    n.inv_range_max = max(x.inv_range_max, y.inv_range_max);
+    n.exact = exact ? 1u : 0u;
+    n.ranges = vec4(min(x.ranges.x, y.ranges.x), max(x.ranges.y, y.ranges.y), 0.0, 0.0);
+    // A cone holding both children's cones: about their mean axis (where they are not
+    // opposite), wide enough for each; a margin covers the rounding of acos.
+    vec3 mean = x.axis.xyz + y.axis.xyz;
+    vec3 axis = length(mean) > 1e-6 ? normalize(mean) : x.axis.xyz;
+    float spread = max(angle_between(axis, x.axis.xyz) + x.axis.w, angle_between(axis, y.axis.xyz) + y.axis.w) + 1e-5;
+    n.axis = vec4(axis, min(spread, PI));
+    n.spot = vec4(min(x.spot.x, y.spot.x), max(x.spot.y, y.spot.y), min(x.spot.z, y.spot.z), max(x.spot.w, y.spot.w));
+    n.left = a.summary;
+    n.right = b.summary;
     return n;
-}
-
-// Member by member: a whole-struct copy between the buffer's layout and a local
-// struct is not valid SPIR-V before 1.4.
-TreeNode load_node(uint i) {
-    TreeNode t;
-    t.lo = nodes[i].lo;
-    t.intensity_r = nodes[i].intensity_r;
-    t.hi = nodes[i].hi;
-    t.intensity_g = nodes[i].intensity_g;
-    t.mean_position = nodes[i].mean_position;
-    t.intensity_b = nodes[i].intensity_b;
-    t.att = nodes[i].att;
-    t.att_min = nodes[i].att_min;
-    t.att_max = nodes[i].att_max;
-    t.window = nodes[i].window;
-    t.ranges = nodes[i].ranges;
-    t.left_position = nodes[i].left_position;
-    t.left_r = nodes[i].left_r;
-    t.left_gb_right_rg = nodes[i].left_gb_right_rg;
-    t.right_position = nodes[i].right_position;
-    t.right_b = nodes[i].right_b;
-    t.axis = nodes[i].axis;
-    t.cutoff = nodes[i].cutoff;
-    t.shape = nodes[i].shape;
-    return t;
 }
 
 void store_node(uint i, TreeNode t) {
@@ -101,87 +196,43 @@ void store_node(uint i, TreeNode t) {
     nodes[i].intensity_r = t.intensity_r;
     nodes[i].hi = t.hi;
     nodes[i].intensity_g = t.intensity_g;
-    nodes[i].mean_position = t.mean_position;
-    nodes[i].intensity_b = t.intensity_b;
-    nodes[i].att = t.att;
     nodes[i].att_min = t.att_min;
     nodes[i].att_max = t.att_max;
-    nodes[i].window = t.window;
+    nodes[i].inv_range_min = t.inv_range_min;
+    nodes[i].inv_range_max = t.inv_range_max;
+    nodes[i].intensity_b = t.intensity_b;
+    nodes[i].exact = t.exact;
     nodes[i].ranges = t.ranges;
-    nodes[i].left_position = t.left_position;
-    nodes[i].left_r = t.left_r;
-    nodes[i].left_gb_right_rg = t.left_gb_right_rg;
-    nodes[i].right_position = t.right_position;
-    nodes[i].right_b = t.right_b;
     nodes[i].axis = t.axis;
-    nodes[i].cutoff = t.cutoff;
-    nodes[i].shape = t.shape;
-}
-
-TreeNode child(uint k, TreeKind t, uint c) {
-    return c >= t.leaves ? leaf(k, t, c - t.leaves) : load_node(t.node_base + c);
-}
-
-float angle_between(vec3 a, vec3 b) {
-    return acos(clamp(dot(a, b), -1.0, 1.0));
-}
-
-// Weighted x, smallest y, largest z of two nodes' (x, y, z) statistics.
-vec4 merge_stat(vec4 a, vec4 b, float fa, float fb) {
-    return vec4(fa * a.x + fb * b.x, min(a.y, b.y), max(a.z, b.z), 0.0);
-}
-
-TreeNode merge(TreeNode a, TreeNode b) {
-    uint ca = node_count(a);
-    uint cb = node_count(b);
-    if (ca == 0u) {
-        return b;
-    }
-    if (cb == 0u) {
-        return a;
-    }
-    float wa = node_weight(node_intensity(a));
-    float wb = node_weight(node_intensity(b));
-    if (!(wa + wb > 0.0)) {
-        // Dark lights: weigh by count.
-        wa = float(ca);
-        wb = float(cb);
-    }
-    float fa = wa / (wa + wb);
-    float fb = 1.0 - fa;
-    TreeNode n;
-    n.lo = min(a.lo, b.lo);
-    n.hi = max(a.hi, b.hi);
-    vec3 intensity = node_intensity(a) + node_intensity(b);
-    n.intensity_r = intensity.r;
-    n.intensity_g = intensity.g;
-    n.intensity_b = intensity.b;
-    // A convex combination, kept inside the box against rounding.
-    n.mean_position = clamp(fa * a.mean_position + fb * b.mean_position, n.lo, n.hi);
-    n.att = fa * a.att + fb * b.att;
-    n.att_min = min(a.att_min, b.att_min);
-    n.att_max = max(a.att_max, b.att_max);
-    n.window = vec4(fa * a.window.x + fb * b.window.x, min(a.window.y, b.window.y),
-                    max(a.window.z, b.window.z), uintBitsToFloat(ca + cb));
-    n.ranges = vec4(min(a.ranges.x, b.ranges.x), max(a.ranges.y, b.ranges.y), 0.0, 0.0);
-    vec3 ia = node_intensity(a);
-    vec3 ib = node_intensity(b);
-    n.left_position = a.mean_position;
-    n.left_r = ia.r;
-    n.left_gb_right_rg = vec4(ia.gb, ib.rg);
-    n.right_position = b.mean_position;
-    n.right_b = ib.b;
-    vec3 mean = fa * a.axis.xyz + fb * b.axis.xyz;
-    float len = length(mean);
-    vec3 axis = len > 1e-6 ? mean / len : a.axis.xyz;
-    // Every light's axis lies within the spread of its child's axis, which lies within
-    // the angle between the two axes; a margin covers the rounding of acos.
-    float spread = max(angle_between(axis, a.axis.xyz) + a.axis.w,
-                       angle_between(axis, b.axis.xyz) + b.axis.w) + 1e-5;
-    n.axis = vec4(axis, min(spread, PI));
-    n.cutoff = merge_stat(a.cutoff, b.cutoff, fa, fb);
-    n.shape = merge_stat(a.shape, b.shape, fa, fb);
-    return n;
+    nodes[i].spot = t.spot;
+    nodes[i].left.position = t.left.position;
+    nodes[i].left.kind = t.left.kind;
+    nodes[i].left.direction = t.left.direction;
+    nodes[i].left.r_min = t.left.r_min;
+    nodes[i].left.intensity = t.left.intensity;
+    nodes[i].left.spot_exponent = t.left.spot_exponent;
+    nodes[i].left.cos_cutoff = t.left.cos_cutoff;
+    nodes[i].left.a1 = t.left.a1;
+    nodes[i].left.a2 = t.left.a2;
+    nodes[i].left.a3 = t.left.a3;
+    nodes[i].left.cos_inner = t.left.cos_inner;
+    nodes[i].left.inv_range = t.left.inv_range;
+    nodes[i].left.range = t.left.range;
+    nodes[i].left._pad2 = 0.0;
+    nodes[i].right.position = t.right.position;
+    nodes[i].right.kind = t.right.kind;
+    nodes[i].right.direction = t.right.direction;
+    nodes[i].right.r_min = t.right.r_min;
+    nodes[i].right.intensity = t.right.intensity;
+    nodes[i].right.spot_exponent = t.right.spot_exponent;
+    nodes[i].right.cos_cutoff = t.right.cos_cutoff;
+    nodes[i].right.a1 = t.right.a1;
+    nodes[i].right.a2 = t.right.a2;
+    nodes[i].right.a3 = t.right.a3;
+    nodes[i].right.cos_inner = t.right.cos_inner;
+    nodes[i].right.inv_range = t.right.inv_range;
+    nodes[i].right.range = t.right.range;
+    nodes[i].right._pad2 = 0.0;
 }
 
 void main() {
@@ -193,5 +244,7 @@ void main() {
     if (i >= min(2u * first, t.leaves)) {
         return;
     }
-    store_node(t.node_base + i, merge(child(k, t, 2u * i), child(k, t, 2u * i + 1u)));
+    // Children that are lights are summarised by themselves: the estimate is exact.
+    bool exact = 2u * i >= t.leaves;
+    store_node(t.node_base + i, merge(child(k, t, 2u * i), child(k, t, 2u * i + 1u), exact));
 }

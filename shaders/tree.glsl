@@ -1,47 +1,50 @@
-// The light tree of the far field (tree.comp builds it, farfield.comp cuts it): per
-// culled kind (point, spot, smooth spot), a complete binary tree over that kind's
+// The light trees of the far field (tree.comp builds them, farfield.comp cuts them):
+// per culled kind (point, spot, smooth spot), a complete binary tree over that kind's
 // lights in the light buffer, which are in Morton order of their position. Node i
-// (1 <= i < leaves, leaves = the light count rounded up to a power of two) has
-// children 2i and 2i + 1; an index i >= leaves is light first + i - leaves (none
-// where that is past the kind's count). Each node holds what a cluster's estimate
-// and its error bound need over all of its lights: their bounding box, summed RGB
-// intensity, intensity-weighted mean_position and parameters (the estimate shades one
-// light with those), and the smallest and largest of every parameter (the bounds).
+// (1 <= i < leaves, leaves = the light count rounded up to a power of two, at least
+// 2) has children 2i and 2i + 1; an index i >= leaves is light first + i - leaves
+// (none where that is past the kind's count).
+//
+// Each node holds what its estimate and its error bound need:
+//   - for the bounds, over all of its lights: their bounding box, summed RGB
+//     intensity, the smallest and largest of every attenuation and spot parameter,
+//     their culling ranges, and a cone holding every spot axis;
+//   - for the estimate, one light per child standing for it (the child's summary):
+//     at the child's intensity-weighted mean position, with its summed intensity and
+//     its intensity-weighted parameters. A node whose children are lights holds the
+//     lights themselves, so its estimate is exact.
 #ifndef LIGHTSUM_TREE_GLSL
 #define LIGHTSUM_TREE_GLSL
 #include "types.glsl"
 
 struct TreeNode {
-    vec3 lo;          // bounding box of the lights' positions
-    float intensity_r;
+    vec3 lo;              // bounding box of the lights' positions
+    float intensity_r;    // summed intensity
     vec3 hi;
     float intensity_g;
-    vec3 mean_position;    // intensity-weighted mean position
+    vec4 att_min;         // the smallest a1, a2, a3, r_min: the brightest attenuation
+    vec4 att_max;         // the largest: the dimmest
+    float inv_range_min;  // windowed: the smallest and largest 1/range (0: none)
+    float inv_range_max;
     float intensity_b;
-    vec4 att;         // intensity-weighted a1, a2, a3, r_min (see Light)
-    vec4 att_min;     // the smallest of each: the brightest attenuation
-    vec4 att_max;     // the largest of each: the dimmest
-    vec4 window;      // inv_range: weighted, smallest, largest; w: the light count (bits)
-    vec4 ranges;      // culling range: smallest, largest; zw unused
-    // The children's weighted positions and intensities (the estimate shades both).
-    vec3 left_position;
-    float left_r;
-    vec4 left_gb_right_rg; // left intensity g, b; right intensity r, g
-    vec3 right_position;
-    float right_b;
-    vec4 axis;        // spots: weighted axis (unit); w: the largest angle of any axis to it
-    vec4 cutoff;      // spots: cos_cutoff weighted, smallest, largest; w unused
-    vec4 shape;       // spot_exponent (spot) or cos_inner (smooth spot): weighted, smallest, largest
+    uint exact;           // 1 where the children are lights: the estimate is exact
+    vec4 ranges;          // culling range: smallest, largest; zw unused
+    vec4 axis;            // spots: an axis, and (w) the largest angle of any light's axis to it
+    vec4 spot;            // spots: cos_cutoff smallest, largest; exponent or cos_inner smallest, largest
+    Light left;           // the children's summaries
+    Light right;
 };
 
 // Read as RGBA32UI texels (llvmpipe loads a texel for all lanes at once).
-const uint NODE_TEXELS = 14u;
+const uint NODE_TEXELS = 18u;
+// Texels of a node before its two summaries.
+const uint NODE_HEAD_TEXELS = 8u;
 
 // Per culled kind: where its lights and nodes are.
 struct TreeKind {
     uint first_light; // its first light in the light buffer
     uint count;       // its lights
-    uint leaves;      // count rounded up to a power of two (0 when count is 0)
+    uint leaves;      // count rounded up to a power of two, at least 2 (0 when count is 0)
     uint node_base;   // node i of this kind is nodes[node_base + i]
 };
 
@@ -49,91 +52,61 @@ struct TreeInfo {
     TreeKind kinds[3];
 };
 
-float node_weight(vec3 intensity) {
-    return intensity.r + intensity.g + intensity.b;
-}
-
-uint node_count(TreeNode t) {
-    return floatBitsToUint(t.window.w);
-}
-
 vec3 node_intensity(TreeNode t) {
     return vec3(t.intensity_r, t.intensity_g, t.intensity_b);
 }
 
-// A node from its texels.
-TreeNode decode_node(uvec4 w[NODE_TEXELS], bool ranges, bool children, bool spot) {
+// A node from its texels: the head always, the culling ranges when `ranges` and the
+// spot fields when `spot` (zero otherwise).
+TreeNode decode_node(uvec4 w[NODE_TEXELS], bool ranges, bool spot) {
     TreeNode t;
     vec4 t0 = uintBitsToFloat(w[0]);
     vec4 t1 = uintBitsToFloat(w[1]);
-    vec4 t2 = uintBitsToFloat(w[2]);
+    vec4 t4 = uintBitsToFloat(w[4]);
     t.lo = t0.xyz;
     t.intensity_r = t0.w;
     t.hi = t1.xyz;
     t.intensity_g = t1.w;
-    t.mean_position = t2.xyz;
-    t.intensity_b = t2.w;
-    t.att = uintBitsToFloat(w[3]);
-    t.att_min = uintBitsToFloat(w[4]);
-    t.att_max = uintBitsToFloat(w[5]);
-    t.window = uintBitsToFloat(w[6]);
-    t.ranges = ranges ? uintBitsToFloat(w[7]) : vec4(0.0);
-    vec4 l = children ? uintBitsToFloat(w[8]) : vec4(0.0);
-    vec4 r = children ? uintBitsToFloat(w[10]) : vec4(0.0);
-    t.left_position = l.xyz;
-    t.left_r = l.w;
-    t.left_gb_right_rg = children ? uintBitsToFloat(w[9]) : vec4(0.0);
-    t.right_position = r.xyz;
-    t.right_b = r.w;
-    t.axis = spot ? uintBitsToFloat(w[11]) : vec4(0.0, 0.0, 1.0, 0.0);
-    t.cutoff = spot ? uintBitsToFloat(w[12]) : vec4(0.0);
-    t.shape = spot ? uintBitsToFloat(w[13]) : vec4(0.0);
+    t.att_min = uintBitsToFloat(w[2]);
+    t.att_max = uintBitsToFloat(w[3]);
+    t.inv_range_min = t4.x;
+    t.inv_range_max = t4.y;
+    t.intensity_b = t4.z;
+    t.exact = w[4].w;
+    t.ranges = ranges ? uintBitsToFloat(w[5]) : vec4(0.0);
+    t.axis = spot ? uintBitsToFloat(w[6]) : vec4(0.0, 0.0, 1.0, 0.0);
+    t.spot = spot ? uintBitsToFloat(w[7]) : vec4(0.0);
+    t.left = decode_light(w[8], w[9], w[10], w[11], w[12]);
+    t.right = decode_light(w[13], w[14], w[15], w[16], w[17]);
     return t;
-}
-
-// Node i, with the culling ranges when `ranges`, the children when `children` and
-// the spot fields when `spot` (callers pass constants; the texels not needed are not
-// loaded).
-TreeNode fetch_node(utextureBuffer texels, uint i, bool ranges, bool children, bool spot) {
-    int at = int(i * NODE_TEXELS);
-    uvec4 w[NODE_TEXELS];
-    for (int k = 0; k < int(NODE_TEXELS); ++k) {
-        bool needed = k < 7 || (k == 7 && ranges) || (k >= 8 && k <= 10 && children) || (k >= 11 && spot);
-        w[k] = needed ? texelFetch(texels, at + k) : uvec4(0u);
-    }
-    return decode_node(w, ranges, children, spot);
 }
 
 #ifdef LIGHTSUM_SUBGROUP_SHUFFLE
 // Node i, loaded by the whole subgroup together (every invocation must be active and
-// ask for the same i): invocation k loads texels k and k + 8, and the subgroup passes
-// them round. llvmpipe gathers a texel for all eight lanes of a batch whatever the
-// index, so a node costs two gathers instead of fourteen.
-TreeNode fetch_node_shared(utextureBuffer texels, uint i, bool ranges, bool children, bool spot) {
-    if (gl_SubgroupSize < 8u) {
-        return fetch_node(texels, i, ranges, children, spot);
-    }
+// ask for the same i): invocation k loads texels k, k + 8 and k + 16, and the
+// subgroup passes them round. llvmpipe gathers a texel for all eight lanes of a batch
+// whatever the index, so a node costs three gathers instead of eighteen.
+TreeNode fetch_node_shared(utextureBuffer texels, uint i, bool ranges, bool spot) {
     int at = int(i * NODE_TEXELS);
+    uvec4 w[NODE_TEXELS];
+    if (gl_SubgroupSize < 8u) {
+        for (uint k = 0u; k < NODE_TEXELS; ++k) {
+            w[k] = texelFetch(texels, at + int(k));
+        }
+        return decode_node(w, ranges, spot);
+    }
     uint lane = gl_SubgroupInvocationID;
     uvec4 a = texelFetch(texels, at + int(min(lane, NODE_TEXELS - 1u)));
     uvec4 b = texelFetch(texels, at + int(min(lane + 8u, NODE_TEXELS - 1u)));
-    uvec4 w[NODE_TEXELS];
+    uvec4 c = texelFetch(texels, at + int(min(lane + 16u, NODE_TEXELS - 1u)));
     for (uint k = 0u; k < 8u; ++k) {
         w[k] = subgroupShuffle(a, k);
+        w[k + 8u] = subgroupShuffle(b, k);
     }
-    for (uint k = 8u; k < NODE_TEXELS; ++k) {
-        w[k] = subgroupShuffle(b, k - 8u);
-    }
-    return decode_node(w, ranges, children, spot);
+    w[16] = subgroupShuffle(c, 0u);
+    w[17] = subgroupShuffle(c, 1u);
+    return decode_node(w, ranges, spot);
 }
 #endif
-
-vec3 left_intensity(TreeNode t) {
-    return vec3(t.left_r, t.left_gb_right_rg.xy);
-}
-
-vec3 right_intensity(TreeNode t) {
-    return vec3(t.left_gb_right_rg.zw, t.right_b);
-}
 
 #endif

@@ -37,7 +37,6 @@ bindings! {
         hdr: image,
         bound: image,
         material_texels: texels,
-        light_texels: texels,
         node_texels: texels,
         tree: buffer,
     }
@@ -61,11 +60,7 @@ pub struct FarfieldVariant {
 }
 
 impl FarfieldVariant {
-    fn constants(&self) -> [u32; 7] {
-        let debug = std::env::var("LIGHTSUM_FF_DEBUG")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
+    fn constants(&self) -> [u32; 6] {
         [
             self.models,
             self.kinds,
@@ -73,7 +68,6 @@ impl FarfieldVariant {
             u32::from(self.bound_only),
             u32::from(self.early_out),
             u32::from(self.lean),
-            debug,
         ]
     }
 }

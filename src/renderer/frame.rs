@@ -256,7 +256,6 @@ fn far_field<'a>(
         hdr: &t.hdr,
         bound,
         material_texels: r.material_texels(),
-        light_texels: r.light_texels(),
         node_texels: tree.node_texels(),
         tree: &tree.info,
     };
