@@ -35,6 +35,7 @@ pub(crate) mod passes;
 pub mod reference;
 pub mod renderer;
 pub mod scene;
+pub(crate) mod test_hooks;
 pub mod views;
 
 pub use error::{Error, Result};

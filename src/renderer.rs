@@ -1348,6 +1348,19 @@ impl Renderer {
 
             hdr_after_shade(Access::COMPUTE_READ);
             tonemap_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&tonemap_push), w, h);
+            // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
+            // idempotent dispatch N times in all, each after a barrier on the LDR image it
+            // rewrites, so the bench tests see a slower pass.
+            for _ in 1..crate::test_hooks::slow_pass_repeats("tonemap") {
+                let b = image_barrier(
+                    t.ldr.raw,
+                    color,
+                    Access::COMPUTE_WRITE,
+                    Access::COMPUTE_WRITE,
+                );
+                pipeline_barrier(d, cmd, compute, compute, &[], &[b]);
+                tonemap_pass.dispatch_image(ctx, cmd, bytemuck::bytes_of(&tonemap_push), w, h);
+            }
             stamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, 6);
 
             // The G-buffer was last read by the shade pass (its writes are ordered
