@@ -103,6 +103,26 @@ struct BenchArgs {
     /// Plot frame time against light count (SVG).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Read this run from an earlier --json report instead of measuring (to compare
+    /// two saved runs, or plot one again).
+    #[arg(long, value_name = "RUN.json", conflicts_with_all = ["lights", "resolution", "culling", "scene", "distribution", "frames", "warmup", "seed", "epsilon", "max_naive_pairs", "repeat"])]
+    from: Option<PathBuf>,
+    /// Run the whole sweep K times, round after round, and pool each configuration's
+    /// frames (spreads the machine's drift over every configuration).
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+    repeat: u32,
+    /// Compare with an earlier run's --json report: ratios of medians with bootstrap
+    /// intervals and a verdict per configuration, frame and pass.
+    #[arg(long, value_name = "OLD.json")]
+    baseline: Option<PathBuf>,
+    /// With --baseline: exit 1 when some configuration's frame or pass is slower by
+    /// more than PCT percent with confidence (the interval's lower end above 1 + PCT/100).
+    #[arg(long, value_name = "PCT", requires = "baseline")]
+    fail_if_slower: Option<f64>,
+    /// With --baseline: the noise band, ±PCT percent; a verdict of slower or faster
+    /// needs the whole interval outside it.
+    #[arg(long, value_name = "PCT", default_value_t = 1.0)]
+    noise: f64,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -307,7 +327,14 @@ fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
     Ok(options)
 }
 
-fn run(cli: &Cli) -> Result<(), Error> {
+fn run(cli: &Cli) -> Result<ExitCode, Error> {
+    if let Command::Bench(args) = &cli.command {
+        return bench(cli, args);
+    }
+    run_other(cli).map(|()| ExitCode::SUCCESS)
+}
+
+fn run_other(cli: &Cli) -> Result<(), Error> {
     match &cli.command {
         Command::Scenes => {
             for (name, about) in BUILTIN_SCENES {
@@ -327,7 +354,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
             })?;
             Ok(())
         }
-        Command::Bench(args) => bench(cli, args),
+        Command::Bench(_) => unreachable!("run() handles bench"),
         Command::Info => {
             let i = &DeviceInfo::query(&context_options(cli)?)?;
             println!("device:            {} ({})", i.name, i.device_type);
@@ -457,9 +484,8 @@ fn run(cli: &Cli) -> Result<(), Error> {
     }
 }
 
-fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
+fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
     use lightsum::bench::*;
-    use std::io::IsTerminal;
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
         return Err(Error::invalid(
             "--epsilon",
@@ -474,6 +500,20 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
             ));
         }
     }
+    if !(args.noise.is_finite() && (0.0..100.0).contains(&args.noise)) {
+        return Err(Error::invalid(
+            "--noise",
+            format!("{} is not a percentage in [0, 100)", args.noise),
+        ));
+    }
+    if let Some(pct) = args.fail_if_slower {
+        if !(pct.is_finite() && pct >= 0.0) {
+            return Err(Error::invalid(
+                "--fail-if-slower",
+                format!("{pct} is not a percentage >= 0"),
+            ));
+        }
+    }
     for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
         if path
             .parent()
@@ -485,6 +525,82 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
             ));
         }
     }
+    if let Some(p) = &args.plot {
+        if p.extension().and_then(|e| e.to_str()) != Some("svg") {
+            return Err(Error::invalid(
+                format!("--plot {}", p.display()),
+                "the plot is written as SVG: use a .svg path",
+            ));
+        }
+    }
+    // The baseline is read before anything is measured.
+    let baseline = match &args.baseline {
+        Some(p) => Some(read_report("--baseline", p)?),
+        None => None,
+    };
+    let mut report = match &args.from {
+        Some(p) => read_report("--from", p)?,
+        None => measure(cli, args)?,
+    };
+    if let (Some(b), Some(p)) = (&baseline, &args.baseline) {
+        compare::compare(&mut report, b, &p.display().to_string(), args.noise / 100.0);
+    }
+    let write = |path: &PathBuf, text: String| {
+        std::fs::write(path, text).map_err(|e| Error::Output {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    };
+    if let Some(p) = &args.json {
+        write(
+            p,
+            serde_json::to_string_pretty(&report).expect("plain data serialises"),
+        )?;
+    }
+    if let Some(p) = &args.csv {
+        write(p, to_csv(&report))?;
+    }
+    if let Some(p) = &args.plot {
+        write_plot(&report, baseline.as_ref(), p)?;
+    }
+    print!("{}", summary_table(&report));
+    if report.baseline.is_some() {
+        println!();
+        print!("{}", compare::comparison_table(&report));
+    }
+    if let Some(pct) = args.fail_if_slower {
+        let slower = compare::slower_than(&report, pct);
+        if !slower.is_empty() {
+            eprintln!(
+                "lightsum: slower than the baseline by more than {pct} % (with {:.0} % confidence) in {}:",
+                100.0 * compare::CONFIDENCE,
+                slower.len()
+            );
+            for s in &slower {
+                eprintln!("  {s}");
+            }
+            return Ok(ExitCode::FAILURE);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A `lightsum bench --json` report from a file named by `flag`.
+fn read_report(flag: &str, path: &std::path::Path) -> Result<lightsum::bench::Report, Error> {
+    let field = || format!("{flag} {}", path.display());
+    let text = std::fs::read_to_string(path).map_err(|e| Error::invalid(field(), e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| {
+        Error::invalid(
+            field(),
+            format!("not a `lightsum bench --json` report: {e}"),
+        )
+    })
+}
+
+/// Runs the sweep.
+fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error> {
+    use lightsum::bench::*;
+    use std::io::IsTerminal;
     let base = load_scene(&args.scene, None)?;
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
@@ -515,7 +631,7 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
         }
     }
     let bar = if std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::new(configs.len() as u64)
+        indicatif::ProgressBar::new(configs.len() as u64 * u64::from(args.repeat))
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -537,61 +653,84 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
         epsilon: args.epsilon,
         records: Vec::new(),
         skipped: Vec::new(),
+        seed: Some(args.seed),
+        rounds: args.repeat,
+        baseline: None,
     };
-    let mut scenes = std::collections::HashMap::new();
-    for c in &configs {
-        let label = format!(
+    let run = RunOptions {
+        epsilon: args.epsilon,
+        warmup: args.warmup,
+        frames: args.frames,
+        roofline_gflops: roofline,
+    };
+    let label = |c: &Config| {
+        format!(
             "{} lights {}x{} {} {}",
             c.lights,
             c.width,
             c.height,
             c.culling.name(),
             c.distribution.name()
-        );
-        bar.set_message(label.clone());
-        let key = (c.lights, c.distribution.name());
-        let scene = match scenes.entry(key) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(scene_with_lights(
-                &base,
-                c.lights,
-                c.distribution,
-                args.seed,
-            )?),
-        };
-        let scene = &*scene;
+        )
+    };
+    // Which configurations are measured, and the naive ones skipped as too slow.
+    let mut measured = Vec::new();
+    for c in &configs {
         let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
         if c.culling == CullMode::Naive && pairs > args.max_naive_pairs {
             let why = format!(
-                "{label}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
+                "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
+                label(c),
                 args.max_naive_pairs
             );
             bar.println(&why);
             report.skipped.push(why);
-            bar.inc(1);
-            continue;
+            bar.inc(u64::from(args.repeat));
+        } else {
+            measured.push(c);
         }
-        let run = RunOptions {
-            epsilon: args.epsilon,
-            warmup: args.warmup,
-            frames: args.frames,
-            roofline_gflops: roofline,
-        };
-        let r = run_config(&mut renderer, scene, &args.scene, c, &run)?;
-        bar.println(format!(
-            "{label}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.2e} pairs/s, {:.1} lights/pixel (max {}), {:.0} % of roofline",
-            r.frame_ms.median,
-            r.shade_ms.median,
-            r.cull_ms.median,
-            r.pairs_per_second,
-            r.mean_lights_per_pixel,
-            r.max_lights_per_pixel,
-            100.0 * r.roofline_efficiency
-        ));
-        report.records.push(r);
-        bar.inc(1);
+    }
+    let mut scenes = std::collections::HashMap::new();
+    let mut rounds: Vec<Vec<Round>> = vec![Vec::new(); measured.len()];
+    // Round after round of the whole sweep, so that a slow spell of the machine falls
+    // on every configuration rather than on a few.
+    for k in 1..=args.repeat {
+        for (c, done) in measured.iter().zip(&mut rounds) {
+            let mut text = label(c);
+            if args.repeat > 1 {
+                text = format!("round {k}/{}: {text}", args.repeat);
+            }
+            bar.set_message(text.clone());
+            let key = (c.lights, c.distribution.name());
+            let scene = match scenes.entry(key) {
+                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                std::collections::hash_map::Entry::Vacant(e) => e.insert(scene_with_lights(
+                    &base,
+                    c.lights,
+                    c.distribution,
+                    args.seed,
+                )?),
+            };
+            let r = measure_round(&mut renderer, scene, c, &run)?;
+            let median = |p: Pass| Stat::of(r.timings.iter().map(|t| p.of(t)).collect()).median;
+            bar.println(format!(
+                "{text}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.1} lights/pixel (max {})",
+                median(Pass::Frame),
+                median(Pass::Shade),
+                median(Pass::Cull),
+                r.pairs as f64 / r.covered.max(1) as f64,
+                r.max_lights_per_pixel,
+            ));
+            done.push(r);
+            bar.inc(1);
+        }
     }
     bar.finish_and_clear();
+    for (c, r) in measured.iter().zip(&rounds) {
+        report
+            .records
+            .push(record_of_rounds(&args.scene, c.lights, c, r, roofline));
+    }
     // The roofline is the most the device showed: measured again after the sweep, the
     // higher figure is the one efficiencies are quoted against (a shared machine can
     // be slowed for a while by others' work).
@@ -605,38 +744,13 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
     } else {
         eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
     }
-    let write = |path: &PathBuf, text: String| {
-        std::fs::write(path, text).map_err(|e| Error::Output {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        })
-    };
-    if let Some(p) = &args.json {
-        write(
-            p,
-            serde_json::to_string_pretty(&report).expect("plain data serialises"),
-        )?;
-    }
-    if let Some(p) = &args.csv {
-        write(p, to_csv(&report))?;
-    }
-    if let Some(p) = &args.plot {
-        write_plot(&report, p)?;
-    }
-    for r in &report.records {
-        println!(
-            "{:>8} lights {:>4}x{:<4} {:<9} {:<9} frame {:>9.2} ms  shade {:>9.2} ms  cull {:>7.2} ms  {:>9.3e} pairs/s  {:>6.1} lights/px  {:>5.1} % roofline",
-            r.lights, r.width, r.height, r.culling, r.distribution, r.frame_ms.median, r.shade_ms.median, r.cull_ms.median,
-            r.pairs_per_second, r.mean_lights_per_pixel, 100.0 * r.roofline_efficiency
-        );
-    }
-    Ok(())
+    Ok(report)
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("lightsum: error: {e}");
             ExitCode::from(if e.is_input_error() { 2 } else { 1 })

@@ -4,12 +4,28 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn lightsum(args: &[&str]) -> Output {
+    lightsum_with(args, &[])
+}
+
+/// `lightsum args` with extra environment variables.
+fn lightsum_with(args: &[&str], env: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lightsum"))
         .args(args)
         .env("LIGHTSUM_VALIDATION", "sync")
+        .envs(env.iter().copied())
         .output()
         .unwrap()
 }
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+const PASSES: [&str; 6] = ["frame", "gbuffer", "cull", "shade", "tonemap", "readback"];
 
 fn tmp(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench");
@@ -91,6 +107,215 @@ fn bench_writes_json_csv_and_plot() {
 }
 
 #[test]
+fn a_run_against_itself_is_within_noise() {
+    let json = tmp("self.json");
+    let o = lightsum(&[
+        "bench",
+        "--lights",
+        "64,256",
+        "--resolution",
+        "48x32",
+        "--culling",
+        "naive,tiled",
+        "--frames",
+        "3",
+        "--repeat",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = read_json(&json);
+    assert_eq!(report["rounds"], 2);
+    let records = report["records"].as_array().unwrap();
+    assert_eq!(records.len(), 4);
+    for r in records {
+        assert_eq!(
+            (r["rounds"].as_u64(), r["frames"].as_u64()),
+            (Some(2), Some(6))
+        );
+        for p in PASSES {
+            let frames = r["per_frame_ms"][p].as_array().unwrap();
+            assert_eq!(frames.len(), 6, "{p}: the frames of both rounds");
+            let median = r[format!("{p}_ms")]["median"].as_f64().unwrap();
+            assert!(frames.iter().any(|f| f.as_f64() == Some(median)), "{p}");
+            let spread = &r["round_spread"][p];
+            let (min, max) = (
+                spread["min"].as_f64().unwrap(),
+                spread["max"].as_f64().unwrap(),
+            );
+            assert!(min <= max && min > 0.0, "{p}: {spread}");
+        }
+    }
+
+    // The same report against itself: a ratio of exactly 1 and an interval around it
+    // everywhere, so --fail-if-slower passes.
+    let (cmp, csv, plot) = (
+        tmp("self-cmp.json"),
+        tmp("self-cmp.csv"),
+        tmp("self-cmp.svg"),
+    );
+    let o = lightsum(&[
+        "bench",
+        "--from",
+        json.to_str().unwrap(),
+        "--baseline",
+        json.to_str().unwrap(),
+        "--fail-if-slower",
+        "5",
+        "--json",
+        cmp.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert_eq!(out.matches("within noise").count(), 4, "{out}");
+    let report = read_json(&cmp);
+    let b = &report["baseline"];
+    assert_eq!(b["matched"], 4);
+    assert_eq!(b["resamples"], 2000);
+    assert!(b["only_in_baseline"].as_array().unwrap().is_empty());
+    assert!(b["only_in_this_run"].as_array().unwrap().is_empty());
+    assert!(b["warnings"].as_array().unwrap().is_empty(), "{b}");
+    for r in report["records"].as_array().unwrap() {
+        for p in PASSES {
+            let c = &r["vs_baseline"][p];
+            assert_eq!(c["ratio"].as_f64(), Some(1.0), "{p}: {c}");
+            assert!(c["ci_low"].as_f64().unwrap() <= 1.0, "{p}: {c}");
+            assert!(c["ci_high"].as_f64().unwrap() >= 1.0, "{p}: {c}");
+            assert_eq!(c["verdict"], "within_noise", "{p}: {c}");
+        }
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(header, lightsum::bench::CSV_COLUMNS);
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    for line in text.lines().skip(1) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), header.len());
+        assert_eq!(fields[col("rounds")], "2");
+        assert_eq!(fields[col("frame_ratio")], "1.0000");
+        for p in PASSES {
+            assert_eq!(fields[col(&format!("{p}_verdict"))], "within_noise");
+        }
+    }
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.contains("dashed: self.json") && svg.contains("\nbaseline\n"),
+        "the baseline's lines are dashed and said to be"
+    );
+
+    // Configurations present in only one of the runs are named.
+    let mut edited = read_json(&json);
+    let recs = edited["records"].as_array_mut().unwrap();
+    recs.remove(0); // 64 lights naive
+    recs[0]["lights"] = 999.into(); // was 64 lights tiled
+    let edited_path = tmp("self-edited.json");
+    std::fs::write(&edited_path, edited.to_string()).unwrap();
+    let o = lightsum(&[
+        "bench",
+        "--from",
+        json.to_str().unwrap(),
+        "--baseline",
+        edited_path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("only in the baseline: default 999 lights 48x32 tiled uniform"),
+        "{out}"
+    );
+    assert!(
+        out.contains("only in this run:     default 64 lights 48x32 naive uniform"),
+        "{out}"
+    );
+    assert!(
+        out.contains("only in this run:     default 64 lights 48x32 tiled uniform"),
+        "{out}"
+    );
+    assert_eq!(out.matches("within noise").count(), 2, "{out}");
+}
+
+#[test]
+fn a_slowed_pass_is_reported_slower() {
+    let sweep = [
+        "bench",
+        "--lights",
+        "64",
+        "--resolution",
+        "96x64",
+        "--culling",
+        "tiled",
+        "--frames",
+        "5",
+    ];
+    let base = tmp("slow-base.json");
+    let o = lightsum(&[&sweep[..], &["--json", base.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The test-only hook: every frame dispatches the (idempotent) tonemap pass 20 times.
+    let slow = tmp("slow.json");
+    let o = lightsum_with(
+        &[
+            &sweep[..],
+            &[
+                "--baseline",
+                base.to_str().unwrap(),
+                "--fail-if-slower",
+                "5",
+                "--json",
+                slow.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+        &[("LIGHTSUM_TEST_SLOW_PASS", "tonemap:20")],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("validation:"), "{err}");
+    assert!(
+        err.contains("slower than the baseline by more than 5 %")
+            && err.contains("default 64 lights 96x64 tiled uniform: tonemap"),
+        "{err}"
+    );
+    // The table's verdict names the pass among the slower ones (others may join them
+    // when the machine is busy).
+    let out = stdout(&o);
+    let verdict = out
+        .lines()
+        .find(|l| l.starts_with("64 lights 96x64 tiled uniform"))
+        .and_then(|l| l.split("  ").last())
+        .unwrap_or_default();
+    assert!(
+        verdict.starts_with("slower") && verdict.split(';').next().unwrap().contains("tonemap"),
+        "{out}"
+    );
+    let report = read_json(&slow);
+    let t = &report["records"][0]["vs_baseline"]["tonemap"];
+    assert_eq!(t["verdict"], "slower", "{t}");
+    // New over old: twenty dispatches against one, not one against twenty.
+    assert!(t["ratio"].as_f64().unwrap() > 3.0, "{t}");
+    assert!(t["ci_low"].as_f64().unwrap() > 1.05, "{t}");
+    // The other way round the pass is faster.
+    let back = tmp("slow-back.json");
+    let o = lightsum(&[
+        "bench",
+        "--from",
+        base.to_str().unwrap(),
+        "--baseline",
+        slow.to_str().unwrap(),
+        "--json",
+        back.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let t = &read_json(&back)["records"][0]["vs_baseline"]["tonemap"];
+    assert_eq!(t["verdict"], "faster", "{t}");
+    assert!(t["ratio"].as_f64().unwrap() < 1.0 / 3.0, "{t}");
+}
+
+#[test]
 fn bench_rejects_bad_sweeps() {
     for (args, needle) in [
         (vec!["--resolution", "0x5"], "0x5"),
@@ -99,6 +324,14 @@ fn bench_rejects_bad_sweeps() {
         (vec!["--plot", "/tmp/x.png"], ".svg"),
         (vec!["--epsilon", "0"], "--epsilon"),
         (vec!["--json", "/no/such/dir/b.json"], "folder"),
+        (vec!["--fail-if-slower", "5"], "--baseline"),
+        (vec!["--baseline", "/no/such/old.json"], "/no/such/old.json"),
+        (
+            vec!["--baseline", "Cargo.toml"],
+            "not a `lightsum bench --json` report",
+        ),
+        (vec!["--from", "Cargo.toml"], "--from"),
+        (vec!["--repeat", "0"], "--repeat"),
     ] {
         let mut all = vec![
             "bench",
