@@ -74,7 +74,7 @@ fn ms_label(v: f64) -> String {
 }
 
 /// Tick positions on a log axis over `lo..hi`: labelled ones (powers of ten where the
-/// range holds two of them, else 1-2-5 steps) and unlabelled grid lines (the rest of
+/// range holds three of them, else 1-2-5 steps) and unlabelled grid lines (the rest of
 /// 1..9 × 10^k).
 fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     let first = lo.log10().floor() as i32;
@@ -87,7 +87,7 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     };
     let all = at(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
     let mut bold = at(&[1.0]);
-    if bold.len() < 2 {
+    if bold.len() < 3 {
         bold = at(&[1.0, 2.0, 5.0]);
     }
     if bold.len() < 2 {
@@ -402,6 +402,8 @@ mod tests {
         assert!(light.contains(&2e3) && light.contains(&5e5));
         let (bold, _) = log_ticks(50.0, 650.0);
         assert_eq!(bold, vec![50.0, 100.0, 200.0, 500.0]);
+        let (bold, _) = log_ticks(46.0, 7600.0);
+        assert_eq!(bold, vec![50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3]);
     }
 
     #[test]
