@@ -287,6 +287,7 @@ fn a_slowed_pass_is_reported_slower() {
         .lines()
         .find(|l| l.starts_with("64 lights 96x64 tiled uniform"))
         .and_then(|l| l.split("  ").last())
+        .map(str::trim)
         .unwrap_or_default();
     assert!(
         verdict.starts_with("slower") && verdict.split(';').next().unwrap().contains("tonemap"),

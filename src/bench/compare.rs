@@ -300,15 +300,22 @@ pub fn comparison_table(report: &Report) -> String {
         "{:<width$} {:>20}",
         "configuration", "frame ms base -> new"
     ));
-    for p in Pass::ALL {
-        out.push_str(&format!("  {:<20}", p.name()));
-    }
-    out.push_str("  verdict\n");
     let cell = |c: &Change| match (c.ratio, c.ci_low, c.ci_high) {
         (Some(r), Some(l), Some(h)) => format!("{r:.2} [{l:.2}, {h:.2}]"),
         (Some(r), _, _) => format!("{r:.2} [-]"),
         _ => "-".into(),
     };
+    // Every ratio column as wide as its widest cell.
+    let matched = || report.records.iter().filter_map(|r| r.vs_baseline.as_ref());
+    let cells = matched()
+        .flat_map(|v| Pass::ALL.map(|p| cell(v.get(p)).len()))
+        .max()
+        .unwrap_or(0)
+        .max(20);
+    for p in Pass::ALL {
+        out.push_str(&format!("  {:<cells$}", p.name()));
+    }
+    out.push_str("  verdict\n");
     for r in &report.records {
         let Some(v) = &r.vs_baseline else { continue };
         out.push_str(&format!(
@@ -318,7 +325,7 @@ pub fn comparison_table(report: &Report) -> String {
             v.frame.median_ms
         ));
         for p in Pass::ALL {
-            out.push_str(&format!("  {:<20}", cell(v.get(p))));
+            out.push_str(&format!("  {:<cells$}", cell(v.get(p))));
         }
         let named = |verdict: Verdict| {
             Pass::ALL
