@@ -207,12 +207,12 @@ pub(super) fn draw(
         rec.stamp(BOTTOM, 6);
         far_field(rec, p, t, r, plan)?;
         rec.stamp(BOTTOM, 7);
-        p.tonemap.record(
-            rec,
-            &t.hdr,
-            &t.ldr,
-            &tonemap_push(settings, t.width, t.height),
-        )?;
+        let tonemap = tonemap_push(settings, t.width, t.height);
+        // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
+        // idempotent pass N times in all, so the bench tests see a slower pass.
+        for _ in 0..crate::test_hooks::slow_pass_repeats("tonemap") {
+            p.tonemap.record(rec, &t.hdr, &t.ldr, &tonemap)?;
+        }
         rec.stamp(BOTTOM, 8);
         read_back(rec, t, settings.read_gbuffer, plan.mode != CullMode::Naive);
         rec.stamp(BOTTOM, 9);
