@@ -21,8 +21,6 @@
 // nothing and bounds what is dropped.
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_vote : require
-#extension GL_KHR_shader_subgroup_shuffle : require
-#define LIGHTSUM_SUBGROUP_SHUFFLE
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
@@ -49,7 +47,7 @@ layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D bound;
 layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_material
-layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node_shared
+layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node
 layout(std430, set = 0, binding = 9) readonly buffer Tree { TreeInfo tree; };
 
 layout(push_constant) uniform Push { FarfieldPush pc; };
@@ -114,7 +112,7 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
     uint visits = 0u;
     do {
         ++visits;
-        TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+        TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
         Range d = box_distance(p, t.lo, t.hi);
         uint cls = classify(t, d);
         bool open = t.exact == 0u && (cls == MIXED || length(t.hi - t.lo) > OPENING * d.lo);
@@ -137,7 +135,7 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
     uint visits = 0u;
     do {
         ++visits;
-        TreeNode t = fetch_node_shared(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+        TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
         Range d = box_distance(p, t.lo, t.hi);
         uint cls = classify(t, d);
         bool exact = t.exact != 0u;

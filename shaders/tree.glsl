@@ -81,32 +81,14 @@ TreeNode decode_node(uvec4 w[NODE_TEXELS], bool ranges, bool spot) {
     return t;
 }
 
-#ifdef LIGHTSUM_SUBGROUP_SHUFFLE
-// Node i, loaded by the whole subgroup together (every invocation must be active and
-// ask for the same i): invocation k loads texels k, k + 8 and k + 16, and the
-// subgroup passes them round. llvmpipe gathers a texel for all eight lanes of a batch
-// whatever the index, so a node costs three gathers instead of eighteen.
-TreeNode fetch_node_shared(utextureBuffer texels, uint i, bool ranges, bool spot) {
+// Node i (every field; the texels a kind does not need are loaded but not read).
+TreeNode fetch_node(utextureBuffer texels, uint i, bool ranges, bool spot) {
     int at = int(i * NODE_TEXELS);
     uvec4 w[NODE_TEXELS];
-    if (gl_SubgroupSize < 8u) {
-        for (uint k = 0u; k < NODE_TEXELS; ++k) {
-            w[k] = texelFetch(texels, at + int(k));
-        }
-        return decode_node(w, ranges, spot);
+    for (uint k = 0u; k < NODE_TEXELS; ++k) {
+        w[k] = texelFetch(texels, at + int(k));
     }
-    uint lane = gl_SubgroupInvocationID;
-    uvec4 a = texelFetch(texels, at + int(min(lane, NODE_TEXELS - 1u)));
-    uvec4 b = texelFetch(texels, at + int(min(lane + 8u, NODE_TEXELS - 1u)));
-    uvec4 c = texelFetch(texels, at + int(min(lane + 16u, NODE_TEXELS - 1u)));
-    for (uint k = 0u; k < 8u; ++k) {
-        w[k] = subgroupShuffle(a, k);
-        w[k + 8u] = subgroupShuffle(b, k);
-    }
-    w[16] = subgroupShuffle(c, 0u);
-    w[17] = subgroupShuffle(c, 1u);
     return decode_node(w, ranges, spot);
 }
-#endif
 
 #endif
