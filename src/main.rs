@@ -103,6 +103,8 @@ struct BenchArgs {
     /// Plot frame time against light count (SVG).
     #[arg(long)]
     plot: Option<PathBuf>,
+    #[command(flatten)]
+    files: FileAccess,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -202,6 +204,17 @@ struct SceneEdit {
     /// Vertical field of view in degrees.
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     fov: Option<f32>,
+    #[command(flatten)]
+    files: FileAccess,
+}
+
+/// Where a scene file's references may lead.
+#[derive(clap::Args)]
+struct FileAccess {
+    /// Let the scene's files name files inside DIR too (repeatable); by default they
+    /// may name only files in the scene file's folder and below.
+    #[arg(long = "allow-path", value_name = "DIR")]
+    allow_path: Vec<PathBuf>,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -270,9 +283,9 @@ impl SceneEdit {
 }
 
 /// A built-in scene by name, or a scene file.
-fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
+fn load_scene(name: &str, options: &LoadOptions) -> Result<Scene, Error> {
     if let Some(s) = Scene::builtin(name) {
-        if let Some(n) = camera {
+        if let Some(n) = options.camera {
             return Err(Error::invalid(
                 "--camera",
                 format!(
@@ -293,7 +306,7 @@ fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
             ),
         ));
     }
-    load_file(path, &LoadOptions { camera })
+    load_file(path, options)
 }
 
 fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
@@ -389,7 +402,12 @@ fn run(cli: &Cli) -> Result<(), Error> {
             view,
         } => {
             Format::from_path(output)?;
-            let scene_value = edit.apply(load_scene(scene, edit.camera)?)?;
+            let options = LoadOptions {
+                camera: edit.camera,
+                allow_paths: edit.files.allow_path.clone(),
+                ..LoadOptions::default()
+            };
+            let scene_value = edit.apply(load_scene(scene, &options)?)?;
             let settings = RenderSettings {
                 tonemap: Tonemap {
                     operator: match tonemap {
@@ -485,7 +503,11 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<(), Error> {
             ));
         }
     }
-    let base = load_scene(&args.scene, None)?;
+    let options = LoadOptions {
+        allow_paths: args.files.allow_path.clone(),
+        ..LoadOptions::default()
+    };
+    let base = load_scene(&args.scene, &options)?;
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
     eprintln!("lightsum: bench on {} ({})", info.name, info.driver);

@@ -138,12 +138,26 @@ fn gltf_cameras_first_by_default_and_chosen_by_index() {
         first.camera.orthographic.is_none(),
         "the first camera is the perspective one"
     );
-    let second = load_file(&data("Cameras.gltf"), &LoadOptions { camera: Some(1) }).unwrap();
+    let second = load_file(
+        &data("Cameras.gltf"),
+        &LoadOptions {
+            camera: Some(1),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap();
     assert!(
         second.camera.orthographic.is_some(),
         "camera 1 is orthographic"
     );
-    let e = load_file(&data("Cameras.gltf"), &LoadOptions { camera: Some(7) }).unwrap_err();
+    let e = load_file(
+        &data("Cameras.gltf"),
+        &LoadOptions {
+            camera: Some(7),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("--camera 7"), "{e}");
     with_renderer(|r| {
         let mut s = second;

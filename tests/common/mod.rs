@@ -2,6 +2,8 @@
 //! images, and scene builders.
 #![allow(dead_code)]
 
+pub mod opens;
+
 use glam::{Mat4, Vec3};
 use lightsum::reference::{self, ReferenceImage};
 use lightsum::scene::{Attenuation, Light, Material, SplitMix64};

@@ -7,23 +7,40 @@
 //! `KHR_lights_punctual` lights (point and spot in candela, directional in lux, with
 //! range and cone angles).
 
-use super::{bad, LoadOptions};
+use super::sandbox::{decode_texture, percent_decode, uri_scheme};
+use super::{bad, Ctx, LoadOptions};
 use crate::error::Result;
 use crate::scene::*;
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Where glTF puts a light's distance floor: 1/d² is singular at d = 0.
 const GLTF_R_MIN: f32 = 1e-3;
 
-pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
-    check_before_import(path)?;
-    let (doc, buffers, images) = gltf::import(path).map_err(|e| bad(path, "file", describe(&e)))?;
+pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) -> Result<Scene> {
+    check_before_parsing(path, bytes)?;
+    let gltf::Gltf {
+        document: doc,
+        blob,
+    } = gltf::Gltf::from_slice(bytes).map_err(|e| bad(path, "file", describe(&e)))?;
+    // Every image's reference is checked now, used or not; only used ones are read.
+    let images = doc
+        .images()
+        .map(|image| match image.source() {
+            gltf::image::Source::Uri { uri, .. } => {
+                locate(path, &format!("images[{}].uri", image.index()), uri, ctx).map(Some)
+            }
+            gltf::image::Source::View { .. } => Ok(None),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let buffers = read_buffers(path, &doc, blob, ctx)?;
     let mut loader = Loader {
         path,
+        ctx,
+        doc: &doc,
         buffers: &buffers,
-        images: &images,
+        images,
         scene: Scene {
             meshes: Vec::new(),
             objects: Vec::new(),
@@ -67,17 +84,160 @@ pub(super) fn load(path: &Path, options: &LoadOptions) -> Result<Scene> {
     Ok(out)
 }
 
+/// Where a URI's bytes come from, checked but not yet read.
+enum Location<'u> {
+    /// The base64 text of a `data:` URI.
+    Data(&'u str),
+    /// A file inside the sandbox (its real path).
+    File(PathBuf),
+}
+
+/// Checks `uri`, named at `field` of `path`: a base64 `data:` URI within the length
+/// limit, or a relative reference (percent-decoded first) that resolves inside the
+/// sandbox. Other schemes, `file:` among them, and absolute paths are refused.
+fn locate<'u>(path: &Path, field: &str, uri: &'u str, ctx: &Ctx) -> Result<Location<'u>> {
+    let limits = &ctx.sandbox.limits;
+    match uri_scheme(uri).as_deref() {
+        Some("data") => {
+            if uri.len() as u64 > limits.max_data_uri_bytes {
+                return Err(bad(
+                    path,
+                    field,
+                    format!(
+                        "a data: URI of {} bytes exceeds the limit of {}",
+                        uri.len(),
+                        limits.max_data_uri_bytes
+                    ),
+                ));
+            }
+            let (header, payload) = uri["data:".len()..]
+                .split_once(',')
+                .ok_or_else(|| bad(path, field, "the data: URI has no `,` before its data"))?;
+            if !header.ends_with(";base64") {
+                return Err(bad(
+                    path,
+                    field,
+                    format!("`data:{header},…`: only base64 data: URIs are supported"),
+                ));
+            }
+            Ok(Location::Data(payload))
+        }
+        Some("file") => Err(bad(
+            path,
+            field,
+            format!(
+                "`{uri}`: file: URIs are refused; a scene file may name files only by a \
+                 path relative to itself"
+            ),
+        )),
+        Some(scheme) => Err(bad(
+            path,
+            field,
+            format!(
+                "`{uri}`: the URI scheme `{scheme}:` is not supported (only relative paths \
+                 and data: URIs)"
+            ),
+        )),
+        None => {
+            let decoded = percent_decode(uri).ok_or_else(|| {
+                bad(
+                    path,
+                    field,
+                    format!("`{uri}`: its percent-encoding does not decode to UTF-8"),
+                )
+            })?;
+            ctx.sandbox
+                .resolve(path, uri, &decoded)
+                .map(Location::File)
+                .map_err(|u| bad(path, field, u.reason))
+        }
+    }
+}
+
+/// The bytes at `location`, at most `limit` of them (counted in the load's total).
+fn read_location(
+    path: &Path,
+    field: &str,
+    location: &Location,
+    limit: u64,
+    ctx: &Ctx,
+) -> Result<Vec<u8>> {
+    match location {
+        Location::Data(payload) => {
+            // Base64 holds 3 bytes in 4 characters: the size is known before decoding.
+            let size = payload.len() as u64 / 4 * 3;
+            if size > limit {
+                return Err(bad(
+                    path,
+                    field,
+                    format!("the data: URI holds about {size} bytes, over the limit of {limit}"),
+                ));
+            }
+            ctx.sandbox
+                .count(size)
+                .map_err(|reason| bad(path, field, reason))?;
+            base64::decode(payload.trim_end())
+                .map_err(|e| bad(path, field, format!("the data: URI is not base64: {e}")))
+        }
+        Location::File(file) => ctx
+            .sandbox
+            .read(file, limit)
+            .map_err(|reason| bad(path, field, format!("{}: {reason}", file.display()))),
+    }
+}
+
+/// Every buffer's bytes: the GLB's binary chunk, a data: URI, or a file inside the
+/// sandbox; each at least as long as the file declares, padded to 4 bytes.
+fn read_buffers(
+    path: &Path,
+    doc: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+    ctx: &Ctx,
+) -> Result<Vec<Vec<u8>>> {
+    let mut out = Vec::new();
+    for buffer in doc.buffers() {
+        let i = buffer.index();
+        let mut data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                bad(
+                    path,
+                    format!("buffers[{i}]"),
+                    "has no uri, and the file has no GLB binary chunk",
+                )
+            })?,
+            gltf::buffer::Source::Uri(uri) => {
+                let field = format!("buffers[{i}].uri");
+                let location = locate(path, &field, uri, ctx)?;
+                let limit = ctx.sandbox.limits.max_file_bytes;
+                read_location(path, &field, &location, limit, ctx)?
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(bad(
+                path,
+                format!("buffers[{i}]"),
+                format!(
+                    "holds {} bytes, the file declares {} (truncated?)",
+                    data.len(),
+                    buffer.length()
+                ),
+            ));
+        }
+        while data.len() % 4 != 0 {
+            data.push(0);
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
 /// What the gltf crate (1.4) panics on instead of reporting, found by
 /// `fuzz/load_gltf`, checked here first: its validation indexes the accessors with
-/// each primitive's POSITION before checking the index; its import unwraps an
-/// image's URI when the image has no buffer view, and the percent-decoding of a
-/// relative URI; its GLB reader subtracts the header size from the header's length
-/// (an overflow where debug assertions are on). Anything else wrong with the file is
-/// left to its own errors.
-fn check_before_import(path: &Path) -> Result<()> {
-    let Ok(bytes) = std::fs::read(path) else {
-        return Ok(()); // gltf::import reports it
-    };
+/// each primitive's POSITION before checking the index; an image with neither a URI
+/// nor a buffer view; its GLB reader subtracts the header size from the header's
+/// length (an overflow where debug assertions are on). Anything else wrong with the
+/// file is left to its own errors.
+fn check_before_parsing(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(length) = bytes.get(8..12).filter(|_| bytes.starts_with(b"glTF")) {
         // gltf subtracts the header's size from this length unchecked.
         let length = u32::from_le_bytes(length.try_into().expect("four bytes"));
@@ -90,12 +250,12 @@ fn check_before_import(path: &Path) -> Result<()> {
         }
     }
     let json: std::borrow::Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
-        match gltf::binary::Glb::from_slice(&bytes) {
+        match gltf::binary::Glb::from_slice(bytes) {
             Ok(glb) => glb.json,
             Err(_) => return Ok(()),
         }
     } else {
-        bytes.as_slice().into()
+        bytes.into()
     };
     // The gltf crate skips unknown fields without decoding them, so a file with
     // bytes that are not UTF-8 there still loads: read it the same way.
@@ -133,46 +293,7 @@ fn check_before_import(path: &Path) -> Result<()> {
             ));
         }
     }
-    for list in ["buffers", "images"] {
-        let items = root[list].as_array().map(Vec::as_slice).unwrap_or(&[]);
-        for (i, item) in items.iter().enumerate() {
-            if let Some(uri) = item["uri"].as_str() {
-                if !uri.contains(':') && percent_decode(uri).is_none() {
-                    return Err(bad(
-                        path,
-                        format!("{list}[{i}].uri"),
-                        "its percent-encoding does not decode to UTF-8",
-                    ));
-                }
-            }
-        }
-    }
     Ok(())
-}
-
-/// `%XX`-decoding of a URI, `None` unless it gives UTF-8.
-fn percent_decode(uri: &str) -> Option<String> {
-    let bytes = uri.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        let hex = |b: u8| (b as char).to_digit(16);
-        match (
-            bytes[i],
-            bytes.get(i + 1).copied(),
-            bytes.get(i + 2).copied(),
-        ) {
-            (b'%', Some(h), Some(l)) if hex(h).is_some() && hex(l).is_some() => {
-                out.push((hex(h)? * 16 + hex(l)?) as u8);
-                i += 3;
-            }
-            (b, _, _) => {
-                out.push(b);
-                i += 1;
-            }
-        }
-    }
-    String::from_utf8(out).ok()
 }
 
 /// The element types glTF 2.0 (§3.7.2.1, §3.7.2.2) allows for the attributes
@@ -243,23 +364,16 @@ fn describe(e: &gltf::Error) -> String {
             format!("invalid glTF: {}", items.join("; "))
         }
         gltf::Error::Binary(e) => format!("corrupt or truncated GLB: {e:?}"),
-        gltf::Error::BufferLength {
-            buffer,
-            expected,
-            actual,
-        } => {
-            format!(
-                "buffers[{buffer}] holds {actual} bytes, the file declares {expected} (truncated?)"
-            )
-        }
-        other => other.to_string(),
     }
 }
 
 struct Loader<'a> {
     path: &'a Path,
-    buffers: &'a [gltf::buffer::Data],
-    images: &'a [gltf::image::Data],
+    ctx: &'a Ctx<'a>,
+    doc: &'a gltf::Document,
+    buffers: &'a [Vec<u8>],
+    /// Each image's checked URI (`None`: it lies in a buffer view).
+    images: Vec<Option<Location<'a>>>,
     scene: Scene,
     /// glTF material index (None = the default material) → scene material.
     materials: HashMap<Option<usize>, usize>,
@@ -323,7 +437,7 @@ impl Loader<'_> {
             ));
         }
         check_accessor_types(path, &at, prim)?;
-        let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+        let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d[..]));
         let positions: Vec<Vec3> = reader
             .read_positions()
             .ok_or_else(|| bad(path, format!("{at}.attributes.POSITION"), "missing"))?
@@ -509,39 +623,53 @@ impl Loader<'_> {
         if let Some(&t) = self.textures.get(&image) {
             return Ok(t);
         }
-        let data = self
-            .images
-            .get(image)
-            .ok_or_else(|| bad(self.path, at, format!("image {image} is missing")))?;
-        use gltf::image::Format;
-        let (w, h) = (data.width, data.height);
-        if w == 0 || h == 0 || w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
-            return Err(bad(
+        let field = format!("images[{image}]");
+        let limit = self.ctx.sandbox.limits.max_image_bytes;
+        let bytes = match self.images.get(image) {
+            None => return Err(bad(self.path, at, format!("image {image} is missing"))),
+            Some(Some(location)) => read_location(
                 self.path,
-                format!("images[{image}]"),
-                format!("{w}x{h} is outside 1..={MAX_TEXTURE_SIZE} per side"),
-            ));
-        }
-        let px = &data.pixels;
-        let rgba: Vec<u8> = match data.format {
-            Format::R8G8B8A8 => px.clone(),
-            Format::R8G8B8 => px
-                .chunks_exact(3)
-                .flat_map(|c| [c[0], c[1], c[2], 255])
-                .collect(),
-            Format::R8G8 => px
-                .chunks_exact(2)
-                .flat_map(|c| [c[0], c[0], c[0], c[1]])
-                .collect(),
-            Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
-            other => {
-                return Err(bad(
-                    self.path,
-                    format!("images[{image}]"),
-                    format!("{other:?} base-colour textures are not supported (8-bit only)"),
-                ))
+                &format!("{field}.uri"),
+                location,
+                limit,
+                self.ctx,
+            )?,
+            Some(None) => {
+                let view = self
+                    .doc
+                    .images()
+                    .nth(image)
+                    .and_then(|i| match i.source() {
+                        gltf::image::Source::View { view, .. } => Some(view),
+                        gltf::image::Source::Uri { .. } => None,
+                    })
+                    .ok_or_else(|| bad(self.path, &field, "has no bufferView"))?;
+                let (start, length) = (view.offset(), view.length());
+                if length as u64 > limit {
+                    return Err(bad(
+                        self.path,
+                        format!("{field}.bufferView"),
+                        format!("{length} bytes exceed the limit of {limit} for an image"),
+                    ));
+                }
+                self.buffers
+                    .get(view.buffer().index())
+                    .and_then(|b| b.get(start..start.checked_add(length)?))
+                    .ok_or_else(|| {
+                        bad(
+                            self.path,
+                            format!("{field}.bufferView"),
+                            "the view lies outside its buffer",
+                        )
+                    })?
+                    .to_vec()
             }
         };
+        use image::ImageFormat::{Jpeg, Png};
+        let img = decode_texture(&bytes, &[Png, Jpeg])
+            .map_err(|e| bad(self.path, &field, e.to_string()))?;
+        let (w, h) = img.dimensions();
+        let rgba = img.into_raw();
         self.scene.textures.push(Texture {
             name: format!("images[{image}]"),
             width: w,

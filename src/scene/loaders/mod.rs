@@ -3,21 +3,35 @@
 //!
 //! Bad input is an [`Error::InvalidInput`] whose field names the file and the place
 //! in it (JSON path, object, line and column), never a panic.
+//!
+//! Scene files are untrusted input: every file one names (and those name in turn) is
+//! found and read through one [`sandbox`] that keeps it inside the scene's folder
+//! (`docs/security.md` says what that promises), under the limits of [`ReadLimits`].
 
 mod gltf;
 mod native;
 mod obj;
+mod sandbox;
+
+pub use sandbox::{ReadLimits, MAX_IMAGE_DECODE_BYTES};
 
 use crate::error::{Error, Result};
 use crate::scene::{Attenuation, Camera, Light, Scene, SplitMix64};
 use glam::{Mat3, Mat4, Vec3};
-use std::path::Path;
+use sandbox::Sandbox;
+use std::path::{Path, PathBuf};
 
 /// Choices the file formats leave open.
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
     /// Which of the file's cameras to use (glTF); the first by default.
     pub camera: Option<usize>,
+    /// Folders besides the scene file's own inside which the files it names (and
+    /// those name in turn) may lie (the CLI's `--allow-path`). Empty by default: a
+    /// scene reads only its own folder and the folders below it.
+    pub allow_paths: Vec<PathBuf>,
+    /// What the files may make lightsum read; the documented limits by default.
+    pub limits: ReadLimits,
 }
 
 pub(crate) fn bad(
@@ -35,28 +49,44 @@ pub(crate) fn warn(path: &Path, location: &str, message: &str) {
     );
 }
 
-/// Largest scene file lightsum reads, in bytes.
+/// Largest scene file lightsum reads, and largest file one names, in bytes.
 pub const MAX_FILE_BYTES: u64 = 1 << 31;
+/// Largest encoded image (file, data: URI or buffer view), in bytes.
+pub const MAX_IMAGE_BYTES: u64 = 1 << 28;
+/// Longest `data:` URI, in bytes of its text.
+pub const MAX_DATA_URI_BYTES: u64 = 1 << 29;
+/// Most bytes read for one scene, over all its files.
+pub const MAX_TOTAL_BYTES: u64 = 1 << 32;
+/// Most levels of scene files naming scene files.
+pub const MAX_NESTING: usize = 8;
 
-/// Loads a scene file; the extension picks the format.
+/// One load: the sandbox every read goes through, and how deep in nested files it is.
+pub(crate) struct Ctx<'a> {
+    pub(crate) sandbox: &'a Sandbox,
+    pub(crate) depth: usize,
+}
+
+/// Loads a scene file; the extension picks the format. Every file it names must lie
+/// inside its folder (or one of `options.allow_paths`); see [`LoadOptions`].
 pub fn load_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
-    let meta =
-        std::fs::metadata(path).map_err(|e| bad(path, "file", format!("cannot read: {e}")))?;
-    if !meta.is_file() {
-        return Err(bad(path, "file", "not a regular file"));
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(bad(
-            path,
-            "file",
-            format!("{} bytes exceed the limit of {MAX_FILE_BYTES}", meta.len()),
-        ));
-    }
+    let sandbox = Sandbox::new(path, &options.allow_paths, options.limits)?;
+    load_nested(
+        path,
+        options,
+        &Ctx {
+            sandbox: &sandbox,
+            depth: 0,
+        },
+    )
+}
+
+/// Loads `path`, the scene file the caller gave (depth 0) or one a scene file
+/// named, already resolved inside the sandbox.
+pub(crate) fn load_nested(path: &Path, options: &LoadOptions, ctx: &Ctx) -> Result<Scene> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    // The parsers are third-party code: a panic on malformed input becomes an error.
     if let (Some(n), Some("obj" | "toml")) = (options.camera, ext.as_deref()) {
         return Err(bad(
             path,
@@ -64,19 +94,27 @@ pub fn load_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
             format!("camera {n} was asked for, but only glTF files hold cameras"),
         ));
     }
-    let result = std::panic::catch_unwind(|| match ext.as_deref() {
-        Some("gltf") | Some("glb") => gltf::load(path, options),
-        Some("obj") => obj::load(path),
-        Some("toml") => native::load(path, options),
-        other => Err(bad(
+    if !matches!(ext.as_deref(), Some("gltf" | "glb" | "obj" | "toml")) {
+        return Err(bad(
             path,
             "extension",
             format!(
                 "{} is not a scene format; use .gltf, .glb, .obj or .toml",
-                other.map_or("no extension".to_string(), |e| format!(".{e}"))
+                ext.map_or("no extension".to_string(), |e| format!(".{e}"))
             ),
-        )),
-    });
+        ));
+    }
+    let bytes = ctx
+        .sandbox
+        .read(path, ctx.sandbox.limits.max_file_bytes)
+        .map_err(|reason| bad(path, "file", reason))?;
+    // The parsers are third-party code: a panic on malformed input becomes an error.
+    // (The sandbox's byte count is all it holds that a panic could leave half-made.)
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match ext.as_deref() {
+        Some("gltf") | Some("glb") => gltf::load(path, &bytes, options, ctx),
+        Some("obj") => obj::load(path, &bytes, ctx),
+        _ => native::load(path, &bytes, options, ctx),
+    }));
     let scene = result.unwrap_or_else(|p| {
         let what = p
             .downcast_ref::<&str>()

@@ -2,7 +2,7 @@
 //! material model, every light type and attenuation form, and light generators.
 //! The schema is documented in the README; `examples/scenes/` has complete files.
 
-use super::{bad, load_file, LoadOptions};
+use super::{bad, load_nested, Ctx, LoadOptions};
 use crate::error::{Error, Result};
 use crate::scene::*;
 use glam::{EulerRot, Mat4, Quat, Vec3};
@@ -57,7 +57,7 @@ struct MaterialSpec {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ObjectSpec {
-    mesh: String,
+    mesh: toml::Spanned<String>,
     material: Option<String>,
     translate: Option<[f32; 3]>,
     rotate: Option<[f32; 3]>,
@@ -166,19 +166,19 @@ const KEYS: &[&str] = &[
     "color",
 ];
 
+/// "line L, column C" of the byte `offset` of `text`.
+fn line_column(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    format!("line {line}, column {column}")
+}
+
 /// A TOML error with the line and column, and for an unknown key the nearest valid
 /// one among those the table accepts.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
     let location = match e.span() {
-        Some(span) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            let col = span.start
-                - text[..span.start.min(text.len())]
-                    .rfind('\n')
-                    .map_or(0, |i| i + 1)
-                + 1;
-            format!("line {line}, column {col}")
-        }
+        Some(span) => line_column(text, span.start),
         None => "file".into(),
     };
     let message = e.message().to_string();
@@ -201,11 +201,10 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
     bad(path, location, reason)
 }
 
-pub(super) fn load(path: &Path, _options: &LoadOptions) -> Result<Scene> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad(path, "file", format!("cannot read: {e}")))?;
-    let file: File = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
+pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) -> Result<Scene> {
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| bad(path, "file", format!("cannot read: not UTF-8 ({e})")))?;
+    let file: File = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
     let mut scene = Scene {
         meshes: vec![
             Mesh::uv_sphere(64, 32),
@@ -261,7 +260,7 @@ pub(super) fn load(path: &Path, _options: &LoadOptions) -> Result<Scene> {
             r.x.to_radians(),
         );
         let transform = Mat4::from_scale_rotation_translation(s, rotation, t);
-        let builtin = match o.mesh.as_str() {
+        let builtin = match o.mesh.get_ref().as_str() {
             "sphere" => Some(0),
             "plane" => Some(1),
             "box" => Some(2),
@@ -292,15 +291,41 @@ pub(super) fn load(path: &Path, _options: &LoadOptions) -> Result<Scene> {
                 });
             }
             None => {
-                let file = dir.join(&o.mesh);
-                let sub = load_file(
+                let mesh = o.mesh.get_ref();
+                let at_mesh = format!(
+                    "{} ({})",
+                    line_column(text, o.mesh.span().start),
+                    at("mesh")
+                );
+                if ctx.depth >= ctx.sandbox.limits.max_nesting {
+                    return Err(bad(
+                        path,
+                        at_mesh,
+                        format!(
+                            "`{mesh}` would nest scene files deeper than {} (a cycle?)",
+                            ctx.sandbox.limits.max_nesting
+                        ),
+                    ));
+                }
+                let file = ctx
+                    .sandbox
+                    .resolve(path, mesh, mesh)
+                    .map_err(|u| bad(path, &at_mesh, u.reason))?;
+                let sub = load_nested(
                     &file,
                     // A mesh file's own cameras are not the scene's.
-                    &LoadOptions { camera: None },
+                    &LoadOptions {
+                        camera: None,
+                        ..options.clone()
+                    },
+                    &Ctx {
+                        sandbox: ctx.sandbox,
+                        depth: ctx.depth + 1,
+                    },
                 )
                 .map_err(|e| match e {
                     Error::InvalidInput { field, reason } => {
-                        bad(path, at("mesh"), format!("{field}: {reason}"))
+                        bad(path, &at_mesh, format!("{field}: {reason}"))
                     }
                     other => other,
                 })?;

@@ -2,14 +2,28 @@
 //! Kd → ρ_d, Ks → ρ_s, Ns → k, Ke → I_e; `illum 0` and `1` have no specular term,
 //! `illum 2` (and anything else) has. `map_Kd` textures are used where the file
 //! exists and skipped with a warning where it does not.
+//!
+//! tobj never touches the file system here: the OBJ's bytes come from the caller,
+//! and its material libraries from [`read_material_libraries`], through the sandbox.
 
-use super::{bad, warn};
+use super::sandbox::{decode_texture, TextureError};
+use super::{bad, warn, Ctx};
 use crate::error::Result;
 use crate::scene::*;
 use glam::{Mat4, Vec2, Vec3, Vec4};
+use std::io::Cursor;
 use std::path::Path;
 
-pub(super) fn load(path: &Path) -> Result<Scene> {
+/// A material library an OBJ names, read.
+struct Library {
+    /// The OBJ's `mtllib` line that names it.
+    line: usize,
+    /// The name as the `mtllib` line gives it (what tobj asks for).
+    name: String,
+    text: Vec<u8>,
+}
+
+pub(super) fn load(path: &Path, bytes: &[u8], ctx: &Ctx) -> Result<Scene> {
     // Which fields LoadOptions has depends on tobj's features; keep the defaults for the rest.
     #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
@@ -19,18 +33,24 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
         ignore_lines: true,
         ..Default::default()
     };
-    check_material_libraries(path)?;
-    let (models, mtl) = tobj::load_obj(path, &options)
+    let libraries = read_material_libraries(path, bytes, ctx)?;
+    check_material_libraries(path, &libraries)?;
+    let (models, mtl) =
+        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |name| {
+            match libraries.iter().find(|l| Path::new(&l.name) == name) {
+                Some(l) => tobj::load_mtl_buf(&mut Cursor::new(&l.text)),
+                None => Err(tobj::LoadError::OpenFileFailed),
+            }
+        })
         .map_err(|e| bad(path, "file", format!("cannot parse OBJ: {e}")))?;
     let mtl = mtl.map_err(|e| {
-        let names = mtllib_names(path);
+        let names: Vec<&str> = libraries.iter().map(|l| l.name.as_str()).collect();
         bad(
             path,
             "mtllib",
             format!("cannot load the material library {}: {e}", names.join(", ")),
         )
     })?;
-    let dir = path.parent().unwrap_or(Path::new("."));
 
     let mut scene = Scene {
         meshes: Vec::new(),
@@ -45,7 +65,7 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     for (i, m) in mtl.iter().enumerate() {
         scene
             .materials
-            .push(material(path, dir, i, m, &mut scene.textures)?);
+            .push(material(path, &libraries, i, m, &mut scene.textures, ctx)?);
     }
     let mut default_material = None;
     for model in &models {
@@ -158,24 +178,63 @@ pub(super) fn load(path: &Path) -> Result<Scene> {
     Ok(scene)
 }
 
+/// The lines of `text` as tobj reads them (`BufRead::lines`: split at `\n`, a
+/// trailing `\r` dropped), numbered from 1, up to the first that is not UTF-8 (where
+/// tobj stops with an error).
+fn lines(text: &[u8]) -> impl Iterator<Item = (usize, &str)> {
+    text.split(|&b| b == b'\n')
+        .map(std::str::from_utf8)
+        .map_while(|l| l.ok())
+        .map(|l| l.strip_suffix('\r').unwrap_or(l))
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+}
+
+/// Every material library the OBJ names, found inside the sandbox and read, in the
+/// order of its `mtllib` lines (parsed as tobj parses them: the rest of the line
+/// after the first space, trimmed). A library that is refused or missing is an error
+/// naming the OBJ's line.
+fn read_material_libraries(path: &Path, obj: &[u8], ctx: &Ctx) -> Result<Vec<Library>> {
+    let mut out: Vec<Library> = Vec::new();
+    for (n, line) in lines(obj) {
+        if line.split_whitespace().next() != Some("mtllib") {
+            continue;
+        }
+        let name = line.split_once(' ').unwrap_or_default().1.trim();
+        if out.iter().any(|l| l.name == name) {
+            continue;
+        }
+        let at = format!("line {n}: mtllib");
+        let file = ctx
+            .sandbox
+            .resolve(path, name, name)
+            .map_err(|u| bad(path, &at, u.reason))?;
+        let text = ctx
+            .sandbox
+            .read(&file, ctx.sandbox.limits.max_file_bytes)
+            .map_err(|reason| bad(path, &at, format!("`{name}`: {reason}")))?;
+        out.push(Library {
+            line: n,
+            name: name.to_string(),
+            text,
+        });
+    }
+    Ok(out)
+}
+
 /// tobj 4.0 panics on a colour line (`Ka`, `Kd`, `Ks`, `Ke`) with fewer than three
-/// values (found by `fuzz/load_obj`), so the material libraries the OBJ names are
-/// checked for those here first. tobj resolves them beside the OBJ, as here.
-fn check_material_libraries(path: &Path) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    for name in mtllib_names(path) {
-        let mtl = dir.join(&name);
-        let Ok(text) = std::fs::read(&mtl) else {
-            continue; // tobj reports a missing library
-        };
-        for (n, line) in String::from_utf8_lossy(&text).lines().enumerate() {
+/// values (found by `fuzz/load_obj`), so the material libraries are checked for
+/// those here first.
+fn check_material_libraries(path: &Path, libraries: &[Library]) -> Result<()> {
+    for library in libraries {
+        for (n, line) in String::from_utf8_lossy(&library.text).lines().enumerate() {
             let mut words = line.split_whitespace();
             if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
                 let values = words.count();
                 if values < 3 {
                     return Err(bad(
-                        &mtl,
-                        format!("line {}", n + 1),
+                        path,
+                        library.at(n + 1),
                         format!("`{key}` needs three values (r g b), got {values}"),
                     ));
                 }
@@ -185,24 +244,30 @@ fn check_material_libraries(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The `mtllib` names the OBJ asks for (for the error message when one is missing).
-fn mtllib_names(path: &Path) -> Vec<String> {
-    // tobj loads a library as soon as it reads its mtllib line, before a later line
-    // can fail to decode: a file that is not UTF-8 throughout is still read here.
-    let bytes = std::fs::read(path).unwrap_or_default();
-    String::from_utf8_lossy(&bytes)
-        .lines()
-        .filter_map(|l| l.trim().strip_prefix("mtllib"))
-        .map(|rest| rest.trim().to_string())
-        .collect()
+impl Library {
+    /// Where line `n` of this library is, from the OBJ: "line 1: mtllib a.mtl: line n".
+    fn at(&self, n: usize) -> String {
+        format!("line {}: mtllib {}: line {n}", self.line, self.name)
+    }
+}
+
+/// Where `map_Kd` names `texture` (as [`Library::at`] says), for messages.
+fn map_kd_line(libraries: &[Library], texture: &str) -> Option<String> {
+    libraries.iter().find_map(|l| {
+        lines(&l.text).find_map(|(n, line)| {
+            let rest = line.trim_start().strip_prefix("map_Kd")?;
+            (rest.trim() == texture).then(|| format!("{}: map_Kd", l.at(n)))
+        })
+    })
 }
 
 fn material(
     path: &Path,
-    dir: &Path,
+    libraries: &[Library],
     i: usize,
     m: &tobj::Material,
     textures: &mut Vec<Texture>,
+    ctx: &Ctx,
 ) -> Result<Material> {
     let at = |field: &str| format!("material `{}` ({i}).{field}", m.name);
     let color = |field: &str, v: Option<[f32; 3]>, max: f32| -> Result<Vec3> {
@@ -241,34 +306,45 @@ fn material(
     }
     out.shininess = ns.max(1.0);
     if let Some(name) = &m.diffuse_texture {
-        let file = dir.join(name.trim());
-        match image::open(&file) {
-            Ok(img) => {
-                let img = img.to_rgba8();
-                let (w, h) = img.dimensions();
-                if w > MAX_TEXTURE_SIZE || h > MAX_TEXTURE_SIZE {
-                    return Err(bad(
-                        path,
-                        at("map_Kd"),
-                        format!(
-                            "{} is {w}x{h}, over {MAX_TEXTURE_SIZE} per side",
-                            file.display()
-                        ),
-                    ));
-                }
-                textures.push(Texture {
-                    name: name.clone(),
-                    width: w,
-                    height: h,
-                    rgba: img.into_raw(),
-                });
-                out.texture = Some(textures.len() - 1);
-            }
-            Err(e) => warn(
+        let name = name.trim();
+        // Messages name the MTL's line; the texture is found beside the OBJ.
+        let at_line = map_kd_line(libraries, name).unwrap_or_else(|| at("map_Kd"));
+        let fail = |reason: String| bad(path, &at_line, reason);
+        let skip = |reason: String| {
+            warn(
                 path,
-                &at("map_Kd"),
-                &format!("texture {} skipped: {e}", file.display()),
-            ),
+                &at_line,
+                &format!("texture `{name}` skipped: {reason}"),
+            )
+        };
+        match ctx.sandbox.resolve(path, name, name) {
+            Ok(real) => {
+                let limit = ctx.sandbox.limits.max_image_bytes;
+                let bytes = ctx
+                    .sandbox
+                    .read(&real, limit)
+                    .map_err(|reason| fail(format!("`{name}`: {reason}")))?;
+                use image::ImageFormat::{Jpeg, OpenExr, Png};
+                match decode_texture(&bytes, &[Png, Jpeg, OpenExr]) {
+                    Ok(img) => {
+                        let (w, h) = img.dimensions();
+                        textures.push(Texture {
+                            name: name.to_string(),
+                            width: w,
+                            height: h,
+                            rgba: img.into_raw(),
+                        });
+                        out.texture = Some(textures.len() - 1);
+                    }
+                    Err(TextureError::Limit(reason)) => {
+                        return Err(fail(format!("`{name}`: {reason}")))
+                    }
+                    Err(TextureError::Undecodable(reason)) => skip(reason),
+                }
+            }
+            // A missing texture is skipped, as before; a refused one is an error.
+            Err(u) if u.missing => skip(u.reason),
+            Err(u) => return Err(fail(u.reason)),
         }
     }
     Ok(out)
