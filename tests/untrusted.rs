@@ -2,7 +2,7 @@
 //! names, and every file those name, resolves inside the scene file's folder (or a
 //! folder of `--allow-path`) or the load exits 2 naming the file, the field and the
 //! reference; and the file outside is never opened. Limits are checked before the
-//! bytes are read or decoded.
+//! bytes are read or decoded; glTF must be version 2.x needing at most 2.0.
 //!
 //! "Never opened" is watched with inotify (`common::opens`): the kernel reports any
 //! open of the watched files by any process, so a loader that opened one and then
@@ -630,4 +630,57 @@ fn nesting_and_total_bytes_are_limited() {
         )),
         "{e}"
     );
+}
+
+#[test]
+fn gltf_versions_other_than_2_are_refused() {
+    let f = Folders::new("versions");
+    let with_asset = |version: &str, min: Option<&str>| {
+        let mut doc = punctual();
+        doc["asset"]["version"] = version.into();
+        if let Some(m) = min {
+            doc["asset"]["minVersion"] = m.into();
+        }
+        doc.to_string()
+    };
+    for (i, (version, min, field, needle)) in [
+        ("7.0", None, "asset.version", "`7.0` is not glTF 2.x"),
+        ("1.0", None, "asset.version", "`1.0` is not glTF 2.x"),
+        ("3.1", None, "asset.version", "`3.1` is not glTF 2.x"),
+        ("two", None, "asset.version", "`two` is not a glTF version"),
+        ("2", None, "asset.version", "`2` is not a glTF version"),
+        (
+            "2.0",
+            Some("2.1"),
+            "asset.minVersion",
+            "`2.1`: the file needs a reader of glTF 2.1",
+        ),
+        (
+            "2.5",
+            Some("2.1"),
+            "asset.minVersion",
+            "needs a reader of glTF 2.1 or newer",
+        ),
+        (
+            "2.0",
+            Some("3.0"),
+            "asset.minVersion",
+            "needs a reader of glTF 3.0",
+        ),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let file = f.write(&format!("v{i}.gltf"), with_asset(version, *min));
+        expect_refused(&file, &[], &[field, needle]);
+    }
+    // A later 2.x needing no more than 2.0 is what 2.0 readers load.
+    for (i, (version, min)) in [("2.1", None), ("2.0", Some("2.0")), ("2.7", Some("1.0"))]
+        .iter()
+        .enumerate()
+    {
+        let file = f.write(&format!("ok{i}.gltf"), with_asset(version, *min));
+        load_file(&file, &LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{version} / {min:?}: {e}"));
+    }
 }

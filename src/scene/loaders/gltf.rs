@@ -18,6 +18,9 @@ use std::path::{Path, PathBuf};
 /// Where glTF puts a light's distance floor: 1/d² is singular at d = 0.
 const GLTF_R_MIN: f32 = 1e-3;
 
+/// The glTF version lightsum implements: files must be 2.x, and need no more than 2.0.
+const VERSION: (u64, u64) = (2, 0);
+
 pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) -> Result<Scene> {
     check_before_parsing(path, bytes)?;
     let gltf::Gltf {
@@ -235,8 +238,10 @@ fn read_buffers(
 /// `fuzz/load_gltf`, checked here first: its validation indexes the accessors with
 /// each primitive's POSITION before checking the index; an image with neither a URI
 /// nor a buffer view; its GLB reader subtracts the header size from the header's
-/// length (an overflow where debug assertions are on). Anything else wrong with the
-/// file is left to its own errors.
+/// length (an overflow where debug assertions are on). And the version: `asset.version`
+/// must be 2.x and `asset.minVersion` at most 2.0, checked before the crate reads the
+/// rest (a glTF 1.0 file would fail on its other fields first). Anything else wrong
+/// with the file is left to its own errors.
 fn check_before_parsing(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(length) = bytes.get(8..12).filter(|_| bytes.starts_with(b"glTF")) {
         // gltf subtracts the header's size from this length unchecked.
@@ -264,6 +269,7 @@ fn check_before_parsing(path: &Path, bytes: &[u8]) -> Result<()> {
     let Ok(root) = parsed else {
         return Ok(());
     };
+    check_version(path, &root["asset"])?;
     let accessors = root["accessors"].as_array().map_or(0, Vec::len);
     let meshes = root["meshes"].as_array().map(Vec::as_slice).unwrap_or(&[]);
     for (i, mesh) in meshes.iter().enumerate() {
@@ -290,6 +296,66 @@ fn check_before_parsing(path: &Path, bytes: &[u8]) -> Result<()> {
                 path,
                 format!("images[{i}]"),
                 "has neither a uri nor a bufferView",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// glTF 2.0 §3.2: `version` is MAJOR.MINOR and a reader of 2.0 loads any 2.x;
+/// `minVersion`, where given, is the least version a reader must implement.
+fn check_version(path: &Path, asset: &serde_json::Value) -> Result<()> {
+    let parse = |field: &str| -> Result<Option<(u64, u64)>> {
+        let Some(v) = asset[field].as_str() else {
+            return Ok(None); // missing or not a string: the gltf crate's error
+        };
+        let parsed = v
+            .split_once('.')
+            .filter(|(a, b)| {
+                [a, b]
+                    .iter()
+                    .all(|s| !s.is_empty() && s.bytes().all(|c| c.is_ascii_digit()))
+            })
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
+        match parsed {
+            Some(v) => Ok(Some(v)),
+            None => Err(bad(
+                path,
+                format!("asset.{field}"),
+                format!("`{v}` is not a glTF version (MAJOR.MINOR, e.g. 2.0)"),
+            )),
+        }
+    };
+    let text = |field: &str| asset[field].as_str().unwrap_or_default().to_string();
+    if let Some((major, _)) = parse("version")? {
+        if major != VERSION.0 {
+            return Err(bad(
+                path,
+                "asset.version",
+                format!(
+                    "`{}` is not glTF {}.x; lightsum reads glTF {}.{}",
+                    text("version"),
+                    VERSION.0,
+                    VERSION.0,
+                    VERSION.1
+                ),
+            ));
+        }
+    }
+    if let Some(min) = parse("minVersion")? {
+        if min > VERSION {
+            return Err(bad(
+                path,
+                "asset.minVersion",
+                format!(
+                    "`{}`: the file needs a reader of glTF {}.{} or newer; lightsum \
+                     implements {}.{}",
+                    text("minVersion"),
+                    min.0,
+                    min.1,
+                    VERSION.0,
+                    VERSION.1
+                ),
             ));
         }
     }
