@@ -204,6 +204,9 @@ struct SceneEdit {
     /// Vertical field of view in degrees.
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     fov: Option<f32>,
+    /// Global ambient intensity I_a, overriding the scene's (glTF scenes have none).
+    #[arg(long, value_name = "R,G,B", value_parser = parse_vec3, allow_hyphen_values = true)]
+    ambient: Option<Vec3>,
     #[command(flatten)]
     files: FileAccess,
 }
@@ -284,7 +287,12 @@ impl SceneEdit {
 
 /// A built-in scene by name, or a scene file.
 fn load_scene(name: &str, options: &LoadOptions) -> Result<Scene, Error> {
-    if let Some(s) = Scene::builtin(name) {
+    if let Some(a) = options.ambient {
+        if a.min_element() < 0.0 {
+            return Err(Error::invalid("--ambient", format!("{a} is negative")));
+        }
+    }
+    if let Some(mut s) = Scene::builtin(name) {
         if let Some(n) = options.camera {
             return Err(Error::invalid(
                 "--camera",
@@ -292,6 +300,9 @@ fn load_scene(name: &str, options: &LoadOptions) -> Result<Scene, Error> {
                     "the built-in scene `{name}` has one camera; {n} names a file's camera (glTF)"
                 ),
             ));
+        }
+        if let Some(a) = options.ambient {
+            s.ambient = a;
         }
         return Ok(s);
     }
@@ -405,6 +416,7 @@ fn run(cli: &Cli) -> Result<(), Error> {
             let options = LoadOptions {
                 camera: edit.camera,
                 allow_paths: edit.files.allow_path.clone(),
+                ambient: edit.ambient,
                 ..LoadOptions::default()
             };
             let scene_value = edit.apply(load_scene(scene, &options)?)?;

@@ -60,7 +60,9 @@ fn every_real_asset_loads_renders_and_matches_the_reference() {
                 cmp.covered
             );
             let m = mean_rgb(&frame);
-            assert!(m.max_element() > 0.02, "{name}: too dark ({m})");
+            // glTF scenes have no ambient light: the random lights are all there is
+            // (the glTF boxes' brightest channel averages 0.01 to 0.04).
+            assert!(m.max_element() > 0.005, "{name}: too dark ({m})");
         }
     });
 }
@@ -681,4 +683,84 @@ fn gltf_external_buffers_and_glb() {
     let cut = scratch("cut.glb", &glb[..glb.len() - 10]);
     let e = load_file(&cut, &LoadOptions::default()).unwrap_err();
     assert!(e.to_string().contains("cut.glb"), "{e}");
+}
+
+/// glTF renders as glTF: a sphere under one KHR_lights_punctual point light gets no
+/// ambient term. Every covered pixel is f_r(l, v)·⟨n,l⟩⁺·I/d² of the glTF BRDF (the
+/// CPU reference's, in f64) within float tolerance, and the side the light does not
+/// see is exactly black. With `LoadOptions::ambient` it is ρ_a·I_a (the base colour
+/// times the asked-for ambient), and the lit side gains the same.
+#[test]
+fn gltf_sphere_is_its_brdf_times_the_light_with_no_ambient() {
+    let light = Vec3::new(3.0, 1.0, 1.5);
+    let intensity = 20.0;
+    let doc = sphere_gltf([0.8, 0.5, 0.3], 0.2, 0.45, light.to_array(), intensity);
+    let path = scratch("sphere.gltf", doc.to_string().as_bytes());
+    let scene = load_file(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(scene.ambient, Vec3::ZERO, "glTF has no ambient light");
+    assert_eq!(scene.lights.len(), 1);
+    let ambient = Vec3::new(0.25, 0.5, 1.0);
+    let with_ambient = load_file(
+        &path,
+        &LoadOptions {
+            ambient: Some(ambient),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(with_ambient.ambient, ambient);
+    with_renderer(|r| {
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(96, 96)
+        };
+        for (scene, i_a) in [(&scene, DVec3::ZERO), (&with_ambient, ambient.as_dvec3())] {
+            let frame = r.render(scene, &settings).unwrap();
+            let gb = frame.gbuffer.as_ref().unwrap();
+            let m = &scene.materials[0];
+            let ambient_term = m.ambient.as_dvec3() * i_a;
+            let (mut lit, mut dark) = (0, 0);
+            for i in 0..frame.hdr.len() {
+                if gb.position[i][3] == 0.0 {
+                    continue;
+                }
+                let p = Vec3::from_slice(&gb.position[i][..3]).as_dvec3();
+                let n = Vec3::from_slice(&gb.normal[i][..3]).as_dvec3().normalize();
+                let to_light = light.as_dvec3() - p;
+                let d = to_light.length();
+                let l = to_light / d;
+                let v = (scene.camera.position.as_dvec3() - p).normalize();
+                let cos = n.dot(l);
+                let direct = if cos > 0.0 {
+                    let f = brdf::eval(m, &shading_frame(n, gb.tangent[i]), l, v).f;
+                    f * cos * intensity as f64 / (d * d)
+                } else {
+                    DVec3::ZERO
+                };
+                let expected = ambient_term + direct;
+                for c in 0..3 {
+                    let got = frame.hdr[i][c] as f64;
+                    let tol = 2e-5 * expected[c].max(1e-3) + 1e-6;
+                    assert!(
+                        (got - expected[c]).abs() <= tol,
+                        "pixel {i} channel {c} (⟨n,l⟩ = {cos:.4}, I_a = {i_a}): {got} vs {}",
+                        expected[c]
+                    );
+                }
+                if cos > 0.05 {
+                    lit += 1;
+                } else if cos < -0.05 {
+                    dark += 1;
+                    if i_a == DVec3::ZERO {
+                        assert_eq!(
+                            &frame.hdr[i][..3],
+                            &[0.0; 3],
+                            "no ambient: the side the light does not see is black"
+                        );
+                    }
+                }
+            }
+            assert!(lit > 1000 && dark > 500, "lit {lit}, dark {dark}");
+        }
+    });
 }

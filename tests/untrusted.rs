@@ -12,6 +12,7 @@
 mod common;
 
 use common::opens::OpenWatch;
+use common::sphere_gltf;
 use lightsum::scene::loaders::{load_file, LoadOptions, ReadLimits, MAX_FILE_BYTES};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -683,4 +684,91 @@ fn gltf_versions_other_than_2_are_refused() {
         load_file(&file, &LoadOptions::default())
             .unwrap_or_else(|e| panic!("{version} / {min:?}: {e}"));
     }
+}
+
+/// `--ambient R,G,B` gives a glTF scene the ambient term it has not (and overrides
+/// other formats'): the side of the sphere its light does not see is black without
+/// it and ρ_a·I_a with it; the background is not lit.
+#[test]
+fn ambient_is_the_users_choice() {
+    let f = Folders::new("ambient");
+    let doc = sphere_gltf([0.8, 0.5, 0.3], 0.0, 0.5, [3.0, 1.0, 1.5], 20.0);
+    let file = f.write("sphere.gltf", doc.to_string());
+    let render = |extra: &[&str]| {
+        let out = f.scene.join(format!("sphere{}.exr", extra.len()));
+        let mut args = vec![
+            "render",
+            file.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "32",
+            "--height",
+            "32",
+        ];
+        args.extend_from_slice(extra);
+        let o = lightsum(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        image::open(&out).unwrap().to_rgba32f()
+    };
+    let plain = render(&[]);
+    let lit = render(&["--ambient", "0.5,0.5,0.5"]);
+    // (7, 16): on the sphere's left, facing away from the light at +x.
+    let dark = |img: &image::Rgba32FImage| img.get_pixel(7, 16).0;
+    assert_eq!(dark(&plain)[..3], [0.0; 3], "glTF: no ambient by default");
+    for (c, expected) in [0.4f32, 0.25, 0.15].iter().enumerate() {
+        assert!(
+            (dark(&lit)[c] - expected).abs() < 1e-5,
+            "--ambient 0.5: ρ_a·I_a = {expected}, got {:?}",
+            dark(&lit)
+        );
+    }
+    assert_eq!(plain.get_pixel(0, 0).0[..3], [0.0; 3]);
+    assert_eq!(
+        lit.get_pixel(0, 0).0[..3],
+        [0.0; 3],
+        "the background is not lit"
+    );
+
+    for (value, needle) in [
+        ("-1,0,0", "--ambient"),
+        ("1,2", "1,2"),
+        ("nan,0,0", "not finite"),
+    ] {
+        let o = lightsum(&["render", file.to_str().unwrap(), "--ambient", value]);
+        assert_eq!(o.status.code(), Some(2), "--ambient {value}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(needle),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+
+    // The API's way, on the other formats too: it overrides the file's ambient.
+    let ambient = glam::Vec3::new(0.1, 0.2, 0.3);
+    let options = LoadOptions {
+        ambient: Some(ambient),
+        ..LoadOptions::default()
+    };
+    for name in ["cube_usemtl.obj", "punctual.gltf"] {
+        assert_eq!(load_file(&data(name), &options).unwrap().ambient, ambient);
+    }
+    let toml = f.write(
+        "scene.toml",
+        "ambient = [0.9, 0.9, 0.9]\n[[materials]]\nname = \"m\"\n[[objects]]\nmesh = \"sphere\"\nmaterial = \"m\"\n",
+    );
+    assert_eq!(load_file(&toml, &options).unwrap().ambient, ambient);
+    assert_eq!(
+        load_file(&toml, &LoadOptions::default()).unwrap().ambient,
+        glam::Vec3::splat(0.9)
+    );
+    let e = load_file(
+        &toml,
+        &LoadOptions {
+            ambient: Some(glam::Vec3::new(-1.0, 0.0, 0.0)),
+            ..LoadOptions::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("ambient"), "{e}");
 }

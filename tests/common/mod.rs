@@ -234,3 +234,71 @@ pub fn lit_fraction(frame: &Frame, threshold: f32) -> f64 {
         .count();
     lit as f64 / covered.len().max(1) as f64
 }
+
+/// A glTF 2.0 document (buffer embedded as a data: URI): a unit UV sphere at the
+/// origin with a metallic-roughness material of `base_color`, `metallic` and
+/// `roughness`, one KHR_lights_punctual point light of `intensity` candela (white,
+/// no range) at `light`, and a perspective camera at (0, 0, 4) looking at the sphere.
+pub fn sphere_gltf(
+    base_color: [f32; 3],
+    metallic: f32,
+    roughness: f32,
+    light: [f32; 3],
+    intensity: f32,
+) -> serde_json::Value {
+    use serde_json::json;
+    let mesh = lightsum::scene::Mesh::uv_sphere(48, 24);
+    let mut bin = Vec::new();
+    for v in &mesh.vertices {
+        bin.extend(v.position.to_array().iter().flat_map(|x| x.to_le_bytes()));
+    }
+    for v in &mesh.vertices {
+        bin.extend(v.normal.to_array().iter().flat_map(|x| x.to_le_bytes()));
+    }
+    let n = mesh.vertices.len();
+    for i in &mesh.indices {
+        bin.extend(i.to_le_bytes());
+    }
+    let (lo, hi) = mesh.vertices.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), v| (lo.min(v.position), hi.max(v.position)),
+    );
+    json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [
+            {"type": "point", "color": [1.0, 1.0, 1.0], "intensity": intensity}
+        ]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0},
+            {"translation": light, "extensions": {"KHR_lights_punctual": {"light": 0}}},
+            {"translation": [0.0, 0.0, 4.0], "camera": 0}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.1, "zfar": 100.0}}],
+        "materials": [{"pbrMetallicRoughness": {
+            "baseColorFactor": [base_color[0], base_color[1], base_color[2], 1.0],
+            "metallicFactor": metallic,
+            "roughnessFactor": roughness
+        }}],
+        "meshes": [{"primitives": [{
+            "attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2, "material": 0
+        }]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
+             "min": lo.to_array(), "max": hi.to_array()},
+            {"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5125, "count": mesh.indices.len(), "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 12 * n},
+            {"buffer": 0, "byteOffset": 12 * n, "byteLength": 12 * n},
+            {"buffer": 0, "byteOffset": 24 * n, "byteLength": 4 * mesh.indices.len()}
+        ],
+        "buffers": [{
+            "byteLength": bin.len(),
+            "uri": format!("data:application/octet-stream;base64,{}", base64::encode(&bin))
+        }]
+    })
+}

@@ -50,7 +50,8 @@ pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) 
             materials: Vec::new(),
             lights: Vec::new(),
             camera: Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO),
-            ambient: Vec3::splat(0.03),
+            // glTF has no ambient light: the lights and emission are all there is.
+            ambient: Vec3::ZERO,
             background: Vec3::ZERO,
             textures: Vec::new(),
         },

@@ -30,6 +30,10 @@ pub struct LoadOptions {
     /// those name in turn) may lie (the CLI's `--allow-path`). Empty by default: a
     /// scene reads only its own folder and the folders below it.
     pub allow_paths: Vec<PathBuf>,
+    /// I_a, the global ambient intensity, overriding the file's (the CLI's
+    /// `--ambient`). `None` keeps the file's: TOML's `ambient` (0.03 when it has
+    /// none), 0.1 for OBJ, and none (0) for glTF, which has no ambient light.
+    pub ambient: Option<Vec3>,
     /// What the files may make lightsum read; the documented limits by default.
     pub limits: ReadLimits,
 }
@@ -69,6 +73,14 @@ pub(crate) struct Ctx<'a> {
 /// Loads a scene file; the extension picks the format. Every file it names must lie
 /// inside its folder (or one of `options.allow_paths`); see [`LoadOptions`].
 pub fn load_file(path: &Path, options: &LoadOptions) -> Result<Scene> {
+    if let Some(a) = options.ambient {
+        if !a.is_finite() || a.min_element() < 0.0 {
+            return Err(Error::invalid(
+                "ambient",
+                format!("{a} must be finite and ≥ 0"),
+            ));
+        }
+    }
     let sandbox = Sandbox::new(path, &options.allow_paths, options.limits)?;
     load_nested(
         path,
@@ -127,6 +139,13 @@ pub(crate) fn load_nested(path: &Path, options: &LoadOptions, ctx: &Ctx) -> Resu
             format!("malformed file (the parser failed: {what})"),
         ))
     })?;
+    let mut scene = scene;
+    // The caller's choice; a nested file's ambient is not the scene's anyway.
+    if ctx.depth == 0 {
+        if let Some(ambient) = options.ambient {
+            scene.ambient = ambient;
+        }
+    }
     scene.validate().map_err(|e| match e {
         Error::InvalidInput { field, reason } => bad(path, field, reason),
         other => other,

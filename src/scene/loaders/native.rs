@@ -313,9 +313,10 @@ pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) 
                     .map_err(|u| bad(path, &at_mesh, u.reason))?;
                 let sub = load_nested(
                     &file,
-                    // A mesh file's own cameras are not the scene's.
+                    // A mesh file's own cameras are not the scene's, nor its ambient.
                     &LoadOptions {
                         camera: None,
+                        ambient: None,
                         ..options.clone()
                     },
                     &Ctx {
