@@ -5,8 +5,9 @@
 //! in it (JSON path, object, line and column), never a panic.
 //!
 //! Scene files are untrusted input: every file one names (and those name in turn) is
-//! found and read through one [`sandbox`] that keeps it inside the scene's folder
-//! (`docs/security.md` says what that promises), under the limits of [`ReadLimits`].
+//! found and read through one sandbox (`sandbox.rs`) that keeps it inside the scene's
+//! folder (`docs/security.md` says what that promises), under the limits of
+//! [`ReadLimits`].
 
 mod gltf;
 mod native;
