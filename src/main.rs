@@ -138,6 +138,8 @@ struct BenchArgs {
     /// needs the whole interval outside it.
     #[arg(long, value_name = "PCT", default_value_t = 1.0)]
     noise: f64,
+    #[command(flatten)]
+    files: FileAccess,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -245,6 +247,20 @@ struct SceneEdit {
     /// Vertical field of view in degrees.
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     fov: Option<f32>,
+    /// Global ambient intensity I_a, overriding the scene's (glTF scenes have none).
+    #[arg(long, value_name = "R,G,B", value_parser = parse_vec3, allow_hyphen_values = true)]
+    ambient: Option<Vec3>,
+    #[command(flatten)]
+    files: FileAccess,
+}
+
+/// Where a scene file's references may lead.
+#[derive(clap::Args)]
+struct FileAccess {
+    /// Let the scene's files name files inside DIR too (repeatable); by default they
+    /// may name only files in the scene file's folder and below.
+    #[arg(long = "allow-path", value_name = "DIR")]
+    allow_path: Vec<PathBuf>,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -313,15 +329,23 @@ impl SceneEdit {
 }
 
 /// A built-in scene by name, or a scene file.
-fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
-    if let Some(s) = Scene::builtin(name) {
-        if let Some(n) = camera {
+fn load_scene(name: &str, options: &LoadOptions) -> Result<Scene, Error> {
+    if let Some(a) = options.ambient {
+        if a.min_element() < 0.0 {
+            return Err(Error::invalid("--ambient", format!("{a} is negative")));
+        }
+    }
+    if let Some(mut s) = Scene::builtin(name) {
+        if let Some(n) = options.camera {
             return Err(Error::invalid(
                 "--camera",
                 format!(
                     "the built-in scene `{name}` has one camera; {n} names a file's camera (glTF)"
                 ),
             ));
+        }
+        if let Some(a) = options.ambient {
+            s.ambient = a;
         }
         return Ok(s);
     }
@@ -336,7 +360,7 @@ fn load_scene(name: &str, camera: Option<usize>) -> Result<Scene, Error> {
             ),
         ));
     }
-    load_file(path, &LoadOptions { camera })
+    load_file(path, options)
 }
 
 fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
@@ -441,7 +465,13 @@ fn run_other(cli: &Cli) -> Result<(), Error> {
             view,
         } => {
             Format::from_path(output)?;
-            let scene_value = edit.apply(load_scene(scene, edit.camera)?)?;
+            let options = LoadOptions {
+                camera: edit.camera,
+                allow_paths: edit.files.allow_path.clone(),
+                ambient: edit.ambient,
+                ..LoadOptions::default()
+            };
+            let scene_value = edit.apply(load_scene(scene, &options)?)?;
             let settings = RenderSettings {
                 tonemap: Tonemap {
                     operator: match tonemap {
@@ -662,7 +692,11 @@ fn read_report(flag: &str, path: &std::path::Path) -> Result<lightsum::bench::Re
 fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error> {
     use lightsum::bench::*;
     use std::io::IsTerminal;
-    let base = load_scene(&args.scene, None)?;
+    let options = LoadOptions {
+        allow_paths: args.files.allow_path.clone(),
+        ..LoadOptions::default()
+    };
+    let base = load_scene(&args.scene, &options)?;
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
     eprintln!("lightsum: bench on {} ({})", info.name, info.driver);
