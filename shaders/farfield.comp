@@ -59,6 +59,8 @@ layout(push_constant) uniform Push { FarfieldPush pc; };
 // exceeds OPENING times its distance, and stops after ESTIMATE_CAP nodes.
 const float OPENING = 3.0;
 const uint ESTIMATE_CAP = 256u;
+// The share of E·T that a node across the surface's horizon may take.
+const float HORIZON = 0.1;
 
 const uint FAR = 0u;
 const uint NEAR = 1u;
@@ -149,9 +151,11 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
         cls = exact ? FAR : cls;
         // A node across the surface's horizon (some lights lit, others not) is
         // estimated with a bias that its neighbours share, not one that cancels:
-        // such nodes are refined four times further.
+        // such nodes are refined HORIZON times further (measured on
+        // examples/scenes/far_field.toml: at 0.25 the sphere's top reached 5.9 %, at 0.1
+        // 3.4 %, with 4 % more nodes).
         bool horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
-        bool coarse_enough = max3(b) <= (horizon ? 0.25 * target : target);
+        bool coarse_enough = max3(b) <= (horizon ? HORIZON * target : target);
         bool wants = mine && !exact && (cls == MIXED || (!BOUND_ONLY && !coarse_enough));
         if (subgroupAny(wants) && visits < pc.cap) {
             i *= 2u;

@@ -23,8 +23,9 @@ pub const BOUND_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Nodes a subgroup visits in one tree before it stops refining: the cap on a
 /// pixel's cut (beyond it, at most the tree's depth more are accepted unrefined).
 /// llvmpipe ends a shader's loops after 65535 iterations in all, which seven models
-/// times three trees of this many visits (and their 32-node coarse levels) stay below.
-pub const CUT_CAP: u32 = 2048;
+/// times three trees of this many visits and of the estimate's 256 stay below
+/// (7 · 3 · (2816 + 256) = 64512).
+pub const CUT_CAP: u32 = 2816;
 
 bindings! {
     /// What the far-field pass reads and writes.

@@ -71,10 +71,11 @@ pub fn tree_info(ends: [u32; 4]) -> GpuTreeInfo {
     let mut base = 0;
     let kinds = std::array::from_fn(|k| {
         let count = ends[k + 1] - ends[k];
+        // A root needs two leaf slots: one light still gets node 1.
         let leaves = if count == 0 {
             0
         } else {
-            count.next_power_of_two()
+            count.next_power_of_two().max(2)
         };
         let kind = GpuTreeKind {
             first_light: ends[k],
