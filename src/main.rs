@@ -76,6 +76,23 @@ enum DistArg {
     Clustered,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FalloffArg {
+    Windowed,
+    InverseSquare,
+    Polynomial,
+}
+
+impl From<FalloffArg> for lightsum::bench::Falloff {
+    fn from(f: FalloffArg) -> Self {
+        match f {
+            FalloffArg::Windowed => Self::Windowed,
+            FalloffArg::InverseSquare => Self::InverseSquare,
+            FalloffArg::Polynomial => Self::Polynomial,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 struct BenchArgs {
     /// Light counts to sweep.
@@ -93,6 +110,10 @@ struct BenchArgs {
     /// Light placements to sweep.
     #[arg(long, value_enum, value_delimiter = ',', default_values = ["uniform"])]
     distribution: Vec<DistArg>,
+    /// Falloff of the generated lights: windowed (reaches zero at each light's range),
+    /// or inverse-square or polynomial (every light reaches everywhere: the far field).
+    #[arg(long, value_enum, default_value = "windowed")]
+    falloff: FalloffArg,
     /// Timed frames per configuration.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=10000))]
     frames: u32,
@@ -105,6 +126,11 @@ struct BenchArgs {
     /// Culling cut-off ε.
     #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     epsilon: f32,
+    /// The far field's error target E: a node of a cut is refined while its error
+    /// bound exceeds E times the pixel's estimated value (lightcuts, and the far field
+    /// of tiled and clustered).
+    #[arg(long, default_value_t = lightsum::Culling::default().error, allow_negative_numbers = true)]
+    error: f32,
     /// Skip naive configurations above this many light-pixel pairs (they take minutes
     /// on a CPU device).
     #[arg(long, default_value_t = 5e9)]
@@ -120,7 +146,7 @@ struct BenchArgs {
     plot: Option<PathBuf>,
     /// Read this run from an earlier --json report instead of measuring (to compare
     /// two saved runs, or plot one again).
-    #[arg(long, value_name = "RUN.json", conflicts_with_all = ["lights", "resolution", "culling", "scene", "distribution", "frames", "warmup", "seed", "epsilon", "max_naive_pairs", "repeat"])]
+    #[arg(long, value_name = "RUN.json", conflicts_with_all = ["lights", "resolution", "culling", "scene", "distribution", "falloff", "frames", "warmup", "seed", "epsilon", "error", "max_naive_pairs", "repeat"])]
     from: Option<PathBuf>,
     /// Run the whole sweep K times, round after round, and pool each configuration's
     /// frames (spreads the machine's drift over every configuration).
@@ -583,6 +609,12 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
             format!("{} is not > 0", args.epsilon),
         ));
     }
+    if !(args.error.is_finite() && args.error > 0.0 && args.error < 1.0) {
+        return Err(Error::invalid(
+            "--error",
+            format!("{} is not in (0, 1)", args.error),
+        ));
+    }
     for &n in &args.lights {
         if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
             return Err(Error::invalid(
@@ -720,6 +752,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
                             DistArg::Uniform => Distribution::Uniform,
                             DistArg::Clustered => Distribution::Clustered,
                         },
+                        falloff: args.falloff.into(),
                     });
                 }
             }
@@ -746,6 +779,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
         roofline_gflops: roofline,
         flops_per_pair: FLOPS_PER_PAIR,
         epsilon: args.epsilon,
+        error: Some(args.error),
         records: Vec::new(),
         skipped: Vec::new(),
         seed: Some(args.seed),
@@ -754,19 +788,24 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     };
     let run = RunOptions {
         epsilon: args.epsilon,
+        error: args.error,
         warmup: args.warmup,
         frames: args.frames,
         roofline_gflops: roofline,
     };
     let label = |c: &Config| {
-        format!(
+        let mut s = format!(
             "{} lights {}x{} {} {}",
             c.lights,
             c.width,
             c.height,
             c.culling.name(),
             c.distribution.name()
-        )
+        );
+        if c.falloff != Falloff::Windowed {
+            s = format!("{s} {}", c.falloff.name());
+        }
+        s
     };
     // Which configurations are measured, and the naive ones skipped as too slow.
     let mut measured = Vec::new();
@@ -803,10 +842,11 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
                     &base,
                     c.lights,
                     c.distribution,
+                    c.falloff,
                     args.seed,
                 )?),
             };
-            let r = measure_round(&mut renderer, scene, c, &run)?;
+            let mut r = measure_round(&mut renderer, scene, c, &run)?;
             let median = |p: Pass| Stat::of(r.timings.iter().map(|t| p.of(t)).collect()).median;
             bar.println(format!(
                 "{text}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.1} lights/pixel (max {})",
@@ -816,6 +856,20 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
                 r.pairs as f64 / r.covered.max(1) as f64,
                 r.max_lights_per_pixel,
             ));
+            if let Some(cut) = &r.cut {
+                bar.println(format!(
+                    "{text}: cut {:.1} nodes (p99 {}, {} pixels at the cap), certified bound {:.2} % of the pixel (p99 {:.2} %)",
+                    cut.mean_nodes,
+                    cut.p99_nodes,
+                    cut.capped,
+                    100.0 * cut.mean_relative_bound,
+                    100.0 * cut.p99_relative_bound
+                ));
+            }
+            // Only the last round's images are compared with naive's.
+            if k < args.repeat {
+                r.hdr = Vec::new();
+            }
             done.push(r);
             bar.inc(1);
         }
@@ -826,6 +880,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             .records
             .push(record_of_rounds(&args.scene, c.lights, c, r, roofline));
     }
+    attach_errors(&mut report.records, &rounds);
     // The roofline is the most the device showed: measured again after the sweep, the
     // higher figure is the one efficiencies are quoted against (a shared machine can
     // be slowed for a while by others' work).

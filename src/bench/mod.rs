@@ -18,7 +18,8 @@ pub use compare::{Baseline, Change, Verdict};
 pub use plot::write_plot;
 
 use crate::error::{Error, Result};
-use crate::scene::{Scene, SplitMix64};
+use crate::scene::{Attenuation, Scene, SplitMix64};
+use crate::views::CutStatistics;
 use crate::{CullMode, Culling, PassTimings, RenderSettings, Renderer};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -49,6 +50,48 @@ impl Distribution {
     }
 }
 
+/// How the benchmark's generated lights fall off with distance. The lights' places
+/// and intensities are the same for each; only the attenuation differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Falloff {
+    /// KHR_lights_punctual's windowed inverse square, reaching zero at the light's
+    /// range (sized so that a point sees about 16 lights): what culling cuts off.
+    Windowed,
+    /// 1 / max(r, r_min)², with the windowed light's r_min: reaches everywhere.
+    InverseSquare,
+    /// 1 / (r_min² + r²) (a1 = r_min², a2 = 0, a3 = 1): reaches everywhere, finite at 0.
+    Polynomial,
+}
+
+impl Falloff {
+    /// The name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Falloff::Windowed => "windowed",
+            Falloff::InverseSquare => "inverse-square",
+            Falloff::Polynomial => "polynomial",
+        }
+    }
+
+    /// The attenuation that replaces a generated light's windowed `a`.
+    pub fn apply(self, a: Attenuation) -> Attenuation {
+        let r_min = match a {
+            Attenuation::Windowed { r_min, .. } | Attenuation::InverseSquare { r_min } => r_min,
+            _ => return a,
+        };
+        match self {
+            Falloff::Windowed => a,
+            Falloff::InverseSquare => Attenuation::InverseSquare { r_min },
+            Falloff::Polynomial => Attenuation::Polynomial {
+                a1: r_min * r_min,
+                a2: 0.0,
+                a3: 1.0,
+            },
+        }
+    }
+}
+
 /// One configuration of the sweep.
 #[derive(Clone, Debug)]
 pub struct Config {
@@ -62,6 +105,8 @@ pub struct Config {
     pub culling: CullMode,
     /// Light placement.
     pub distribution: Distribution,
+    /// The generated lights' falloff.
+    pub falloff: Falloff,
 }
 
 /// min / median / p95 of one quantity, in milliseconds.
@@ -220,6 +265,9 @@ pub struct Record {
     pub culling: String,
     /// uniform or clustered.
     pub distribution: String,
+    /// The generated lights' falloff: windowed, inverse-square or polynomial.
+    #[serde(default = "windowed")]
+    pub falloff: String,
     /// Timed frames, all rounds together.
     pub frames: u32,
     /// G-buffer pass, ms.
@@ -232,11 +280,17 @@ pub struct Record {
     pub tonemap_ms: Stat,
     /// Readback copies, ms.
     pub readback_ms: Stat,
+    /// The light trees' build, ms (in `frame_ms`; zero where no tree is needed).
+    #[serde(default)]
+    pub tree_ms: Stat,
+    /// The far field's passes, ms (in `frame_ms`; zero where it has none).
+    #[serde(default)]
+    pub far_field_ms: Stat,
     /// The whole frame (sum of the passes), ms.
     pub frame_ms: Stat,
     /// Light-pixel pairs the shade pass evaluated per frame.
     pub pairs: u64,
-    /// pairs / median shade time.
+    /// pairs / (median shade time + median far-field time).
     pub pairs_per_second: f64,
     /// Mean lights evaluated per covered pixel.
     pub mean_lights_per_pixel: f64,
@@ -258,6 +312,14 @@ pub struct Record {
     /// Absent from reports written before they were kept.
     #[serde(default)]
     pub per_frame_ms: Passes<Vec<f64>>,
+    /// The far field's cuts and certified bound (every mode but naive), from the
+    /// last frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cut: Option<CutRecord>,
+    /// The last frame against naive's of the same configuration, where naive ran in
+    /// the same sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_vs_naive: Option<ErrorRecord>,
     /// This run against `--baseline`, when given and the baseline has this
     /// configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -268,9 +330,113 @@ fn one() -> u32 {
     1
 }
 
+fn windowed() -> String {
+    Falloff::Windowed.name().to_string()
+}
+
+/// The far field's cuts in one frame, over the pixels that have a value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CutRecord {
+    /// Mean nodes per pixel's cut (lightcuts: the whole cut; tiled and clustered:
+    /// the far field's nodes beside the lists).
+    pub nodes_mean: f64,
+    /// 99th percentile of the nodes per cut.
+    pub nodes_p99: u32,
+    /// Pixels whose cut reached the cap.
+    pub capped_pixels: usize,
+    /// Mean certified error bound, relative to the pixel's value (max over RGB).
+    pub bound_mean: f64,
+    /// 99th percentile of the relative bound.
+    pub bound_p99: f64,
+}
+
+impl From<CutStatistics> for CutRecord {
+    fn from(c: CutStatistics) -> Self {
+        Self {
+            nodes_mean: c.mean_nodes,
+            nodes_p99: c.p99_nodes,
+            capped_pixels: c.capped,
+            bound_mean: c.mean_relative_bound,
+            bound_p99: c.p99_relative_bound,
+        }
+    }
+}
+
+/// Per-pixel relative error of a frame against naive's: max over RGB of
+/// |mode − naive|, divided by the naive pixel's largest channel, over the pixels whose
+/// naive value exceeds 1e-6.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ErrorRecord {
+    /// Mean relative error.
+    pub mean: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+    /// Pixels compared.
+    pub pixels: usize,
+}
+
+/// The relative error of `frame` against `naive` (HDR pixels of the same size).
+pub fn measured_error(naive: &[[f32; 4]], frame: &[[f32; 4]]) -> ErrorRecord {
+    let mut errors: Vec<f64> = naive
+        .iter()
+        .zip(frame)
+        .filter_map(|(n, f)| {
+            let value = f64::from(n[0].max(n[1]).max(n[2]));
+            (value > 1e-6).then(|| {
+                (0..3)
+                    .map(|c| f64::from((f[c] - n[c]).abs()))
+                    .fold(0.0, f64::max)
+                    / value
+            })
+        })
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    let n = errors.len();
+    if n == 0 {
+        return ErrorRecord {
+            mean: 0.0,
+            p99: 0.0,
+            max: 0.0,
+            pixels: 0,
+        };
+    }
+    ErrorRecord {
+        mean: errors.iter().sum::<f64>() / n as f64,
+        p99: errors[quantile_index(n, 0.99)],
+        max: errors[n - 1],
+        pixels: n,
+    }
+}
+
+/// Fills each record's `error_vs_naive` from the last frames of `rounds` (one list of
+/// rounds per record, in the same order), where naive ran with the same lights,
+/// size, distribution and falloff.
+pub fn attach_errors(records: &mut [Record], rounds: &[Vec<Round>]) {
+    let same = |a: &Record, b: &Record| {
+        (a.lights, a.width, a.height, &a.distribution, &a.falloff)
+            == (b.lights, b.width, b.height, &b.distribution, &b.falloff)
+    };
+    for i in 0..records.len() {
+        if records[i].culling == CullMode::Naive.name() {
+            continue;
+        }
+        let naive = (0..records.len()).find(|&j| {
+            records[j].culling == CullMode::Naive.name() && same(&records[i], &records[j])
+        });
+        let (Some(j), Some(mine)) = (naive, rounds[i].last()) else {
+            continue;
+        };
+        if let Some(theirs) = rounds[j].last() {
+            records[i].error_vs_naive = Some(measured_error(&theirs.hdr, &mine.hdr));
+        }
+    }
+}
+
 impl Record {
     /// What identifies a configuration across runs.
-    pub fn key(&self) -> (&str, usize, u32, u32, &str, &str) {
+    pub fn key(&self) -> (&str, usize, u32, u32, &str, &str, &str) {
         (
             &self.scene,
             self.lights,
@@ -278,15 +444,21 @@ impl Record {
             self.height,
             &self.culling,
             &self.distribution,
+            &self.falloff,
         )
     }
 
-    /// The configuration in words, e.g. `1000 lights 960x540 tiled uniform`.
+    /// The configuration in words, e.g. `1000 lights 960x540 tiled uniform` (and the
+    /// falloff where it is not the windowed default).
     pub fn label(&self) -> String {
-        format!(
+        let mut s = format!(
             "{} lights {}x{} {} {}",
             self.lights, self.width, self.height, self.culling, self.distribution
-        )
+        );
+        if self.falloff != Falloff::Windowed.name() {
+            s = format!("{s} {}", self.falloff);
+        }
+        s
     }
 
     /// The statistics of `pass`.
@@ -320,6 +492,10 @@ pub struct Report {
     pub flops_per_pair: f64,
     /// The cut-off ε of culling.
     pub epsilon: f32,
+    /// The far field's error target E (absent from reports written before it was
+    /// recorded).
+    #[serde(default)]
+    pub error: Option<f32>,
     /// One record per configuration.
     pub records: Vec<Record>,
     /// Configurations skipped, and why.
@@ -336,11 +512,12 @@ pub struct Report {
 }
 
 /// `base` with its lights replaced by `n` point lights placed by `distribution` and
-/// sized (windowed falloff) so a point sees about 16 of them.
+/// sized (windowed falloff) so a point sees about 16 of them, then given `falloff`.
 pub fn scene_with_lights(
     base: &Scene,
     n: usize,
     distribution: Distribution,
+    falloff: Falloff,
     seed: u64,
 ) -> Result<Scene> {
     let mut s = base.clone();
@@ -370,6 +547,9 @@ pub fn scene_with_lights(
             }
         }
     }
+    for l in &mut s.lights {
+        l.attenuation = falloff.apply(l.attenuation);
+    }
     Ok(s)
 }
 
@@ -378,6 +558,8 @@ pub fn scene_with_lights(
 pub struct RunOptions {
     /// Culling cut-off ε.
     pub epsilon: f32,
+    /// The far field's error target E (lightcuts' criterion).
+    pub error: f32,
     /// Untimed frames first.
     pub warmup: u32,
     /// Timed frames.
@@ -399,14 +581,19 @@ pub struct Round {
     pub max_lights_per_pixel: u32,
     /// Entries of all cells' light lists.
     pub list_entries: u64,
+    /// The far field's cuts in the last frame (every mode but naive).
+    pub cut: Option<CutStatistics>,
+    /// The last frame's HDR image, for the error against naive.
+    pub hdr: Vec<[f32; 4]>,
 }
 
 /// The settings a configuration renders with.
-fn settings(config: &Config, epsilon: f32) -> RenderSettings {
+fn settings(config: &Config, run: &RunOptions) -> RenderSettings {
     RenderSettings {
         culling: Culling {
             mode: config.culling,
-            epsilon,
+            epsilon: run.epsilon,
+            error: run.error,
             ..Culling::default()
         },
         read_gbuffer: false,
@@ -422,7 +609,7 @@ pub fn measure_round(
     config: &Config,
     run: &RunOptions,
 ) -> Result<Round> {
-    let settings = settings(config, run.epsilon);
+    let settings = settings(config, run);
     renderer.set_scene(scene)?;
     for _ in 0..run.warmup {
         renderer.draw(&settings)?;
@@ -451,6 +638,8 @@ pub fn measure_round(
         covered,
         max_lights_per_pixel: max,
         list_entries: frame.list_entries,
+        cut: crate::views::cut_statistics(&frame),
+        hdr: frame.hdr,
     })
 }
 
@@ -485,7 +674,14 @@ pub fn record_of_rounds(
         })
     });
     let shade = stat(Pass::Shade);
-    let pairs_per_second = last.pairs as f64 / (shade.median * 1e-3);
+    let far_field_ms = Stat::of(
+        rounds
+            .iter()
+            .flat_map(|r| r.timings.iter().map(|t| t.far_field_ms))
+            .collect(),
+    );
+    // The far field's nodes are evaluated by its own passes: they count with them.
+    let pairs_per_second = last.pairs as f64 / ((shade.median + far_field_ms.median) * 1e-3);
     let shade_gflops = pairs_per_second * FLOPS_PER_PAIR * 1e-9;
     Record {
         scene: scene_name.to_string(),
@@ -494,12 +690,20 @@ pub fn record_of_rounds(
         height: config.height,
         culling: config.culling.name().to_string(),
         distribution: config.distribution.name().to_string(),
+        falloff: config.falloff.name().to_string(),
         frames: per_frame_ms.frame.len() as u32,
         gbuffer_ms: stat(Pass::Gbuffer),
         cull_ms: stat(Pass::Cull),
         shade_ms: shade,
         tonemap_ms: stat(Pass::Tonemap),
         readback_ms: stat(Pass::Readback),
+        tree_ms: Stat::of(
+            rounds
+                .iter()
+                .flat_map(|r| r.timings.iter().map(|t| t.tree_ms))
+                .collect(),
+        ),
+        far_field_ms,
         frame_ms: stat(Pass::Frame),
         pairs: last.pairs,
         pairs_per_second,
@@ -511,6 +715,8 @@ pub fn record_of_rounds(
         rounds: rounds.len() as u32,
         round_spread,
         per_frame_ms,
+        cut: last.cut.map(CutRecord::from),
+        error_vs_naive: None,
         vs_baseline: None,
     }
 }
@@ -587,6 +793,17 @@ pub const CSV_COLUMNS: &[&str] = &[
     "readback_ratio_ci_low",
     "readback_ratio_ci_high",
     "readback_verdict",
+    "falloff",
+    "tree_ms_median",
+    "far_field_ms_median",
+    "cut_nodes_mean",
+    "cut_nodes_p99",
+    "cut_capped_pixels",
+    "bound_mean",
+    "bound_p99",
+    "error_mean",
+    "error_p99",
+    "error_max",
 ];
 
 /// The report as CSV, one line per record. The columns after
@@ -641,6 +858,22 @@ pub fn to_csv(report: &Report) -> String {
                 None => fields.extend(std::iter::repeat_n(String::new(), 4)),
             }
         }
+        let cut = r.cut.as_ref();
+        let err = r.error_vs_naive.as_ref();
+        let opt6 = |v: Option<f64>| v.map(|v| format!("{v:.6}")).unwrap_or_default();
+        fields.extend([
+            r.falloff.clone(),
+            format!("{:.4}", r.tree_ms.median),
+            format!("{:.4}", r.far_field_ms.median),
+            opt(cut.map(|c| c.nodes_mean)),
+            cut.map(|c| c.nodes_p99.to_string()).unwrap_or_default(),
+            cut.map(|c| c.capped_pixels.to_string()).unwrap_or_default(),
+            opt6(cut.map(|c| c.bound_mean)),
+            opt6(cut.map(|c| c.bound_p99)),
+            opt6(err.map(|e| e.mean)),
+            opt6(err.map(|e| e.p99)),
+            opt6(err.map(|e| e.max)),
+        ]);
         debug_assert_eq!(fields.len(), CSV_COLUMNS.len());
         out.push_str(&fields.join(","));
         out.push('\n');
@@ -657,6 +890,24 @@ pub fn summary_table(report: &Report) -> String {
             r.lights, r.width, r.height, r.culling, r.distribution, r.frame_ms.median, r.shade_ms.median, r.cull_ms.median,
             r.pairs_per_second, r.mean_lights_per_pixel, 100.0 * r.roofline_efficiency
         ));
+        if let Some(c) = &r.cut {
+            out.push_str(&format!(
+                "  cut {:.1} (p99 {}, {} capped) bound {:.2} % (p99 {:.2} %)",
+                c.nodes_mean,
+                c.nodes_p99,
+                c.capped_pixels,
+                100.0 * c.bound_mean,
+                100.0 * c.bound_p99
+            ));
+        }
+        if let Some(e) = &r.error_vs_naive {
+            out.push_str(&format!(
+                "  error vs naive {:.2} % (p99 {:.2} %, max {:.2} %)",
+                100.0 * e.mean,
+                100.0 * e.p99,
+                100.0 * e.max
+            ));
+        }
         if let Some(s) = &r.round_spread {
             out.push_str(&format!(
                 "  rounds {}: {:+.1}..{:+.1} %",
@@ -688,6 +939,8 @@ mod tests {
             covered: 10,
             max_lights_per_pixel: 12,
             list_entries: 7,
+            cut: None,
+            hdr: vec![[0.5, 0.5, 0.5, 1.0]; 8],
         }
     }
 
@@ -699,6 +952,7 @@ mod tests {
             height: 2,
             culling: CullMode::Tiled,
             distribution: Distribution::Uniform,
+            falloff: Falloff::Windowed,
         };
         let rounds = [round(&[10.0, 11.0, 12.0]), round(&[20.0, 21.0, 22.0])];
         let r = record_of_rounds("default", 8, &config, &rounds, 1.0);
@@ -722,6 +976,7 @@ mod tests {
             height: 2,
             culling: CullMode::Naive,
             distribution: Distribution::Clustered,
+            falloff: Falloff::InverseSquare,
         };
         let report = Report {
             device: "d".into(),
@@ -731,6 +986,7 @@ mod tests {
             roofline_gflops: 1.0,
             flops_per_pair: FLOPS_PER_PAIR,
             epsilon: 1e-3,
+            error: Some(0.02),
             records: vec![record_of_rounds(
                 "default",
                 8,
@@ -759,5 +1015,67 @@ mod tests {
         let back: Report = serde_json::from_value(old).unwrap();
         assert_eq!((back.rounds, back.records[0].rounds), (1, 1));
         assert!(back.records[0].per_frame_ms.frame.is_empty());
+    }
+
+    #[test]
+    fn falloffs_replace_only_the_attenuation() {
+        let w = Attenuation::Windowed {
+            r_min: 0.1,
+            range: 3.0,
+        };
+        assert_eq!(Falloff::Windowed.apply(w), w);
+        assert_eq!(
+            Falloff::InverseSquare.apply(w),
+            Attenuation::InverseSquare { r_min: 0.1 }
+        );
+        let Attenuation::Polynomial { a1, a2, a3 } = Falloff::Polynomial.apply(w) else {
+            panic!("polynomial");
+        };
+        assert!((a1 - 0.01).abs() < 1e-6, "a1 = r_min²: {a1}");
+        assert_eq!((a2, a3), (0.0, 1.0));
+        assert_eq!(
+            Falloff::Polynomial.apply(Attenuation::None),
+            Attenuation::None
+        );
+    }
+
+    #[test]
+    fn the_error_against_naive_is_relative_to_the_pixel() {
+        let naive = [[1.0, 2.0, 0.5, 1.0], [0.0; 4], [4.0, 4.0, 4.0, 1.0]];
+        // 0.1 off in red of a pixel whose largest channel is 2; 1 off in blue of 4.
+        let frame = [[1.1, 2.0, 0.5, 1.0], [9.0; 4], [4.0, 4.0, 3.0, 1.0]];
+        let e = measured_error(&naive, &frame);
+        assert_eq!(e.pixels, 2, "the black pixel is not compared");
+        assert!((e.max - 0.25).abs() < 1e-6, "{e:?}");
+        assert!((e.mean - (0.05 + 0.25) / 2.0).abs() < 1e-6, "{e:?}");
+        assert!((e.p99 - 0.25).abs() < 1e-6, "{e:?}");
+    }
+
+    #[test]
+    fn errors_attach_to_the_matching_naive_record() {
+        let config = |culling, lights| Config {
+            lights,
+            width: 4,
+            height: 2,
+            culling,
+            distribution: Distribution::Uniform,
+            falloff: Falloff::InverseSquare,
+        };
+        let mut dim = round(&[3.0]);
+        dim.hdr = vec![[0.4, 0.4, 0.4, 1.0]; 8];
+        let rounds = vec![vec![round(&[3.0])], vec![dim.clone()], vec![dim]];
+        let mut records = vec![
+            record_of_rounds("s", 8, &config(CullMode::Naive, 8), &rounds[0], 1.0),
+            record_of_rounds("s", 8, &config(CullMode::Lightcuts, 8), &rounds[1], 1.0),
+            record_of_rounds("s", 9, &config(CullMode::Lightcuts, 9), &rounds[2], 1.0),
+        ];
+        attach_errors(&mut records, &rounds);
+        assert!(records[0].error_vs_naive.is_none());
+        let e = records[1].error_vs_naive.expect("naive ran with 8 lights");
+        assert!((e.max - 0.2).abs() < 1e-6 && e.pixels == 8, "{e:?}");
+        assert!(
+            records[2].error_vs_naive.is_none(),
+            "no naive with 9 lights"
+        );
     }
 }

@@ -10,12 +10,13 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// Culling modes in legend order, with their colours.
-const MODES: [(&str, RGBColor); 3] = [
+const MODES: [(&str, RGBColor); 4] = [
     ("naive", RGBColor(31, 119, 180)),
     ("tiled", RGBColor(230, 110, 0)),
     ("clustered", RGBColor(44, 150, 44)),
+    ("lightcuts", RGBColor(148, 103, 189)),
 ];
-const OTHER: RGBColor = RGBColor(148, 103, 189);
+const OTHER: RGBColor = RGBColor(140, 86, 75);
 
 /// What one line stands for.
 #[derive(Clone, PartialEq, Eq, PartialOrd, Ord)]
