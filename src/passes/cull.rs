@@ -408,8 +408,10 @@ impl CullBuffers {
         let tile_count = u64::from(tiles[0]) * u64::from(tiles[1]);
         let clusters = tile_count * u64::from(CLUSTER_SLICES);
         let slots = clusters * u64::from(CULLED_KINDS);
+        // TRANSFER_SRC: the tests read the lists back (`Renderer::draw_reading_lists`).
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_DST
+            | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
         let gpu = |bytes| BufferDesc::gpu_only(bytes, storage);

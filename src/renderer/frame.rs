@@ -314,7 +314,7 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
 }
 
 /// The shade dispatches the longest of the shade pass's loops needs.
-fn shade_dispatches(r: &Resident, stats: &GpuCullStats) -> u32 {
+pub(super) fn shade_dispatches(r: &Resident, stats: &GpuCullStats) -> u32 {
     let e = r.kind_end;
     let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
         .into_iter()

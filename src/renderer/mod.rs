@@ -11,12 +11,15 @@
 //! of passes (`crate::passes`), whose barriers the recorder derives.
 
 mod frame;
+mod lists;
 mod resident;
 mod roofline;
 mod settings;
 mod targets;
 
 pub use frame::{Frame, GBuffer, PassTimings};
+#[doc(hidden)]
+pub use lists::{LightLists, SLICE_MARGIN};
 pub use settings::{
     CullMode, Culling, FarField, RenderSettings, ToneOperator, Tonemap, AUTO_NAIVE_LIGHTS,
     AUTO_NAIVE_PAIRS,
@@ -273,6 +276,23 @@ impl Renderer {
             r.tree_is_built();
         }
         Ok(frame)
+    }
+
+    /// Test-only: [`Renderer::draw`] of a tiled or clustered frame, and the light
+    /// lists its shade pass summed, read back ([`LightLists`]).
+    #[doc(hidden)]
+    pub fn draw_reading_lists(&mut self, settings: &RenderSettings) -> Result<(Frame, LightLists)> {
+        let frame = self.draw(settings)?;
+        if !frame.culling.lists() {
+            return Err(Error::invalid(
+                "culling",
+                format!("a {} frame has no light lists", frame.culling.name()),
+            ));
+        }
+        let t = self.targets.as_ref().expect("drawn");
+        let r = self.resident.as_ref().expect("drawn");
+        let lists = lists::read(&self.ctx, t, r, frame.culling, settings.culling.epsilon)?;
+        Ok((frame, lists))
     }
 
     /// Decides the frame: the mode ([`CullMode::Auto`] resolved), the light buffer's

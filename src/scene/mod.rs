@@ -541,7 +541,7 @@ impl Scene {
     /// culling, the global lights (directional, and those whose range is infinite) come
     /// first, sorted by kind, then the culled point, spot and smooth-spot lights.
     pub(crate) fn gpu_lights(&self, cull: bool, epsilon: f32) -> GpuLights {
-        let mut lights: Vec<GpuLight> = self
+        let lights: Vec<GpuLight> = self
             .lights
             .iter()
             .map(|l| GpuLight {
@@ -568,7 +568,10 @@ impl Scene {
         // trees (tree.glsl) group consecutive lights, and flat scenes would give
         // clusters as wide as the scene otherwise.
         let scale = Vec3::splat(1023.0 / (hi - lo).max_element().max(1e-30));
-        lights.sort_by_cached_key(|l| {
+        // Sorted as indices (a stable sort), so that the order is known too.
+        let mut order: Vec<u32> = (0..lights.len() as u32).collect();
+        order.sort_by_cached_key(|&i| {
+            let l = &lights[i as usize];
             let key = if culled(l) {
                 let q = ((Vec3::from_array(l.position) - lo) * scale)
                     .clamp(Vec3::ZERO, Vec3::splat(1023.0));
@@ -578,6 +581,7 @@ impl Scene {
             };
             (culled(l), l.kind, key)
         });
+        let lights: Vec<GpuLight> = order.iter().map(|&i| lights[i as usize]).collect();
         let global = lights.partition_point(|l| !culled(l));
         let (head, tail) = lights.split_at(global);
         let mut kind_end = [0u32; 4];
@@ -597,6 +601,7 @@ impl Scene {
             .all(|l| l.inv_range > 0.0 && l.range * l.inv_range >= 1.0);
         GpuLights {
             lights,
+            order,
             kind_end,
             culled_end,
             far_field_zero,
@@ -763,6 +768,8 @@ fn gpu_light(l: &Light) -> GpuLight {
 pub(crate) struct GpuLights {
     /// Lights sorted by kind.
     pub lights: Vec<GpuLight>,
+    /// The scene's index of each of `lights`.
+    pub order: Vec<u32>,
     /// One past the last global light of each kind (`kind_end[3]`: first culled light).
     pub kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
