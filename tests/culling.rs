@@ -4,8 +4,9 @@
 mod common;
 
 use common::*;
-use glam::{DVec3, Mat4, Vec3};
+use glam::{DVec3, Mat4, Vec2, Vec3};
 use lightsum::reference;
+use lightsum::renderer::LightLists;
 use lightsum::scene::{Attenuation, Camera, Light, LightKind, Material, Mesh, Object, SplitMix64};
 use lightsum::{CullMode, Culling, FarField, Frame, RenderSettings, Renderer, Scene};
 
@@ -268,40 +269,406 @@ fn no_light_is_dropped_when_every_light_covers_every_pixel() {
     });
 }
 
-/// A surface point's cell holds every light whose range reaches it (the binning is
-/// conservative): checked on the CPU against the lights-per-pixel the GPU reports.
+/// A light counts as reaching a surface point where the point lies within
+/// (1 − REACH_MARGIN) × its culling range. The margin covers the float rounding of the
+/// device's sphere tests against boxes, planes and depths (≈ 1e-6 of the range) many
+/// times over, and is 300 times finer than a test that shrank the range by 3 %.
+const REACH_MARGIN: f64 = 1e-4;
+
+/// What [`assert_lists_hold_every_light_in_range`] checked.
+#[derive(Default)]
+struct ListCheck {
+    /// (pixel, light) pairs within reach.
+    pairs: u64,
+    /// Of those, the pairs at more than 97 % of the light's range.
+    edge_pairs: u64,
+    /// And at more than 99.9 %.
+    rim_pairs: u64,
+}
+
+/// The light's position, for the kinds that have one.
+fn light_position(l: &Light) -> Option<Vec3> {
+    match l.kind {
+        LightKind::Point { position }
+        | LightKind::Spot { position, .. }
+        | LightKind::SpotSmooth { position, .. } => Some(position),
+        LightKind::Directional { .. } => None,
+    }
+}
+
+/// The no-drop guarantee as a set: at every covered pixel, every culled light whose
+/// culling range reaches the pixel's surface point (the G-buffer position, within
+/// [`REACH_MARGIN`]) is in the list the pixel's shade pass summed (tiled: its block's,
+/// which must also be in its tile's list; clustered: its cluster's). Also: no list
+/// names a light twice, every light the lists name is one of the scene's culled
+/// lights, and the pixel's count of summed terms (the HDR image's alpha) is the global
+/// lights plus that list plus the far field's nodes, so that the lists read back are
+/// the ones shaded.
+fn assert_lists_hold_every_light_in_range(
+    name: &str,
+    scene: &Scene,
+    frame: &Frame,
+    lists: &LightLists,
+    epsilon: f32,
+) -> ListCheck {
+    let gb = frame.gbuffer.as_ref().expect("read_gbuffer");
+    let bound = frame
+        .error_bound
+        .as_ref()
+        .expect("a culled frame has a bound");
+    let mut global = vec![false; scene.lights.len()];
+    for &j in &lists.global {
+        global[j as usize] = true;
+    }
+    // The culled lights: position and range.
+    let culled: Vec<(u32, Vec3, f32)> = scene
+        .lights
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| !global[*j])
+        .map(|(j, l)| {
+            let p = light_position(l).expect("directional lights are global");
+            (j as u32, p, l.cull_range(epsilon))
+        })
+        .collect();
+    assert!(
+        culled.iter().all(|c| c.2.is_finite()),
+        "{name}: a light of infinite range is culled"
+    );
+    // Sorted copies, for membership tests.
+    let mut sorted = lists.clone();
+    for l in sorted.cells.iter_mut().chain(sorted.blocks.iter_mut()) {
+        l.sort_unstable();
+        let n = l.len();
+        l.dedup();
+        assert_eq!(l.len(), n, "{name}: a list names a light twice");
+        assert!(
+            l.iter()
+                .all(|&j| (j as usize) < global.len() && !global[j as usize]),
+            "{name}: a list names a light that is not culled"
+        );
+    }
+    let tiled = lists.mode == CullMode::Tiled;
+    if tiled {
+        let across = lists.tiles[0] * 2;
+        for (b, block) in sorted.blocks.iter().enumerate() {
+            let (x, y) = ((b as u32 % across) * 8, (b as u32 / across) * 8);
+            let tile = &sorted.cells[lists.tile_of(x, y)];
+            assert!(
+                block.iter().all(|j| tile.binary_search(j).is_ok()),
+                "{name}: block {b} lists a light its tile does not"
+            );
+        }
+    }
+    let mut check = ListCheck::default();
+    let pixels = gb.position.iter().zip(frame.hdr.iter().zip(bound));
+    for (i, (position, (hdr, bound))) in pixels.enumerate() {
+        if position[3] == 0.0 {
+            continue;
+        }
+        let (x, y) = (i as u32 % frame.width, i as u32 / frame.width);
+        let p = Vec3::from_slice(&position[..3]);
+        let reaching: Vec<(u32, f64)> = culled
+            .iter()
+            .filter_map(|&(j, at, range)| {
+                let ratio = at.as_dvec3().distance(p.as_dvec3()) / f64::from(range);
+                (ratio <= 1.0 - REACH_MARGIN).then_some((j, ratio))
+            })
+            .collect();
+        check.pairs += reaching.len() as u64;
+        check.edge_pairs += reaching.iter().filter(|r| r.1 > 0.97).count() as u64;
+        check.rim_pairs += reaching.iter().filter(|r| r.1 > 0.999).count() as u64;
+        let summed = hdr[3] as u64;
+        let nodes = bound[3].abs() as u64;
+        let candidates = sorted.lists_at(x, y, p);
+        let holds = |l: &[u32]| reaching.iter().all(|(j, _)| l.binary_search(j).is_ok());
+        let counted = |l: &[u32]| summed == lists.global.len() as u64 + l.len() as u64 + nodes;
+        // (Tiled: the tile's list then holds them too, since it holds its blocks'.)
+        if candidates.iter().any(|l| holds(l) && counted(l)) {
+            continue;
+        }
+        let list = candidates[0];
+        let missing: Vec<String> = reaching
+            .iter()
+            .filter(|(j, _)| list.binary_search(j).is_err())
+            .take(8)
+            .map(|(j, ratio)| format!("light {j} at {ratio:.6} of its range"))
+            .collect();
+        panic!(
+            "{name}: pixel ({x}, {y}) (of {} candidate lists): {} lights reach it; its list holds {} and misses {} ({}); it summed {summed} terms for {} global, {} listed and {nodes} far-field nodes",
+            candidates.len(),
+            reaching.len(),
+            list.len(),
+            reaching.iter().filter(|(j, _)| list.binary_search(j).is_err()).count(),
+            missing.join(", "),
+            lists.global.len(),
+            list.len(),
+        );
+    }
+    eprintln!(
+        "{name}: {} (pixel, light) pairs within reach, {} of them beyond 97 % of the range, {} beyond 99.9 %",
+        check.pairs, check.edge_pairs, check.rim_pairs
+    );
+    check
+}
+
+/// The modes that list lights, each with the far field dropped and with it summed
+/// from the light trees (whose cut then skips the lights the lists hold: the lists
+/// are the far field's near lists).
+const LISTING_MODES: [(CullMode, FarField); 4] = [
+    (CullMode::Tiled, FarField::Drop),
+    (CullMode::Tiled, FarField::Tree),
+    (CullMode::Clustered, FarField::Drop),
+    (CullMode::Clustered, FarField::Tree),
+];
+
+/// Renders the renderer's scene in `mode` with `far_field` and reads back the lists
+/// it shaded.
+fn render_reading_lists(
+    r: &mut Renderer,
+    (mode, far_field): (CullMode, FarField),
+    epsilon: f32,
+) -> (Frame, LightLists) {
+    let settings = RenderSettings {
+        read_gbuffer: true,
+        culling: Culling {
+            mode,
+            epsilon,
+            far_field,
+            ..Culling::default()
+        },
+        ..RenderSettings::new(W, H)
+    };
+    r.draw_reading_lists(&settings).unwrap()
+}
+
+/// Every light whose range reaches a pixel's surface point is in the pixel's list
+/// (checked as a set, light by light), tiled and clustered, each with the far field
+/// dropped and summed, for lights spread uniformly, gathered in hot spots, and of every
+/// culled kind and attenuation with global lights beside them.
 #[test]
-fn cells_hold_every_light_in_range() {
+fn every_light_that_reaches_a_pixel_is_in_its_list() {
     with_renderer(|r| {
-        let mut scene = matte_stage();
-        scene.lights = point_lights(
+        let epsilon = 2e-3;
+        let uniform = point_lights(
             5000,
             9,
             |g| Vec3::new(g.range(-5.0, 5.0), g.range(-1.0, 3.0), g.range(-5.0, 6.0)),
             0.01,
         );
-        let epsilon = 2e-3;
-        let ranges: Vec<f32> = scene.lights.iter().map(|l| l.cull_range(epsilon)).collect();
-        for mode in [CullMode::Tiled, CullMode::Clustered] {
-            let frame = render(r, &scene, mode, epsilon);
-            let gb = frame.gbuffer.as_ref().unwrap();
-            for (i, count) in frame.lights_per_pixel().enumerate() {
-                if gb.position[i][3] == 0.0 {
+        let hot_spots = point_lights(
+            3000,
+            2,
+            |g| {
+                let centre = [
+                    Vec3::new(-1.5, 0.3, 0.5),
+                    Vec3::new(1.2, 1.5, -0.5),
+                    Vec3::new(0.0, 1.0, 0.0),
+                ][(g.next_u64() % 3) as usize];
+                centre + Vec3::new(g.range(-0.4, 0.4), g.range(-0.3, 0.4), g.range(-0.4, 0.4))
+            },
+            0.02,
+        );
+        let mut g = SplitMix64::new(4);
+        let mut mixed: Vec<Light> = (0..1500)
+            .map(|k| {
+                let at = Vec3::new(g.range(-4.0, 4.0), g.range(-0.5, 2.5), g.range(-4.0, 5.0));
+                let down = Vec3::new(g.range(-1.0, 1.0), -1.0, g.range(-1.0, 1.0));
+                let i = Vec3::new(g.next_f32(), g.next_f32(), g.next_f32()) * 0.05;
+                let att = match k % 3 {
+                    0 => Attenuation::InverseSquare { r_min: 0.05 },
+                    1 => Attenuation::Polynomial {
+                        a1: 1.0,
+                        a2: 0.5,
+                        a3: 2.0,
+                    },
+                    _ => Attenuation::Windowed {
+                        r_min: 0.05,
+                        range: g.range(0.3, 3.0),
+                    },
+                };
+                match k % 4 {
+                    0 | 1 => Light::point(at, i, att),
+                    2 => Light::spot(at, down, g.range(10.0, 80.0), 2.0, i, att),
+                    _ => Light::spot_smooth(at, down, 10.0, g.range(20.0, 80.0), i, att),
+                }
+            })
+            .collect();
+        mixed.push(Light::directional(
+            Vec3::new(-0.3, -1.0, -0.2),
+            Vec3::splat(0.2),
+        ));
+        mixed.push(Light::point(
+            Vec3::new(0.0, 3.0, 0.0),
+            Vec3::splat(0.1),
+            Attenuation::None,
+        ));
+        for (name, lights) in [
+            ("uniform", uniform),
+            ("hot_spots", hot_spots),
+            ("mixed", mixed),
+        ] {
+            let mut scene = matte_stage();
+            scene.lights = lights;
+            r.set_scene(&scene).unwrap();
+            for modes in LISTING_MODES {
+                let (frame, lists) = render_reading_lists(r, modes, epsilon);
+                let check = assert_lists_hold_every_light_in_range(
+                    &format!("{name}/{}/{:?}", modes.0.name(), modes.1),
+                    &scene,
+                    &frame,
+                    &lists,
+                    epsilon,
+                );
+                assert!(check.pairs > 10_000, "{name}: only {} pairs", check.pairs);
+            }
+        }
+    });
+}
+
+/// A light placed so that its range ends just past one surface point, 3 × 10⁻⁴ of the
+/// range short of it: the range sphere reaches that pixel and barely touches its
+/// block's (and, at a tile's extreme point, its tile's) bounding box, its tile
+/// frustum's side plane or its depth slice.
+fn grazing_light(k: usize, at: Vec3, outward: Vec3, range: f32, epsilon: f32) -> Light {
+    let position = at + outward.normalize() * (range * (1.0 - 3e-4));
+    // Intensity ε·range²: an inverse-square light's culling range is `range`, and a
+    // windowed one's is its window.
+    let intensity = Vec3::splat(epsilon * range * range);
+    let att = if k % 2 == 0 {
+        Attenuation::InverseSquare { r_min: 0.01 }
+    } else {
+        Attenuation::Windowed { r_min: 0.01, range }
+    };
+    let towards = at - position;
+    match k % 3 {
+        0 => Light::point(position, intensity, att),
+        1 => Light::spot(position, towards, 60.0, 1.0, intensity, att),
+        _ => Light::spot_smooth(position, towards, 20.0, 60.0, intensity, att),
+    }
+}
+
+/// Lights that only just reach a pixel, placed on purpose where a culling test is
+/// tightest: at each 8×8 block's extreme surface points along ±x, ±z and +y, beyond
+/// the box by all but 3 × 10⁻⁴ of their range (the block's and, at the tile's
+/// extremes, the tile's bounding box barely meets the sphere); in front of its
+/// nearest point and behind its farthest along the view (the depth interval); and,
+/// per tile, outside each side plane of the tile's frustum from a surface point on
+/// that edge. Every such light must be in the lists of the pixel it reaches.
+#[test]
+fn lights_that_barely_reach_a_block_are_listed() {
+    with_renderer(|r| {
+        let epsilon = 1e-3;
+        let mut scene = matte_stage();
+        scene.lights = vec![Light::directional(-Vec3::Y, Vec3::splat(0.5))];
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(W, H)
+        };
+        let gb = r.render(&scene, &settings).unwrap().gbuffer.unwrap();
+        let camera = scene.camera;
+        let forward = (camera.target - camera.position).normalize();
+        let covered = |x: u32, y: u32| {
+            let p = gb.position[(y * W + x) as usize];
+            (p[3] != 0.0).then(|| Vec3::from_slice(&p[..3]))
+        };
+        let mut g = SplitMix64::new(11);
+        let mut lights = Vec::new();
+        // Block extremes.
+        for by in 0..H.div_ceil(8) {
+            for bx in 0..W.div_ceil(8) {
+                let points: Vec<Vec3> = (0..64)
+                    .map(|k| (bx * 8 + k % 8, by * 8 + k / 8))
+                    .filter(|&(x, y)| x < W && y < H)
+                    .filter_map(|(x, y)| covered(x, y))
+                    .collect();
+                if points.is_empty() {
                     continue;
                 }
-                let p = Vec3::from_slice(&gb.position[i][..3]);
-                let in_range = scene
-                    .lights
-                    .iter()
-                    .zip(&ranges)
-                    .filter(|(l, &rg)| matches!(l.kind, LightKind::Point { position } if position.distance(p) <= rg * 0.999))
-                    .count() as u32;
-                assert!(
-                    count >= in_range,
-                    "{}: pixel {i} lists {count} lights, {in_range} reach it",
-                    mode.name()
-                );
+                let extreme = |key: &dyn Fn(Vec3) -> f32| {
+                    *points
+                        .iter()
+                        .max_by(|a, b| key(**a).total_cmp(&key(**b)))
+                        .unwrap()
+                };
+                let directions = [
+                    -Vec3::X,
+                    Vec3::X,
+                    -Vec3::Z,
+                    Vec3::Z,
+                    Vec3::Y,
+                    -forward,
+                    forward,
+                ];
+                for d in directions {
+                    let at = extreme(&|p: Vec3| p.dot(d));
+                    let range = g.range(0.2, 1.2);
+                    lights.push(grazing_light(lights.len(), at, d, range, epsilon));
+                }
             }
+        }
+        // Tile frustums' side planes, as bin.comp writes them: inside where
+        // dot(plane, (p, 1)) ≥ 0.
+        let m = camera.view_proj(W as f32 / H as f32);
+        let row = |k: usize| m.row(k);
+        for ty in 0..H.div_ceil(16) {
+            for tx in 0..W.div_ceil(16) {
+                let (x0, y0) = (tx * 16, ty * 16);
+                let (x1, y1) = ((x0 + 16).min(W), (y0 + 16).min(H));
+                let n0 = Vec2::new(
+                    x0 as f32 * 2.0 / W as f32 - 1.0,
+                    y0 as f32 * 2.0 / H as f32 - 1.0,
+                );
+                let n1 = Vec2::new(
+                    x1 as f32 * 2.0 / W as f32 - 1.0,
+                    y1 as f32 * 2.0 / H as f32 - 1.0,
+                );
+                let sides = [
+                    (
+                        row(0) - n0.x * row(3),
+                        (x0..x1).map(|_| x0).zip(y0..y1).collect::<Vec<_>>(),
+                    ),
+                    (
+                        n1.x * row(3) - row(0),
+                        (x0..x1).map(|_| x1 - 1).zip(y0..y1).collect(),
+                    ),
+                    (
+                        row(1) - n0.y * row(3),
+                        (x0..x1).zip((y0..y1).map(|_| y0)).collect(),
+                    ),
+                    (
+                        n1.y * row(3) - row(1),
+                        (x0..x1).zip((y0..y1).map(|_| y1 - 1)).collect(),
+                    ),
+                ];
+                for (plane, edge) in sides {
+                    let points: Vec<Vec3> = edge
+                        .into_iter()
+                        .filter_map(|(x, y)| covered(x, y))
+                        .collect();
+                    let Some(&at) = points.get(points.len() / 2) else {
+                        continue;
+                    };
+                    let range = g.range(1.5, 3.0);
+                    let outward = -plane.truncate();
+                    lights.push(grazing_light(lights.len(), at, outward, range, epsilon));
+                }
+            }
+        }
+        scene.lights.extend(lights);
+        r.set_scene(&scene).unwrap();
+        for modes in LISTING_MODES {
+            let (frame, lists) = render_reading_lists(r, modes, epsilon);
+            let name = format!("grazing/{}/{:?}", modes.0.name(), modes.1);
+            let check =
+                assert_lists_hold_every_light_in_range(&name, &scene, &frame, &lists, epsilon);
+            // Every placed light reaches its pixel at 0.9997 of its range.
+            assert!(
+                check.rim_pairs as usize >= scene.lights.len() - 1,
+                "{name}: only {} pairs at the rim of a range for {} placed lights",
+                check.rim_pairs,
+                scene.lights.len() - 1
+            );
         }
     });
 }
