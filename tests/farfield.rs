@@ -56,6 +56,17 @@ fn assert_certified(
     w: u32,
     h: u32,
 ) -> Measured {
+    assert_certified_at(r, name, scene, settings(mode, w, h))
+}
+
+/// [`assert_certified`] for the mode and error target of `mode`.
+fn assert_certified_at(
+    r: &mut Renderer,
+    name: &str,
+    scene: &Scene,
+    mode: RenderSettings,
+) -> Measured {
+    let (w, h) = (mode.width, mode.height);
     let naive = r
         .render(
             scene,
@@ -65,8 +76,8 @@ fn assert_certified(
             },
         )
         .expect("naive");
-    let frame = r.draw(&settings(mode, w, h)).expect("mode");
-    assert_eq!(frame.culling, mode);
+    let frame = r.draw(&mode).expect("mode");
+    assert_eq!(frame.culling, mode.culling.mode);
     let gb = naive.gbuffer.as_ref().unwrap();
     let tolerance = reference::shade_gbuffer(scene, gb, w, h).tolerance;
     compare(name, &naive, &frame, &tolerance)
@@ -337,6 +348,31 @@ fn the_bound_holds_for_every_reflection_model() {
             let scene = with_lights(scene, lights.clone());
             assert_certified(r, &name, &scene, CullMode::Lightcuts, W, H);
         }
+    });
+}
+
+/// A cut that stops at the root, of lights placed so that the root's estimate misses
+/// three quarters of its bound: a strong light close above the ground and a third as
+/// strong one far above it (one child, estimated at their weighted mean, far from
+/// both), and a faint one higher still (the other child). The bound must hold there
+/// with little to spare: halving it fails this test.
+#[test]
+fn a_root_only_cut_uses_most_of_its_bound() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
+        let scene = with_lights(
+            matte_stage(),
+            vec![at(0.3, 1.0), at(20.0, 1.0 / 3.0), at(30.0, 1e-3)],
+        );
+        let mut root_only = settings(CullMode::Lightcuts, W, H);
+        root_only.culling.error = 1e6;
+        let m = assert_certified_at(r, "root only", &scene, root_only);
+        assert!(
+            m.worst_use_of_bound > 0.6,
+            "the root's error uses only {:.3} of its bound",
+            m.worst_use_of_bound
+        );
     });
 }
 

@@ -178,7 +178,8 @@ mod tests {
 
     #[test]
     fn each_kind_gets_a_power_of_two_of_leaves_after_the_one_before() {
-        // 3 lights before the culled ones; 5 points, no spots, 1 smooth spot.
+        // 3 lights before the culled ones; 5 points, no spots, 1 smooth spot (which
+        // gets two leaf slots, so that its tree has a root).
         let info = tree_info([3, 8, 8, 9]);
         let k = info.kinds;
         assert_eq!(
@@ -188,8 +189,8 @@ mod tests {
         assert_eq!((k[1].count, k[1].leaves), (0, 0));
         assert_eq!(
             (k[2].first_light, k[2].count, k[2].leaves, k[2].node_base),
-            (8, 1, 1, 8)
+            (8, 1, 2, 8)
         );
-        assert_eq!(node_count(&info), 9);
+        assert_eq!(node_count(&info), 10);
     }
 }
