@@ -162,53 +162,56 @@ enum ToneArg {
     Reinhard,
 }
 
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A scene file (.gltf, .glb, .obj, .toml) or a built-in scene name
+    /// (`lightsum scenes` lists them).
+    #[arg(default_value = "default")]
+    scene: String,
+    #[command(flatten)]
+    edit: SceneEdit,
+    /// Output file; the extension picks the format (.png or .exr).
+    #[arg(short, long, default_value = "lightsum.png")]
+    output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1920)]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 1080)]
+    height: u32,
+    /// Linear factor applied before tonemapping.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// HDR → LDR operator for PNG output.
+    #[arg(long, value_enum, default_value = "clamp")]
+    tonemap: ToneArg,
+    /// Render this many frames (the first ones warm up the driver's shader
+    /// compiler and caches) and report the GPU time of the last.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    frames: u32,
+    /// Light culling: auto picks naive for few light-pixel pairs, else the
+    /// fastest certified mode.
+    #[arg(long, value_enum, default_value = "auto")]
+    culling: CullArg,
+    /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    epsilon: f32,
+    /// The far field's error target E: a node of a pixel's cut is refined while
+    /// its certified bound exceeds E times the pixel's value.
+    #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
+    error: f32,
+    /// Tiled and clustered: what becomes of the lights beyond their range.
+    #[arg(long, value_enum, default_value = "tree")]
+    far_field: FarArg,
+    /// What to write: the shaded image, or a debug view (PNG only).
+    #[arg(long, value_enum, default_value = "final")]
+    view: ViewArg,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene to a PNG (sRGB 8-bit) or EXR (linear HDR) file.
-    Render {
-        /// A scene file (.gltf, .glb, .obj, .toml) or a built-in scene name
-        /// (`lightsum scenes` lists them).
-        #[arg(default_value = "default")]
-        scene: String,
-        #[command(flatten)]
-        edit: SceneEdit,
-        /// Output file; the extension picks the format (.png or .exr).
-        #[arg(short, long, default_value = "lightsum.png")]
-        output: PathBuf,
-        /// Image width in pixels.
-        #[arg(long, default_value_t = 1920)]
-        width: u32,
-        /// Image height in pixels.
-        #[arg(long, default_value_t = 1080)]
-        height: u32,
-        /// Linear factor applied before tonemapping.
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-        exposure: f32,
-        /// HDR → LDR operator for PNG output.
-        #[arg(long, value_enum, default_value = "clamp")]
-        tonemap: ToneArg,
-        /// Render this many frames (the first ones warm up the driver's shader
-        /// compiler and caches) and report the GPU time of the last.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
-        frames: u32,
-        /// Light culling: auto picks naive for few light-pixel pairs, else the
-        /// fastest certified mode.
-        #[arg(long, value_enum, default_value = "auto")]
-        culling: CullArg,
-        /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
-        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
-        epsilon: f32,
-        /// The far field's error target E: a node of a pixel's cut is refined while
-        /// its certified bound exceeds E times the pixel's value.
-        #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
-        error: f32,
-        /// Tiled and clustered: what becomes of the lights beyond their range.
-        #[arg(long, value_enum, default_value = "tree")]
-        far_field: FarArg,
-        /// What to write: the shaded image, or a debug view (PNG only).
-        #[arg(long, value_enum, default_value = "final")]
-        view: ViewArg,
-    },
+    Render(RenderArgs),
     /// The headless deferred-shading benchmark (see the README).
     Bench(BenchArgs),
     /// Render the lecture's figures (PNG each) and a labelled contact sheet.
@@ -281,6 +284,16 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
 }
 
 impl SceneEdit {
+    /// How the scene file is read.
+    fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            camera: self.camera,
+            allow_paths: self.files.allow_path.clone(),
+            ambient: self.ambient,
+            ..LoadOptions::default()
+        }
+    }
+
     fn apply(&self, mut scene: Scene) -> Result<Scene, Error> {
         if let Some(p) = self.look_from {
             scene.camera.position = p;
@@ -375,173 +388,182 @@ fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
 }
 
 fn run(cli: &Cli) -> Result<ExitCode, Error> {
-    if let Command::Bench(args) = &cli.command {
-        return bench(cli, args);
-    }
-    run_other(cli).map(|()| ExitCode::SUCCESS)
-}
-
-fn run_other(cli: &Cli) -> Result<(), Error> {
     match &cli.command {
+        Command::Bench(args) => return bench(cli, args),
+        Command::Render(args) => render(cli, args)?,
+        Command::Gallery { output, panel } => gallery(cli, output, *panel)?,
+        Command::Info => print_info(&DeviceInfo::query(&context_options(cli)?)?),
         Command::Scenes => {
             for (name, about) in BUILTIN_SCENES {
                 println!("{name:10} {about}");
             }
-            Ok(())
         }
-        Command::Gallery { output, panel } => {
-            let mut renderer = Renderer::new(&context_options(cli)?)?;
-            eprintln!(
-                "lightsum: rendering the gallery into {} on {}",
-                output.display(),
-                renderer.device_info().name
-            );
-            lightsum::gallery::write_gallery(&mut renderer, output, *panel, |p| {
-                println!("{}", p.display())
-            })?;
-            Ok(())
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `lightsum gallery`.
+fn gallery(cli: &Cli, output: &std::path::Path, panel: u32) -> Result<(), Error> {
+    let mut renderer = Renderer::new(&context_options(cli)?)?;
+    eprintln!(
+        "lightsum: rendering the gallery into {} on {}",
+        output.display(),
+        renderer.device_info().name
+    );
+    lightsum::gallery::write_gallery(&mut renderer, output, panel, |p| {
+        println!("{}", p.display())
+    })?;
+    Ok(())
+}
+
+/// `lightsum info`: the device and the limits that matter.
+fn print_info(i: &DeviceInfo) {
+    println!("device:            {} ({})", i.name, i.device_type);
+    println!("driver:            {}", i.driver);
+    println!("vulkan:            {}", i.api_version);
+    println!(
+        "vendor/device id:  {:#06x} / {:#06x}",
+        i.vendor_id, i.device_id
+    );
+    println!(
+        "device-local heap: {:.1} GiB",
+        i.device_local_bytes as f64 / (1u64 << 30) as f64
+    );
+    println!("max image 2D:      {}", i.max_image_dimension_2d);
+    println!(
+        "max storage range: {} bytes ({} lights)",
+        i.max_storage_buffer_range,
+        i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
+    );
+    println!(
+        "max texel buffer:  {} texels ({} lights)",
+        i.max_texel_buffer_elements,
+        i.max_texel_buffer_elements as usize / (lightsum::GPU_LIGHT_BYTES / 16)
+    );
+    println!("max workgroups:    {:?}", i.max_compute_work_group_count);
+    println!(
+        "max invocations:   {}",
+        i.max_compute_work_group_invocations
+    );
+    println!(
+        "shared memory:     {} bytes",
+        i.max_compute_shared_memory_size
+    );
+    println!("push constants:    {} bytes", i.max_push_constants_size);
+    println!(
+        "timestamps:        {}",
+        if i.timestamps {
+            format!("yes, {} ns/tick", i.timestamp_period_ns)
+        } else {
+            "no".into()
         }
-        Command::Bench(_) => unreachable!("run() handles bench"),
-        Command::Info => {
-            let i = &DeviceInfo::query(&context_options(cli)?)?;
-            println!("device:            {} ({})", i.name, i.device_type);
-            println!("driver:            {}", i.driver);
-            println!("vulkan:            {}", i.api_version);
-            println!(
-                "vendor/device id:  {:#06x} / {:#06x}",
-                i.vendor_id, i.device_id
-            );
-            println!(
-                "device-local heap: {:.1} GiB",
-                i.device_local_bytes as f64 / (1u64 << 30) as f64
-            );
-            println!("max image 2D:      {}", i.max_image_dimension_2d);
-            println!(
-                "max storage range: {} bytes ({} lights)",
-                i.max_storage_buffer_range,
-                i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
-            );
-            println!(
-                "max texel buffer:  {} texels ({} lights)",
-                i.max_texel_buffer_elements,
-                i.max_texel_buffer_elements as usize / (lightsum::GPU_LIGHT_BYTES / 16)
-            );
-            println!("max workgroups:    {:?}", i.max_compute_work_group_count);
-            println!(
-                "max invocations:   {}",
-                i.max_compute_work_group_invocations
-            );
-            println!(
-                "shared memory:     {} bytes",
-                i.max_compute_shared_memory_size
-            );
-            println!("push constants:    {} bytes", i.max_push_constants_size);
-            println!(
-                "timestamps:        {}",
-                if i.timestamps {
-                    format!("yes, {} ns/tick", i.timestamp_period_ns)
-                } else {
-                    "no".into()
-                }
-            );
-            for other in &i.other_devices {
-                println!("also available:    {other}");
-            }
-            Ok(())
+    );
+    for other in &i.other_devices {
+        println!("also available:    {other}");
+    }
+}
+
+/// `lightsum render`: loads the scene, renders `--frames` frames and writes the last.
+fn render(cli: &Cli, args: &RenderArgs) -> Result<(), Error> {
+    let format = Format::from_path(&args.output)?;
+    let scene = args
+        .edit
+        .apply(load_scene(&args.scene, &args.edit.load_options())?)?;
+    let view = args.view.view();
+    check_view(view, format, args.culling)?;
+    let settings = args.settings(view);
+    let mut renderer = Renderer::new(&context_options(cli)?)?;
+    eprintln!(
+        "lightsum: rendering `{}` ({} lights, {} objects) at {}x{} on {}",
+        args.scene,
+        scene.lights.len(),
+        scene.objects.len(),
+        args.width,
+        args.height,
+        renderer.device_info().name
+    );
+    let mut frame = renderer.render(&scene, &settings)?;
+    for _ in 1..args.frames {
+        frame = renderer.render(&scene, &settings)?;
+    }
+    write_output(&frame, &scene.camera, view, format, &args.output)?;
+    report_frame(&frame);
+    println!("{}", args.output.display());
+    Ok(())
+}
+
+impl ViewArg {
+    /// The debug view to write, `None` for the shaded image.
+    fn view(self) -> Option<View> {
+        match self {
+            ViewArg::Final => None,
+            ViewArg::LightCount => Some(View::LightCount),
+            ViewArg::Position => Some(View::Position),
+            ViewArg::Normal => Some(View::Normal),
+            ViewArg::Material => Some(View::Material),
+            ViewArg::Depth => Some(View::Depth),
+            ViewArg::ErrorBound => Some(View::ErrorBound),
         }
-        Command::Render {
-            scene,
-            output,
-            width,
-            height,
-            exposure,
-            tonemap,
-            frames,
-            edit,
-            culling,
-            epsilon,
-            error,
-            far_field,
-            view,
-        } => {
-            Format::from_path(output)?;
-            let options = LoadOptions {
-                camera: edit.camera,
-                allow_paths: edit.files.allow_path.clone(),
-                ambient: edit.ambient,
-                ..LoadOptions::default()
-            };
-            let scene_value = edit.apply(load_scene(scene, &options)?)?;
-            let settings = RenderSettings {
-                tonemap: Tonemap {
-                    operator: match tonemap {
-                        ToneArg::Clamp => ToneOperator::Clamp,
-                        ToneArg::Reinhard => ToneOperator::Reinhard,
-                    },
-                    exposure: *exposure,
+    }
+}
+
+/// Debug views are PNG only (the error bound PNG or EXR), and naive has no bound.
+fn check_view(view: Option<View>, format: Format, culling: CullArg) -> Result<(), Error> {
+    if format == Format::Exr && view.is_some_and(|v| v != View::ErrorBound) {
+        return Err(Error::invalid(
+            "--view",
+            "debug views are written as PNG (the error bound as PNG or EXR): use a .png output",
+        ));
+    }
+    if view == Some(View::ErrorBound) && culling == CullArg::Naive {
+        return Err(Error::invalid(
+            "--view",
+            "error-bound: naive shading is exact and has no bound; choose another --culling",
+        ));
+    }
+    Ok(())
+}
+
+impl RenderArgs {
+    /// What each frame is rendered with.
+    fn settings(&self, view: Option<View>) -> RenderSettings {
+        RenderSettings {
+            tonemap: Tonemap {
+                operator: match self.tonemap {
+                    ToneArg::Clamp => ToneOperator::Clamp,
+                    ToneArg::Reinhard => ToneOperator::Reinhard,
                 },
-                ..RenderSettings::new(*width, *height)
-            };
-            let view = match view {
-                ViewArg::Final => None,
-                ViewArg::LightCount => Some(View::LightCount),
-                ViewArg::Position => Some(View::Position),
-                ViewArg::Normal => Some(View::Normal),
-                ViewArg::Material => Some(View::Material),
-                ViewArg::Depth => Some(View::Depth),
-                ViewArg::ErrorBound => Some(View::ErrorBound),
-            };
-            let exr = Format::from_path(output)? == Format::Exr;
-            if exr && view.is_some_and(|v| v != View::ErrorBound) {
-                return Err(Error::invalid(
-                    "--view",
-                    "debug views are written as PNG (the error bound as PNG or EXR): use a .png output",
-                ));
-            }
-            if view == Some(View::ErrorBound) && *culling == CullArg::Naive {
-                return Err(Error::invalid(
-                    "--view",
-                    "error-bound: naive shading is exact and has no bound; choose another --culling",
-                ));
-            }
-            let settings = RenderSettings {
-                culling: Culling {
-                    mode: (*culling).into(),
-                    epsilon: *epsilon,
-                    error: *error,
-                    far_field: match far_field {
-                        FarArg::Tree => FarField::Tree,
-                        FarArg::Drop => FarField::Drop,
-                    },
+                exposure: self.exposure,
+            },
+            culling: Culling {
+                mode: self.culling.into(),
+                epsilon: self.epsilon,
+                error: self.error,
+                far_field: match self.far_field {
+                    FarArg::Tree => FarField::Tree,
+                    FarArg::Drop => FarField::Drop,
                 },
-                read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
-                ..settings
-            };
-            let mut renderer = Renderer::new(&context_options(cli)?)?;
-            eprintln!(
-                "lightsum: rendering `{scene}` ({} lights, {} objects) at {width}x{height} on {}",
-                scene_value.lights.len(),
-                scene_value.objects.len(),
-                renderer.device_info().name
-            );
-            let mut frame = renderer.render(&scene_value, &settings)?;
-            for _ in 1..*frames {
-                frame = renderer.render(&scene_value, &settings)?;
-            }
-            match (view, frame.error_bound.as_ref()) {
-                (None, _) => write_frame(&frame, output)?,
-                (Some(View::ErrorBound), Some(bound)) if exr => {
-                    lightsum::output::write_exr(bound, frame.width, frame.height, output)?
-                }
-                (Some(v), _) => lightsum::output::write_png(
-                    &render_view(&frame, &scene_value.camera, v),
-                    output,
-                )?,
-            }
-            report_frame(&frame);
-            println!("{}", output.display());
-            Ok(())
+            },
+            read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
+            ..RenderSettings::new(self.width, self.height)
         }
+    }
+}
+
+/// Writes the frame, or the debug view of it, to `output`.
+fn write_output(
+    frame: &lightsum::Frame,
+    camera: &lightsum::scene::Camera,
+    view: Option<View>,
+    format: Format,
+    output: &std::path::Path,
+) -> Result<(), Error> {
+    match (view, frame.error_bound.as_ref()) {
+        (None, _) => write_frame(frame, output),
+        (Some(View::ErrorBound), Some(bound)) if format == Format::Exr => {
+            lightsum::output::write_exr(bound, frame.width, frame.height, output)
+        }
+        (Some(v), _) => lightsum::output::write_png(&render_view(frame, camera, v), output),
     }
 }
 
@@ -576,54 +598,7 @@ fn report_frame(frame: &lightsum::Frame) {
 }
 
 fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
-    use lightsum::bench::*;
-    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
-        return Err(Error::invalid(
-            "--epsilon",
-            format!("{} is not > 0", args.epsilon),
-        ));
-    }
-    for &n in &args.lights {
-        if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
-            return Err(Error::invalid(
-                "--lights",
-                format!("{n} is not in 1..={}", lightsum::scene::limits::MAX_LIGHTS),
-            ));
-        }
-    }
-    if !(args.noise.is_finite() && (0.0..100.0).contains(&args.noise)) {
-        return Err(Error::invalid(
-            "--noise",
-            format!("{} is not a percentage in [0, 100)", args.noise),
-        ));
-    }
-    if let Some(pct) = args.fail_if_slower {
-        if !(pct.is_finite() && pct >= 0.0) {
-            return Err(Error::invalid(
-                "--fail-if-slower",
-                format!("{pct} is not a percentage >= 0"),
-            ));
-        }
-    }
-    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
-        if path
-            .parent()
-            .is_some_and(|p| !p.as_os_str().is_empty() && !p.is_dir())
-        {
-            return Err(Error::invalid(
-                format!("output {}", path.display()),
-                "its folder does not exist",
-            ));
-        }
-    }
-    if let Some(p) = &args.plot {
-        if p.extension().and_then(|e| e.to_str()) != Some("svg") {
-            return Err(Error::invalid(
-                format!("--plot {}", p.display()),
-                "the plot is written as SVG: use a .svg path",
-            ));
-        }
-    }
+    args.check()?;
     // The baseline is read before anything is measured.
     let baseline = match &args.baseline {
         Some(p) => Some(read_report("--baseline", p)?),
@@ -634,8 +609,90 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
         None => measure(cli, args)?,
     };
     if let (Some(b), Some(p)) = (&baseline, &args.baseline) {
-        compare::compare(&mut report, b, &p.display().to_string(), args.noise / 100.0);
+        lightsum::bench::compare::compare(
+            &mut report,
+            b,
+            &p.display().to_string(),
+            args.noise / 100.0,
+        );
     }
+    write_reports(args, &report, baseline.as_ref())?;
+    print!("{}", lightsum::bench::summary_table(&report));
+    if report.baseline.is_some() {
+        println!();
+        print!("{}", lightsum::bench::compare::comparison_table(&report));
+    }
+    Ok(match args.fail_if_slower {
+        Some(pct) => slower_verdict(&report, pct),
+        None => ExitCode::SUCCESS,
+    })
+}
+
+impl BenchArgs {
+    /// The checks clap cannot make, before anything is read or measured.
+    fn check(&self) -> Result<(), Error> {
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return Err(Error::invalid(
+                "--epsilon",
+                format!("{} is not > 0", self.epsilon),
+            ));
+        }
+        for &n in &self.lights {
+            if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
+                return Err(Error::invalid(
+                    "--lights",
+                    format!("{n} is not in 1..={}", lightsum::scene::limits::MAX_LIGHTS),
+                ));
+            }
+        }
+        if !(self.noise.is_finite() && (0.0..100.0).contains(&self.noise)) {
+            return Err(Error::invalid(
+                "--noise",
+                format!("{} is not a percentage in [0, 100)", self.noise),
+            ));
+        }
+        if let Some(pct) = self.fail_if_slower {
+            if !(pct.is_finite() && pct >= 0.0) {
+                return Err(Error::invalid(
+                    "--fail-if-slower",
+                    format!("{pct} is not a percentage >= 0"),
+                ));
+            }
+        }
+        self.check_outputs()
+    }
+
+    /// Every output's folder exists, and the plot is SVG.
+    fn check_outputs(&self) -> Result<(), Error> {
+        for path in [&self.json, &self.csv, &self.plot].into_iter().flatten() {
+            if path
+                .parent()
+                .is_some_and(|p| !p.as_os_str().is_empty() && !p.is_dir())
+            {
+                return Err(Error::invalid(
+                    format!("output {}", path.display()),
+                    "its folder does not exist",
+                ));
+            }
+        }
+        if let Some(p) = &self.plot {
+            if p.extension().and_then(|e| e.to_str()) != Some("svg") {
+                return Err(Error::invalid(
+                    format!("--plot {}", p.display()),
+                    "the plot is written as SVG: use a .svg path",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The JSON, CSV and plot that `args` asks for.
+fn write_reports(
+    args: &BenchArgs,
+    report: &lightsum::bench::Report,
+    baseline: Option<&lightsum::bench::Report>,
+) -> Result<(), Error> {
     let write = |path: &PathBuf, text: String| {
         std::fs::write(path, text).map_err(|e| Error::Output {
             path: path.display().to_string(),
@@ -645,35 +702,35 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
     if let Some(p) = &args.json {
         write(
             p,
-            serde_json::to_string_pretty(&report).expect("plain data serialises"),
+            serde_json::to_string_pretty(report).expect("plain data serialises"),
         )?;
     }
     if let Some(p) = &args.csv {
-        write(p, to_csv(&report))?;
+        write(p, lightsum::bench::to_csv(report))?;
     }
     if let Some(p) = &args.plot {
-        write_plot(&report, baseline.as_ref(), p)?;
+        lightsum::bench::write_plot(report, baseline, p)?;
     }
-    print!("{}", summary_table(&report));
-    if report.baseline.is_some() {
-        println!();
-        print!("{}", compare::comparison_table(&report));
+    Ok(())
+}
+
+/// `--fail-if-slower PCT`: failure, naming them, when some configuration is slower
+/// than the baseline by more than PCT percent with confidence.
+fn slower_verdict(report: &lightsum::bench::Report, pct: f64) -> ExitCode {
+    use lightsum::bench::compare;
+    let slower = compare::slower_than(report, pct);
+    if slower.is_empty() {
+        return ExitCode::SUCCESS;
     }
-    if let Some(pct) = args.fail_if_slower {
-        let slower = compare::slower_than(&report, pct);
-        if !slower.is_empty() {
-            eprintln!(
-                "lightsum: slower than the baseline by more than {pct} % (with {:.0} % confidence) in {}:",
-                100.0 * compare::CONFIDENCE,
-                slower.len()
-            );
-            for s in &slower {
-                eprintln!("  {s}");
-            }
-            return Ok(ExitCode::FAILURE);
-        }
+    eprintln!(
+        "lightsum: slower than the baseline by more than {pct} % (with {:.0} % confidence) in {}:",
+        100.0 * compare::CONFIDENCE,
+        slower.len()
+    );
+    for s in &slower {
+        eprintln!("  {s}");
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::FAILURE
 }
 
 /// A `lightsum bench --json` report from a file named by `flag`.
@@ -690,8 +747,6 @@ fn read_report(flag: &str, path: &std::path::Path) -> Result<lightsum::bench::Re
 
 /// Runs the sweep.
 fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error> {
-    use lightsum::bench::*;
-    use std::io::IsTerminal;
     let options = LoadOptions {
         allow_paths: args.files.allow_path.clone(),
         ..LoadOptions::default()
@@ -706,31 +761,44 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     }
     let roofline = renderer.measure_roofline(3)?;
     eprintln!("lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s");
-    let mut configs = Vec::new();
-    for &dist in &args.distribution {
-        for &(width, height) in &args.resolution {
-            for &lights in &args.lights {
-                for &culling in &args.culling {
-                    configs.push(Config {
-                        lights,
-                        width,
-                        height,
-                        culling: culling.into(),
-                        distribution: match dist {
-                            DistArg::Uniform => Distribution::Uniform,
-                            DistArg::Clustered => Distribution::Clustered,
-                        },
-                    });
-                }
-            }
-        }
+    let configs = args.configs();
+    let bar = progress_bar(configs.len() as u64 * u64::from(args.repeat));
+    let mut report = empty_report(&info, roofline, args);
+    let measured = args.drop_slow_naive(&configs, &bar, &mut report.skipped);
+    let run = lightsum::bench::RunOptions {
+        epsilon: args.epsilon,
+        warmup: args.warmup,
+        frames: args.frames,
+        roofline_gflops: roofline,
+    };
+    let rounds = measure_rounds(&mut renderer, &base, &measured, args, &run, &bar)?;
+    bar.finish_and_clear();
+    for (c, r) in measured.iter().zip(&rounds) {
+        report.records.push(lightsum::bench::record_of_rounds(
+            &args.scene,
+            c.lights,
+            c,
+            r,
+            roofline,
+        ));
     }
-    let bar = if std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::new(configs.len() as u64 * u64::from(args.repeat))
+    roofline_again(&mut renderer, &mut report)?;
+    Ok(report)
+}
+
+/// A progress bar on a terminal, hidden otherwise.
+fn progress_bar(len: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(len)
     } else {
         indicatif::ProgressBar::hidden()
-    };
-    let mut report = Report {
+    }
+}
+
+/// The report of this run before any record is added.
+fn empty_report(info: &DeviceInfo, roofline: f64, args: &BenchArgs) -> lightsum::bench::Report {
+    lightsum::bench::Report {
         device: info.name.clone(),
         driver: info.driver.clone(),
         vulkan: info.api_version.clone(),
@@ -744,69 +812,115 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             }
         ),
         roofline_gflops: roofline,
-        flops_per_pair: FLOPS_PER_PAIR,
+        flops_per_pair: lightsum::bench::FLOPS_PER_PAIR,
         epsilon: args.epsilon,
         records: Vec::new(),
         skipped: Vec::new(),
         seed: Some(args.seed),
         rounds: args.repeat,
         baseline: None,
-    };
-    let run = RunOptions {
-        epsilon: args.epsilon,
-        warmup: args.warmup,
-        frames: args.frames,
-        roofline_gflops: roofline,
-    };
-    let label = |c: &Config| {
-        format!(
-            "{} lights {}x{} {} {}",
-            c.lights,
-            c.width,
-            c.height,
-            c.culling.name(),
-            c.distribution.name()
-        )
-    };
-    // Which configurations are measured, and the naive ones skipped as too slow.
-    let mut measured = Vec::new();
-    for c in &configs {
-        let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
-        if c.culling == CullMode::Naive && pairs > args.max_naive_pairs {
-            let why = format!(
-                "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
-                label(c),
-                args.max_naive_pairs
-            );
-            bar.println(&why);
-            report.skipped.push(why);
-            bar.inc(u64::from(args.repeat));
-        } else {
-            measured.push(c);
-        }
     }
+}
+
+/// A configuration as the progress lines name it.
+fn config_label(c: &lightsum::bench::Config) -> String {
+    format!(
+        "{} lights {}x{} {} {}",
+        c.lights,
+        c.width,
+        c.height,
+        c.culling.name(),
+        c.distribution.name()
+    )
+}
+
+impl BenchArgs {
+    /// Every configuration of the sweep, distribution by resolution by light count
+    /// by culling mode.
+    fn configs(&self) -> Vec<lightsum::bench::Config> {
+        use lightsum::bench::{Config, Distribution};
+        let mut configs = Vec::new();
+        for &dist in &self.distribution {
+            for &(width, height) in &self.resolution {
+                for &lights in &self.lights {
+                    for &culling in &self.culling {
+                        configs.push(Config {
+                            lights,
+                            width,
+                            height,
+                            culling: culling.into(),
+                            distribution: match dist {
+                                DistArg::Uniform => Distribution::Uniform,
+                                DistArg::Clustered => Distribution::Clustered,
+                            },
+                        });
+                    }
+                }
+            }
+        }
+        configs
+    }
+
+    /// The configurations to measure: all but the naive ones above
+    /// `--max-naive-pairs`, which are listed in `skipped`.
+    fn drop_slow_naive<'c>(
+        &self,
+        configs: &'c [lightsum::bench::Config],
+        bar: &indicatif::ProgressBar,
+        skipped: &mut Vec<String>,
+    ) -> Vec<&'c lightsum::bench::Config> {
+        let mut measured = Vec::new();
+        for c in configs {
+            let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
+            if c.culling == CullMode::Naive && pairs > self.max_naive_pairs {
+                let why = format!(
+                    "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
+                    config_label(c),
+                    self.max_naive_pairs
+                );
+                bar.println(&why);
+                skipped.push(why);
+                bar.inc(u64::from(self.repeat));
+            } else {
+                measured.push(c);
+            }
+        }
+        measured
+    }
+}
+
+/// Measures every configuration `--repeat` times, round after round, so that a slow
+/// spell of the machine falls on every configuration rather than on a few; the
+/// rounds of each configuration, in the order of `measured`.
+fn measure_rounds(
+    renderer: &mut Renderer,
+    base: &Scene,
+    measured: &[&lightsum::bench::Config],
+    args: &BenchArgs,
+    run: &lightsum::bench::RunOptions,
+    bar: &indicatif::ProgressBar,
+) -> Result<Vec<Vec<lightsum::bench::Round>>, Error> {
+    use lightsum::bench::{measure_round, scene_with_lights, Pass, Stat};
+    use std::collections::hash_map::Entry;
     let mut scenes = std::collections::HashMap::new();
-    let mut rounds: Vec<Vec<Round>> = vec![Vec::new(); measured.len()];
-    // Round after round of the whole sweep, so that a slow spell of the machine falls
-    // on every configuration rather than on a few.
+    let mut rounds = vec![Vec::new(); measured.len()];
     for k in 1..=args.repeat {
         for (c, done) in measured.iter().zip(&mut rounds) {
-            let mut text = label(c);
+            let mut text = config_label(c);
             if args.repeat > 1 {
                 text = format!("round {k}/{}: {text}", args.repeat);
             }
             bar.set_message(text.clone());
-            let key = (c.lights, c.distribution.name());
-            let scene = match scenes.entry(key) {
-                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-                std::collections::hash_map::Entry::Vacant(e) => e.insert(scene_with_lights(
-                    &base,
+            let scene = match scenes.entry((c.lights, c.distribution.name())) {
+                Entry::Occupied(e) => e.into_mut(),
+                Entry::Vacant(e) => e.insert(scene_with_lights(
+                    base,
                     c.lights,
                     c.distribution,
                     args.seed,
                 )?),
             };
-            let r = measure_round(&mut renderer, scene, c, &run)?;
+            let r = measure_round(renderer, scene, c, run)?;
             let median = |p: Pass| Stat::of(r.timings.iter().map(|t| p.of(t)).collect()).median;
             bar.println(format!(
                 "{text}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.1} lights/pixel (max {})",
@@ -820,17 +934,18 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             bar.inc(1);
         }
     }
-    bar.finish_and_clear();
-    for (c, r) in measured.iter().zip(&rounds) {
-        report
-            .records
-            .push(record_of_rounds(&args.scene, c.lights, c, r, roofline));
-    }
-    // The roofline is the most the device showed: measured again after the sweep, the
-    // higher figure is the one efficiencies are quoted against (a shared machine can
-    // be slowed for a while by others' work).
+    Ok(rounds)
+}
+
+/// The roofline is the most the device showed: measured again after the sweep, the
+/// higher figure is the one efficiencies are quoted against (a shared machine can be
+/// slowed for a while by others' work).
+fn roofline_again(
+    renderer: &mut Renderer,
+    report: &mut lightsum::bench::Report,
+) -> Result<(), Error> {
     let again = renderer.measure_roofline(3)?;
-    if again > roofline {
+    if again > report.roofline_gflops {
         eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s (used)");
         report.roofline_gflops = again;
         for r in &mut report.records {
@@ -839,7 +954,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     } else {
         eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
     }
-    Ok(report)
+    Ok(())
 }
 
 fn main() -> ExitCode {
