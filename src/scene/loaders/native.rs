@@ -1,6 +1,7 @@
 //! lightsum's own scene format: TOML, for what glTF and OBJ cannot say — every
 //! material model, every light type and attenuation form, and light generators.
-//! The schema is documented in the README; `examples/scenes/` has complete files.
+//! The schema is documented in `docs/scene-format.md`; `examples/scenes/` has
+//! complete files.
 
 use super::{bad, load_nested, Ctx, LoadOptions};
 use crate::error::{Error, Result};
@@ -219,120 +220,15 @@ pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) 
         background: Vec3::from(file.background.unwrap_or([0.0; 3])),
         textures: Vec::new(),
     };
-    let mut names = HashMap::new();
-    for (i, m) in file.materials.iter().enumerate() {
-        if names.insert(m.name.clone(), i).is_some() {
-            return Err(bad(
-                path,
-                format!("materials[{i}].name"),
-                format!("`{}` is defined twice", m.name),
-            ));
-        }
-        scene.materials.push(material(path, i, m)?);
-    }
+    let names = materials(path, &file.materials, &mut scene.materials)?;
+    let source = Source {
+        path,
+        text,
+        options,
+        ctx,
+    };
     for (i, o) in file.objects.iter().enumerate() {
-        let at = |f: &str| format!("objects[{i}].{f}");
-        let s = match &o.scale {
-            None => Vec3::ONE,
-            Some(Scale::Uniform(s)) => Vec3::splat(*s),
-            Some(Scale::Axes(a)) => Vec3::from(*a),
-        };
-        if !s.is_finite() || s.min_element().abs() < 1e-12 || s.min_element() <= 0.0 {
-            return Err(bad(
-                path,
-                at("scale"),
-                format!("{s} must be finite and > 0"),
-            ));
-        }
-        let r = Vec3::from(o.rotate.unwrap_or([0.0; 3]));
-        let t = Vec3::from(o.translate.unwrap_or([0.0; 3]));
-        if !r.is_finite() || !t.is_finite() {
-            return Err(bad(
-                path,
-                at("translate"),
-                "translate and rotate must be finite",
-            ));
-        }
-        let rotation = Quat::from_euler(
-            EulerRot::ZYX,
-            r.z.to_radians(),
-            r.y.to_radians(),
-            r.x.to_radians(),
-        );
-        let transform = Mat4::from_scale_rotation_translation(s, rotation, t);
-        let builtin = match o.mesh.get_ref().as_str() {
-            "sphere" => Some(0),
-            "plane" => Some(1),
-            "box" => Some(2),
-            _ => None,
-        };
-        match builtin {
-            Some(mesh) => {
-                let name = o
-                    .material
-                    .as_ref()
-                    .ok_or_else(|| bad(path, at("material"), "a built-in mesh needs a material"))?;
-                let material = *names.get(name).ok_or_else(|| {
-                    let known: Vec<&String> = names.keys().collect();
-                    let hint = known
-                        .iter()
-                        .min_by_key(|k| strsim::damerau_levenshtein(name, k))
-                        .map_or(String::new(), |k| format!("; did you mean `{k}`?"));
-                    bad(
-                        path,
-                        at("material"),
-                        format!("no material named `{name}`{hint}"),
-                    )
-                })?;
-                scene.objects.push(Object {
-                    mesh,
-                    transform,
-                    material,
-                });
-            }
-            None => {
-                let mesh = o.mesh.get_ref();
-                let at_mesh = format!(
-                    "{} ({})",
-                    line_column(text, o.mesh.span().start),
-                    at("mesh")
-                );
-                if ctx.depth >= ctx.sandbox.limits.max_nesting {
-                    return Err(bad(
-                        path,
-                        at_mesh,
-                        format!(
-                            "`{mesh}` would nest scene files deeper than {} (a cycle?)",
-                            ctx.sandbox.limits.max_nesting
-                        ),
-                    ));
-                }
-                let file = ctx
-                    .sandbox
-                    .resolve(path, mesh, mesh)
-                    .map_err(|u| bad(path, &at_mesh, u.reason))?;
-                let sub = load_nested(
-                    &file,
-                    // A mesh file's own cameras are not the scene's, nor its ambient.
-                    &LoadOptions {
-                        camera: None,
-                        ambient: None,
-                        ..options.clone()
-                    },
-                    &Ctx {
-                        sandbox: ctx.sandbox,
-                        depth: ctx.depth + 1,
-                    },
-                )
-                .map_err(|e| match e {
-                    Error::InvalidInput { field, reason } => {
-                        bad(path, &at_mesh, format!("{field}: {reason}"))
-                    }
-                    other => other,
-                })?;
-                scene.append(sub, transform);
-            }
-        }
+        object(&source, i, o, &names, &mut scene)?;
     }
     for (i, l) in file.lights.iter().enumerate() {
         scene.lights.push(light(path, i, l)?);
@@ -341,16 +237,7 @@ pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) 
         generate(path, i, g, &mut scene.lights)?;
     }
     match &file.camera {
-        Some(c) => {
-            scene.camera = Camera {
-                up: Vec3::from(c.up.unwrap_or([0.0, 1.0, 0.0])),
-                fov_y_degrees: c.fov.unwrap_or(45.0),
-                near: c.near.unwrap_or(0.05),
-                far: c.far.unwrap_or(500.0),
-                orthographic: c.orthographic,
-                ..Camera::look_at(Vec3::from(c.position), Vec3::from(c.target))
-            }
-        }
+        Some(c) => scene.camera = camera(c),
         None if !scene.objects.is_empty() => scene.frame_camera(),
         None => {}
     }
@@ -359,6 +246,166 @@ pub(super) fn load(path: &Path, bytes: &[u8], options: &LoadOptions, ctx: &Ctx) 
     }
     // Unused built-ins cost nothing to keep: validation checks only used geometry.
     Ok(scene)
+}
+
+/// The file being loaded and how: what an object needs to load a mesh file.
+struct Source<'a> {
+    path: &'a Path,
+    text: &'a str,
+    options: &'a LoadOptions,
+    ctx: &'a Ctx<'a>,
+}
+
+/// Appends the file's materials; their indices by name (each defined once).
+fn materials(
+    path: &Path,
+    specs: &[MaterialSpec],
+    out: &mut Vec<Material>,
+) -> Result<HashMap<String, usize>> {
+    let mut names = HashMap::new();
+    for (i, m) in specs.iter().enumerate() {
+        if names.insert(m.name.clone(), i).is_some() {
+            return Err(bad(
+                path,
+                format!("materials[{i}].name"),
+                format!("`{}` is defined twice", m.name),
+            ));
+        }
+        out.push(material(path, i, m)?);
+    }
+    Ok(names)
+}
+
+/// Adds object `i`: a built-in mesh with its material, or a mesh file's scene.
+fn object(
+    src: &Source,
+    i: usize,
+    o: &ObjectSpec,
+    names: &HashMap<String, usize>,
+    scene: &mut Scene,
+) -> Result<()> {
+    let at = |f: &str| format!("objects[{i}].{f}");
+    let transform = transform(src.path, i, o)?;
+    let builtin = match o.mesh.get_ref().as_str() {
+        "sphere" => Some(0),
+        "plane" => Some(1),
+        "box" => Some(2),
+        _ => None,
+    };
+    let Some(mesh) = builtin else {
+        let sub = mesh_file(src, i, &o.mesh)?;
+        scene.append(sub, transform);
+        return Ok(());
+    };
+    let name = o
+        .material
+        .as_ref()
+        .ok_or_else(|| bad(src.path, at("material"), "a built-in mesh needs a material"))?;
+    let material = *names.get(name).ok_or_else(|| {
+        let known: Vec<&String> = names.keys().collect();
+        let hint = known
+            .iter()
+            .min_by_key(|k| strsim::damerau_levenshtein(name, k))
+            .map_or(String::new(), |k| format!("; did you mean `{k}`?"));
+        bad(
+            src.path,
+            at("material"),
+            format!("no material named `{name}`{hint}"),
+        )
+    })?;
+    scene.objects.push(Object {
+        mesh,
+        transform,
+        material,
+    });
+    Ok(())
+}
+
+/// Object `i`'s scale, rotation (degrees about x, then y, then z) and translation.
+fn transform(path: &Path, i: usize, o: &ObjectSpec) -> Result<Mat4> {
+    let at = |f: &str| format!("objects[{i}].{f}");
+    let s = match &o.scale {
+        None => Vec3::ONE,
+        Some(Scale::Uniform(s)) => Vec3::splat(*s),
+        Some(Scale::Axes(a)) => Vec3::from(*a),
+    };
+    if !s.is_finite() || s.min_element().abs() < 1e-12 || s.min_element() <= 0.0 {
+        return Err(bad(
+            path,
+            at("scale"),
+            format!("{s} must be finite and > 0"),
+        ));
+    }
+    let r = Vec3::from(o.rotate.unwrap_or([0.0; 3]));
+    let t = Vec3::from(o.translate.unwrap_or([0.0; 3]));
+    if !r.is_finite() || !t.is_finite() {
+        return Err(bad(
+            path,
+            at("translate"),
+            "translate and rotate must be finite",
+        ));
+    }
+    let rotation = Quat::from_euler(
+        EulerRot::ZYX,
+        r.z.to_radians(),
+        r.y.to_radians(),
+        r.x.to_radians(),
+    );
+    Ok(Mat4::from_scale_rotation_translation(s, rotation, t))
+}
+
+/// The scene of the mesh file object `i` names, found through the sandbox and
+/// loaded one level deeper; its errors are prefixed with where the file names it.
+fn mesh_file(src: &Source, i: usize, mesh: &toml::Spanned<String>) -> Result<Scene> {
+    let (path, ctx) = (src.path, src.ctx);
+    let name = mesh.get_ref();
+    let at_mesh = format!(
+        "{} (objects[{i}].mesh)",
+        line_column(src.text, mesh.span().start)
+    );
+    if ctx.depth >= ctx.sandbox.limits.max_nesting {
+        return Err(bad(
+            path,
+            at_mesh,
+            format!(
+                "`{name}` would nest scene files deeper than {} (a cycle?)",
+                ctx.sandbox.limits.max_nesting
+            ),
+        ));
+    }
+    let file = ctx
+        .sandbox
+        .resolve(path, name, name)
+        .map_err(|u| bad(path, &at_mesh, u.reason))?;
+    load_nested(
+        &file,
+        // A mesh file's own cameras are not the scene's, nor its ambient.
+        &LoadOptions {
+            camera: None,
+            ambient: None,
+            ..src.options.clone()
+        },
+        &Ctx {
+            sandbox: ctx.sandbox,
+            depth: ctx.depth + 1,
+        },
+    )
+    .map_err(|e| match e {
+        Error::InvalidInput { field, reason } => bad(path, &at_mesh, format!("{field}: {reason}")),
+        other => other,
+    })
+}
+
+/// The file's camera, defaults filled in.
+fn camera(c: &CameraSpec) -> Camera {
+    Camera {
+        up: Vec3::from(c.up.unwrap_or([0.0, 1.0, 0.0])),
+        fov_y_degrees: c.fov.unwrap_or(45.0),
+        near: c.near.unwrap_or(0.05),
+        far: c.far.unwrap_or(500.0),
+        orthographic: c.orthographic,
+        ..Camera::look_at(Vec3::from(c.position), Vec3::from(c.target))
+    }
 }
 
 fn material(path: &Path, i: usize, m: &MaterialSpec) -> Result<Material> {
@@ -526,21 +573,38 @@ fn generate(path: &Path, i: usize, g: &GeneratorSpec, lights: &mut Vec<Light>) -
             format!("[{lo}, {hi}] must satisfy 0 ≤ lo ≤ hi"),
         ));
     }
-    let color = match &g.color {
-        None => None,
-        Some(ColorSpec::Named(s)) if s == "random" => None,
-        Some(ColorSpec::Named(s)) => {
-            return Err(bad(
-                path,
-                format!("{at}.color"),
-                format!("`{s}` is neither \"random\" nor [r, g, b]"),
-            ))
-        }
-        Some(ColorSpec::Rgb(c)) => Some(Vec3::from(*c)),
-    };
+    let color = generator_color(path, &at, g)?;
     let mut rng = SplitMix64::new(g.seed.unwrap_or(0));
-    let sample: Box<dyn FnMut(&mut SplitMix64) -> Vec3> = match g.shape.as_deref().unwrap_or("box")
-    {
+    let mut sample = position_sampler(path, &at, g)?;
+    lights.reserve(g.count as usize);
+    for _ in 0..g.count {
+        let p = sample(&mut rng);
+        let c = color.unwrap_or_else(|| hue(rng.next_f32()).lerp(Vec3::ONE, 0.2));
+        lights.push(Light::point(p, c * rng.range(lo, hi), att));
+    }
+    Ok(())
+}
+
+/// A generator's colour: `None` for a random one per light.
+fn generator_color(path: &Path, at: &str, g: &GeneratorSpec) -> Result<Option<Vec3>> {
+    match &g.color {
+        None => Ok(None),
+        Some(ColorSpec::Named(s)) if s == "random" => Ok(None),
+        Some(ColorSpec::Named(s)) => Err(bad(
+            path,
+            format!("{at}.color"),
+            format!("`{s}` is neither \"random\" nor [r, g, b]"),
+        )),
+        Some(ColorSpec::Rgb(c)) => Ok(Some(Vec3::from(*c))),
+    }
+}
+
+/// Draws a generator's light positions: uniform in its box, or on its sphere.
+type Sampler = Box<dyn FnMut(&mut SplitMix64) -> Vec3>;
+
+/// The sampler of a generator's `shape`, checked.
+fn position_sampler(path: &Path, at: &str, g: &GeneratorSpec) -> Result<Sampler> {
+    match g.shape.as_deref().unwrap_or("box") {
         "box" => {
             let (min, max) = (
                 Vec3::from(g.min.unwrap_or([-1.0; 3])),
@@ -553,13 +617,13 @@ fn generate(path: &Path, i: usize, g: &GeneratorSpec, lights: &mut Vec<Light>) -
                     format!("box {min}..{max} must be finite with min ≤ max"),
                 ));
             }
-            Box::new(move |r| {
+            Ok(Box::new(move |r| {
                 Vec3::new(
                     r.range(min.x, max.x),
                     r.range(min.y, max.y),
                     r.range(min.z, max.z),
                 )
-            })
+            }))
         }
         "sphere" => {
             let c = Vec3::from(g.center.unwrap_or([0.0; 3]));
@@ -572,27 +636,17 @@ fn generate(path: &Path, i: usize, g: &GeneratorSpec, lights: &mut Vec<Light>) -
                 ));
             }
             // Uniform on the sphere's surface (Archimedes: z uniform in [-1, 1]).
-            Box::new(move |r| {
+            Ok(Box::new(move |r| {
                 let z = r.range(-1.0, 1.0);
                 let phi = r.range(0.0, std::f32::consts::TAU);
                 let s = (1.0 - z * z).max(0.0).sqrt();
                 c + Vec3::new(s * phi.cos(), z, s * phi.sin()) * radius
-            })
+            }))
         }
-        other => {
-            return Err(bad(
-                path,
-                format!("{at}.shape"),
-                format!("`{other}` is not one of box, sphere"),
-            ))
-        }
-    };
-    let mut sample = sample;
-    lights.reserve(g.count as usize);
-    for _ in 0..g.count {
-        let p = sample(&mut rng);
-        let c = color.unwrap_or_else(|| hue(rng.next_f32()).lerp(Vec3::ONE, 0.2));
-        lights.push(Light::point(p, c * rng.range(lo, hi), att));
+        other => Err(bad(
+            path,
+            format!("{at}.shape"),
+            format!("`{other}` is not one of box, sphere"),
+        )),
     }
-    Ok(())
 }

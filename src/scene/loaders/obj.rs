@@ -24,34 +24,9 @@ struct Library {
 }
 
 pub(super) fn load(path: &Path, bytes: &[u8], ctx: &Ctx) -> Result<Scene> {
-    // Which fields LoadOptions has depends on tobj's features; keep the defaults for the rest.
-    #[allow(clippy::needless_update)]
-    let options = tobj::LoadOptions {
-        single_index: true,
-        triangulate: true,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
     let libraries = read_material_libraries(path, bytes, ctx)?;
     check_material_libraries(path, &libraries)?;
-    let (models, mtl) =
-        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |name| {
-            match libraries.iter().find(|l| Path::new(&l.name) == name) {
-                Some(l) => tobj::load_mtl_buf(&mut Cursor::new(&l.text)),
-                None => Err(tobj::LoadError::OpenFileFailed),
-            }
-        })
-        .map_err(|e| bad(path, "file", format!("cannot parse OBJ: {e}")))?;
-    let mtl = mtl.map_err(|e| {
-        let names: Vec<&str> = libraries.iter().map(|l| l.name.as_str()).collect();
-        bad(
-            path,
-            "mtllib",
-            format!("cannot load the material library {}: {e}", names.join(", ")),
-        )
-    })?;
-
+    let (models, mtl) = parse(path, bytes, &libraries)?;
     let mut scene = Scene {
         meshes: Vec::new(),
         objects: Vec::new(),
@@ -69,102 +44,17 @@ pub(super) fn load(path: &Path, bytes: &[u8], ctx: &Ctx) -> Result<Scene> {
     }
     let mut default_material = None;
     for model in &models {
-        let mesh = &model.mesh;
-        let at = |what: &str| format!("object `{}`: {what}", model.name);
-        let n = mesh.positions.len() / 3;
-        if n == 0 || mesh.indices.is_empty() {
+        let Some(mesh) = mesh(path, model)? else {
             continue; // e.g. an object whose faces are all commented out
-        }
-        let positions: Vec<Vec3> = mesh
-            .positions
-            .chunks_exact(3)
-            .map(|p| Vec3::new(p[0], p[1], p[2]))
-            .collect();
-        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(bad(
-                path,
-                at(&format!("vertex {i}")),
-                format!("{} is not finite", positions[i]),
-            ));
-        }
-        if let Some(&ix) = mesh.indices.iter().find(|&&ix| ix as usize >= n) {
-            return Err(bad(
-                path,
-                at("faces"),
-                format!("index {ix} is out of range for {n} vertices"),
-            ));
-        }
-        let normals: Vec<Vec3> = mesh
-            .normals
-            .chunks_exact(3)
-            .map(|p| Vec3::new(p[0], p[1], p[2]))
-            .collect();
-        let uvs: Vec<Vec2> = mesh
-            .texcoords
-            .chunks_exact(2)
-            .map(|t| Vec2::new(t[0], 1.0 - t[1]))
-            .collect();
-        let colors: Vec<Vec4> = mesh
-            .vertex_color
-            .chunks_exact(3)
-            .map(|c| Vec4::new(c[0], c[1], c[2], 1.0))
-            .collect();
-        let vertex = |i: usize, normal: Vec3| Vertex {
-            position: positions[i],
-            normal,
-            tangent: Vec4::ZERO,
-            uv: uvs.get(i).copied().unwrap_or(Vec2::ZERO),
-            color: colors.get(i).copied().unwrap_or(Vec4::ONE),
         };
-        let good_normals =
-            normals.len() == n && normals.iter().all(|v| v.is_finite() && v.length() > 1e-6);
-        let (vertices, indices) = if good_normals {
-            (
-                (0..n)
-                    .map(|i| vertex(i, normals[i].normalize()))
-                    .collect::<Vec<_>>(),
-                mesh.indices.clone(),
-            )
-        } else {
-            // No usable `vn`: flat normals, one per face.
-            let mut vertices = Vec::with_capacity(mesh.indices.len());
-            for tri in mesh.indices.chunks_exact(3) {
-                let [a, b, c] = [0, 1, 2].map(|k| positions[tri[k] as usize]);
-                let face = (b - a).cross(c - a).normalize_or(Vec3::Y);
-                vertices.extend(tri.iter().map(|&ix| vertex(ix as usize, face)));
-            }
-            let count = vertices.len() as u32;
-            (vertices, (0..count).collect())
-        };
-        let material = match mesh.material_id {
-            Some(id) if id < scene.materials.len() => id,
-            other => {
-                if let Some(id) = other {
-                    warn(
-                        path,
-                        &at("usemtl"),
-                        &format!("material {id} is not in the MTL; using a grey default"),
-                    );
-                } else if !mtl.is_empty() {
-                    warn(
-                        path,
-                        &at("usemtl"),
-                        "no (or an undefined) material; using a grey default",
-                    );
-                }
-                *default_material.get_or_insert_with(|| {
-                    scene
-                        .materials
-                        .push(Material::plastic("default", Vec3::splat(0.7), 0.2, 16.0));
-                    scene.materials.len() - 1
-                })
-            }
-        };
-        scene.meshes.push(Mesh {
-            name: model.name.clone(),
-            vertices,
-            indices,
-        });
+        let material = object_material(
+            path,
+            model,
+            !mtl.is_empty(),
+            &mut scene,
+            &mut default_material,
+        );
+        scene.meshes.push(mesh);
         scene.objects.push(Object {
             mesh: scene.meshes.len() - 1,
             transform: Mat4::IDENTITY,
@@ -176,6 +66,155 @@ pub(super) fn load(path: &Path, bytes: &[u8], ctx: &Ctx) -> Result<Scene> {
     }
     scene.frame_camera();
     Ok(scene)
+}
+
+/// The OBJ's models and materials, as tobj reads them from `bytes` and the
+/// libraries already read.
+fn parse(
+    path: &Path,
+    bytes: &[u8],
+    libraries: &[Library],
+) -> Result<(Vec<tobj::Model>, Vec<tobj::Material>)> {
+    // Which fields LoadOptions has depends on tobj's features; keep the defaults for the rest.
+    #[allow(clippy::needless_update)]
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, mtl) =
+        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |name| {
+            match libraries.iter().find(|l| Path::new(&l.name) == name) {
+                Some(l) => tobj::load_mtl_buf(&mut Cursor::new(&l.text)),
+                None => Err(tobj::LoadError::OpenFileFailed),
+            }
+        })
+        .map_err(|e| bad(path, "file", format!("cannot parse OBJ: {e}")))?;
+    let mtl = mtl.map_err(|e| {
+        let names: Vec<&str> = libraries.iter().map(|l| l.name.as_str()).collect();
+        bad(
+            path,
+            "mtllib",
+            format!("cannot load the material library {}: {e}", names.join(", ")),
+        )
+    })?;
+    Ok((models, mtl))
+}
+
+/// The mesh of one OBJ object, checked (finite positions, indices in range), with
+/// its normals where every vertex has a usable one and flat normals otherwise; `None`
+/// for an object without faces.
+fn mesh(path: &Path, model: &tobj::Model) -> Result<Option<Mesh>> {
+    let mesh = &model.mesh;
+    let at = |what: &str| format!("object `{}`: {what}", model.name);
+    let n = mesh.positions.len() / 3;
+    if n == 0 || mesh.indices.is_empty() {
+        return Ok(None);
+    }
+    let positions: Vec<Vec3> = mesh
+        .positions
+        .chunks_exact(3)
+        .map(|p| Vec3::new(p[0], p[1], p[2]))
+        .collect();
+    if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+        return Err(bad(
+            path,
+            at(&format!("vertex {i}")),
+            format!("{} is not finite", positions[i]),
+        ));
+    }
+    if let Some(&ix) = mesh.indices.iter().find(|&&ix| ix as usize >= n) {
+        return Err(bad(
+            path,
+            at("faces"),
+            format!("index {ix} is out of range for {n} vertices"),
+        ));
+    }
+    let normals: Vec<Vec3> = mesh
+        .normals
+        .chunks_exact(3)
+        .map(|p| Vec3::new(p[0], p[1], p[2]))
+        .collect();
+    let uvs: Vec<Vec2> = mesh
+        .texcoords
+        .chunks_exact(2)
+        .map(|t| Vec2::new(t[0], 1.0 - t[1]))
+        .collect();
+    let colors: Vec<Vec4> = mesh
+        .vertex_color
+        .chunks_exact(3)
+        .map(|c| Vec4::new(c[0], c[1], c[2], 1.0))
+        .collect();
+    let vertex = |i: usize, normal: Vec3| Vertex {
+        position: positions[i],
+        normal,
+        tangent: Vec4::ZERO,
+        uv: uvs.get(i).copied().unwrap_or(Vec2::ZERO),
+        color: colors.get(i).copied().unwrap_or(Vec4::ONE),
+    };
+    let good_normals =
+        normals.len() == n && normals.iter().all(|v| v.is_finite() && v.length() > 1e-6);
+    let (vertices, indices) = if good_normals {
+        (
+            (0..n)
+                .map(|i| vertex(i, normals[i].normalize()))
+                .collect::<Vec<_>>(),
+            mesh.indices.clone(),
+        )
+    } else {
+        // No usable `vn`: flat normals, one per face.
+        let mut vertices = Vec::with_capacity(mesh.indices.len());
+        for tri in mesh.indices.chunks_exact(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| positions[tri[k] as usize]);
+            let face = (b - a).cross(c - a).normalize_or(Vec3::Y);
+            vertices.extend(tri.iter().map(|&ix| vertex(ix as usize, face)));
+        }
+        let count = vertices.len() as u32;
+        (vertices, (0..count).collect())
+    };
+    Ok(Some(Mesh {
+        name: model.name.clone(),
+        vertices,
+        indices,
+    }))
+}
+
+/// The index of an object's material: its `usemtl`'s, or (with a warning where the
+/// file has materials) a grey default added to the scene once.
+fn object_material(
+    path: &Path,
+    model: &tobj::Model,
+    has_materials: bool,
+    scene: &mut Scene,
+    default_material: &mut Option<usize>,
+) -> usize {
+    let at = format!("object `{}`: usemtl", model.name);
+    match model.mesh.material_id {
+        Some(id) if id < scene.materials.len() => id,
+        other => {
+            if let Some(id) = other {
+                warn(
+                    path,
+                    &at,
+                    &format!("material {id} is not in the MTL; using a grey default"),
+                );
+            } else if has_materials {
+                warn(
+                    path,
+                    &at,
+                    "no (or an undefined) material; using a grey default",
+                );
+            }
+            *default_material.get_or_insert_with(|| {
+                scene
+                    .materials
+                    .push(Material::plastic("default", Vec3::splat(0.7), 0.2, 16.0));
+                scene.materials.len() - 1
+            })
+        }
+    }
 }
 
 /// The lines of `text` as tobj reads them (`BufRead::lines`: split at `\n`, a
@@ -309,43 +348,54 @@ fn material(
         let name = name.trim();
         // Messages name the MTL's line; the texture is found beside the OBJ.
         let at_line = map_kd_line(libraries, name).unwrap_or_else(|| at("map_Kd"));
-        let fail = |reason: String| bad(path, &at_line, reason);
-        let skip = |reason: String| {
-            warn(
-                path,
-                &at_line,
-                &format!("texture `{name}` skipped: {reason}"),
-            )
-        };
-        match ctx.sandbox.resolve(path, name, name) {
-            Ok(real) => {
-                let limit = ctx.sandbox.limits.max_image_bytes;
-                let bytes = ctx
-                    .sandbox
-                    .read(&real, limit)
-                    .map_err(|reason| fail(format!("`{name}`: {reason}")))?;
-                use image::ImageFormat::{Jpeg, OpenExr, Png};
-                match decode_texture(&bytes, &[Png, Jpeg, OpenExr]) {
-                    Ok(img) => {
-                        let (w, h) = img.dimensions();
-                        textures.push(Texture {
-                            name: name.to_string(),
-                            width: w,
-                            height: h,
-                            rgba: img.into_raw(),
-                        });
-                        out.texture = Some(textures.len() - 1);
-                    }
-                    Err(TextureError::Limit(reason)) => {
-                        return Err(fail(format!("`{name}`: {reason}")))
-                    }
-                    Err(TextureError::Undecodable(reason)) => skip(reason),
-                }
-            }
-            // A missing texture is skipped, as before; a refused one is an error.
-            Err(u) if u.missing => skip(u.reason),
-            Err(u) => return Err(fail(u.reason)),
-        }
+        out.texture = diffuse_texture(path, &at_line, name, textures, ctx)?;
     }
     Ok(out)
+}
+
+/// The `map_Kd` texture `name`, read through the sandbox, decoded and added to
+/// `textures`: its index, or `None` (with a warning) where it is missing or does not
+/// decode. A refused reference or one over a limit is an error at `at_line`.
+fn diffuse_texture(
+    path: &Path,
+    at_line: &str,
+    name: &str,
+    textures: &mut Vec<Texture>,
+    ctx: &Ctx,
+) -> Result<Option<usize>> {
+    let fail = |reason: String| bad(path, at_line, reason);
+    let skip = |reason: String| {
+        warn(
+            path,
+            at_line,
+            &format!("texture `{name}` skipped: {reason}"),
+        );
+        Ok(None)
+    };
+    let real = match ctx.sandbox.resolve(path, name, name) {
+        Ok(real) => real,
+        // A missing texture is skipped, as before; a refused one is an error.
+        Err(u) if u.missing => return skip(u.reason),
+        Err(u) => return Err(fail(u.reason)),
+    };
+    let limit = ctx.sandbox.limits.max_image_bytes;
+    let bytes = ctx
+        .sandbox
+        .read(&real, limit)
+        .map_err(|reason| fail(format!("`{name}`: {reason}")))?;
+    use image::ImageFormat::{Jpeg, OpenExr, Png};
+    match decode_texture(&bytes, &[Png, Jpeg, OpenExr]) {
+        Ok(img) => {
+            let (w, h) = img.dimensions();
+            textures.push(Texture {
+                name: name.to_string(),
+                width: w,
+                height: h,
+                rgba: img.into_raw(),
+            });
+            Ok(Some(textures.len() - 1))
+        }
+        Err(TextureError::Limit(reason)) => Err(fail(format!("`{name}`: {reason}"))),
+        Err(TextureError::Undecodable(reason)) => skip(reason),
+    }
 }
