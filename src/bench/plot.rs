@@ -5,6 +5,7 @@
 use super::{Record, Report};
 use crate::error::{Error, Result};
 use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
+use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use std::path::Path;
@@ -125,13 +126,27 @@ fn driver_beyond_device(device: &str, driver: &str) -> String {
         .join(" ")
 }
 
+type Area<'b> = DrawingArea<SVGBackend<'b>, Shift>;
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<LogAxis, LogAxis>>;
+/// A line's label, colour and marker shape, for the legend.
+type LegendEntry = (String, RGBColor, usize);
+
+/// A drawing error as a failure to write `path`.
+fn draw_error<E: std::error::Error + Send + Sync>(
+    path: &Path,
+) -> impl Fn(DrawingAreaErrorKind<E>) -> Error + '_ {
+    move |e| Error::Output {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
 /// Writes the plot of `report`, with `baseline`'s medians dashed beside it.
 pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Result<()> {
     let fail = |e: String| Error::Output {
         path: path.display().to_string(),
         reason: e,
     };
-    let draw_err = |e: DrawingAreaErrorKind<_>| fail(e.to_string());
     if path.extension().and_then(|e| e.to_str()) != Some("svg") {
         return Err(Error::invalid(
             format!("--plot {}", path.display()),
@@ -143,34 +158,40 @@ pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Re
         return Err(fail("no records to plot".into()));
     }
     let old: &[Record] = baseline.map_or(&[], |b| &b.records);
-    let all = || recs.iter().chain(old);
-    let (lmin, lmax) = all().fold((f64::MAX, 0.0f64), |(a, b), r| {
-        (a.min(r.lights as f64), b.max(r.lights as f64))
-    });
-    let (tmin, tmax) = all()
-        .map(|r| r.frame_ms.median)
-        .filter(|&t| t > 0.0)
-        .fold((f64::MAX, 0.0f64), |(a, b), t| (a.min(t), b.max(t)));
-    if tmax <= 0.0 {
-        return Err(fail("no positive frame time to plot".into()));
-    }
+    let (lights, times) =
+        extent(recs, old).ok_or_else(|| fail("no positive frame time to plot".into()))?;
     let mut lines: Vec<Line> = recs.iter().chain(old).map(Line::of).collect();
     lines.sort();
     lines.dedup();
-    let several_distributions = lines
-        .iter()
-        .any(|l| l.distribution != lines[0].distribution);
-    let label = |l: &Line| {
-        let mut s = format!("{} {}x{}", l.culling, l.width, l.height);
-        if several_distributions {
-            s = format!("{s} {}", l.distribution);
-        }
-        s
-    };
 
     let root = SVGBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(draw_err)?;
+    root.fill(&WHITE).map_err(draw_error(path))?;
     let (top, body) = root.split_vertically(56);
+    draw_title(&top, report, baseline, path)?;
+    let (plot_area, legend_area) = body.split_horizontally(760);
+    let mut chart = chart(&plot_area, lights, times, path)?;
+    let legend = draw_lines(&mut chart, &root, &lines, recs, old, path)?;
+    draw_legend(&legend_area, &legend, baseline.is_some(), path)?;
+    root.present().map_err(|e| fail(e.to_string()))
+}
+
+/// The light counts' and the positive frame times' ranges over both runs; `None`
+/// without a positive frame time.
+fn extent(recs: &[Record], old: &[Record]) -> Option<((f64, f64), (f64, f64))> {
+    let all = || recs.iter().chain(old);
+    let lights = all().fold((f64::MAX, 0.0f64), |(a, b), r| {
+        (a.min(r.lights as f64), b.max(r.lights as f64))
+    });
+    let times = all()
+        .map(|r| r.frame_ms.median)
+        .filter(|&t| t > 0.0)
+        .fold((f64::MAX, 0.0f64), |(a, b), t| (a.min(t), b.max(t)));
+    (times.1 > 0.0).then_some((lights, times))
+}
+
+/// The title (the device named once) and the line under it: frames, rounds, build,
+/// and which file the dashed lines are.
+fn draw_title(top: &Area, report: &Report, baseline: Option<&Report>, path: &Path) -> Result<()> {
     let extra = driver_beyond_device(&report.device, &report.driver);
     let title = if extra.is_empty() {
         format!("lightsum bench on {}", report.device)
@@ -178,8 +199,8 @@ pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Re
         format!("lightsum bench on {}, {extra}", report.device)
     };
     top.draw(&Text::new(title, (16, 10), ("sans-serif", 24).into_font()))
-        .map_err(draw_err)?;
-    let frames = recs.iter().map(|r| r.frames).max().unwrap_or(0);
+        .map_err(draw_error(path))?;
+    let frames = report.records.iter().map(|r| r.frames).max().unwrap_or(0);
     let mut sub = format!(
         "median GPU frame time of {frames} frames{}; {}",
         if report.rounds > 1 {
@@ -206,19 +227,28 @@ pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Re
         (16, 34),
         ("sans-serif", 16).into_font().color(&RGBColor(90, 90, 90)),
     ))
-    .map_err(draw_err)?;
-    let (plot_area, legend_area) = body.split_horizontally(760);
+    .map_err(draw_error(path))?;
+    Ok(())
+}
 
+/// The log–log chart over the light counts' and frame times' ranges, with its grid
+/// and labelled axes.
+fn chart<'a, 'b>(
+    area: &'a Area<'b>,
+    (lmin, lmax): (f64, f64),
+    (tmin, tmax): (f64, f64),
+    path: &Path,
+) -> Result<Chart<'a, 'b>> {
     let x = log_axis(lmin / 1.3, lmax * 1.3);
     let y = log_axis(tmin / 1.5, tmax * 1.5);
-    let mut chart = ChartBuilder::on(&plot_area)
+    let mut chart = ChartBuilder::on(area)
         .margin_left(12)
         .margin_right(8)
         .margin_bottom(12)
         .x_label_area_size(44)
         .y_label_area_size(78)
         .build_cartesian_2d(x, y)
-        .map_err(draw_err)?;
+        .map_err(draw_error(path))?;
     chart
         .configure_mesh()
         .x_desc("lights")
@@ -230,14 +260,36 @@ pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Re
         .bold_line_style(RGBColor(200, 200, 200))
         .light_line_style(RGBColor(236, 236, 236))
         .draw()
-        .map_err(draw_err)?;
+        .map_err(draw_error(path))?;
+    Ok(chart)
+}
 
-    let mut legend: Vec<(String, RGBColor, usize)> = Vec::new();
+/// Draws each line of this run (solid, filled markers) and of the baseline (dashed,
+/// hollow); the legend's entries, in line order.
+fn draw_lines(
+    chart: &mut Chart,
+    root: &Area,
+    lines: &[Line],
+    recs: &[Record],
+    old: &[Record],
+    path: &Path,
+) -> Result<Vec<LegendEntry>> {
+    let several_distributions = lines
+        .iter()
+        .any(|l| l.distribution != lines[0].distribution);
+    let label = |l: &Line| {
+        let mut s = format!("{} {}x{}", l.culling, l.width, l.height);
+        if several_distributions {
+            s = format!("{s} {}", l.distribution);
+        }
+        s
+    };
+    let mut legend = Vec::new();
     let mut variant = vec![0usize; MODES.len() + 1];
     let mut resolutions: Vec<u64> = lines.iter().map(|l| l.pixels).collect();
     resolutions.sort();
     resolutions.dedup();
-    for line in &lines {
+    for line in lines {
         let base = MODES.get(line.mode).map_or(OTHER, |m| m.1);
         // Variants of one mode (resolutions, distributions) darken step by step.
         let shade = 1.0 - 0.28 * variant[line.mode] as f64;
@@ -269,72 +321,69 @@ pub fn write_plot(report: &Report, baseline: Option<&Report>, path: &Path) -> Re
                     5,
                     color.stroke_width(2),
                 ))
-                .map_err(draw_err)?;
+                .map_err(draw_error(path))?;
             for p in &base_pts {
-                draw_marker_px(&root, chart.backend_coord(p), marker, color, false)?;
+                draw_marker_px(root, chart.backend_coord(p), marker, color, false)?;
             }
         }
         if !new.is_empty() {
             chart
                 .draw_series(LineSeries::new(new.clone(), color.stroke_width(2)))
-                .map_err(draw_err)?;
+                .map_err(draw_error(path))?;
             for p in &new {
-                draw_marker_px(&root, chart.backend_coord(p), marker, color, true)?;
+                draw_marker_px(root, chart.backend_coord(p), marker, color, true)?;
             }
         }
         legend.push((label(line), color, marker));
     }
+    Ok(legend)
+}
 
-    // The legend, beside the plot.
+/// The legend beside the plot, and with a baseline, which lines are which run.
+fn draw_legend(area: &Area, legend: &[LegendEntry], baseline: bool, path: &Path) -> Result<()> {
     let font = ("sans-serif", 17).into_font();
     let mut y = 24;
-    for (text, color, marker) in &legend {
-        legend_area
-            .draw(&PathElement::new(
-                vec![(12, y), (44, y)],
-                color.stroke_width(2),
-            ))
-            .map_err(draw_err)?;
-        draw_marker_px(&legend_area, (28, y), *marker, *color, true)?;
-        legend_area
-            .draw(&Text::new(text.clone(), (54, y - 8), font.clone()))
-            .map_err(draw_err)?;
+    for (text, color, marker) in legend {
+        area.draw(&PathElement::new(
+            vec![(12, y), (44, y)],
+            color.stroke_width(2),
+        ))
+        .map_err(draw_error(path))?;
+        draw_marker_px(area, (28, y), *marker, *color, true)?;
+        area.draw(&Text::new(text.clone(), (54, y - 8), font.clone()))
+            .map_err(draw_error(path))?;
         y += 24;
     }
-    if baseline.is_some() {
+    if baseline {
         y += 10;
         let grey = RGBColor(60, 60, 60);
-        legend_area
-            .draw(&PathElement::new(
-                vec![(12, y), (44, y)],
-                grey.stroke_width(2),
-            ))
-            .map_err(draw_err)?;
-        draw_marker_px(&legend_area, (28, y), 0, grey, true)?;
-        legend_area
-            .draw(&Text::new("this run", (54, y - 8), font.clone()))
-            .map_err(draw_err)?;
+        area.draw(&PathElement::new(
+            vec![(12, y), (44, y)],
+            grey.stroke_width(2),
+        ))
+        .map_err(draw_error(path))?;
+        draw_marker_px(area, (28, y), 0, grey, true)?;
+        area.draw(&Text::new("this run", (54, y - 8), font.clone()))
+            .map_err(draw_error(path))?;
         y += 24;
-        legend_area
-            .draw(&DashedPathElement::new(
-                vec![(12, y), (44, y)],
-                7,
-                5,
-                grey.stroke_width(2),
-            ))
-            .map_err(draw_err)?;
-        draw_marker_px(&legend_area, (28, y), 0, grey, false)?;
-        legend_area
-            .draw(&Text::new("baseline", (54, y - 8), font.clone()))
-            .map_err(draw_err)?;
+        area.draw(&DashedPathElement::new(
+            vec![(12, y), (44, y)],
+            7,
+            5,
+            grey.stroke_width(2),
+        ))
+        .map_err(draw_error(path))?;
+        draw_marker_px(area, (28, y), 0, grey, false)?;
+        area.draw(&Text::new("baseline", (54, y - 8), font.clone()))
+            .map_err(draw_error(path))?;
     }
-    root.present().map_err(|e| fail(e.to_string()))
+    Ok(())
 }
 
 /// One marker at pixel `p` of `area`: the shape tells the resolution; filled for
 /// this run, hollow for the baseline.
 fn draw_marker_px(
-    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    area: &Area,
     p: (i32, i32),
     shape: usize,
     color: RGBColor,
