@@ -327,26 +327,7 @@ pub fn comparison_table(report: &Report) -> String {
         for p in Pass::ALL {
             out.push_str(&format!("  {:<cells$}", cell(v.get(p))));
         }
-        let named = |verdict: Verdict| {
-            Pass::ALL
-                .iter()
-                .filter(|p| v.get(**p).verdict == verdict)
-                .map(|p| p.name())
-                .collect::<Vec<_>>()
-        };
-        let mut said = Vec::new();
-        for verdict in [Verdict::Slower, Verdict::Faster, Verdict::Unknown] {
-            let names = named(verdict);
-            if names.len() == Pass::ALL.len() {
-                said.push(verdict.name().to_string());
-            } else if !names.is_empty() {
-                said.push(format!("{} {}", verdict.name(), names.join(", ")));
-            }
-        }
-        if said.is_empty() {
-            said.push("within noise".into());
-        }
-        out.push_str(&format!("  {}\n", said.join("; ")));
+        out.push_str(&format!("  {}\n", verdicts(v)));
     }
     for k in &b.only_in_baseline {
         out.push_str(&format!("only in the baseline: {k}\n"));
@@ -355,6 +336,31 @@ pub fn comparison_table(report: &Report) -> String {
         out.push_str(&format!("only in this run:     {k}\n"));
     }
     out
+}
+
+/// A configuration's verdicts in words: which quantities are slower, faster or
+/// unknown (the verdict alone where it is every quantity's), else "within noise".
+fn verdicts(v: &Passes<Change>) -> String {
+    let named = |verdict: Verdict| {
+        Pass::ALL
+            .iter()
+            .filter(|p| v.get(**p).verdict == verdict)
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+    };
+    let mut said = Vec::new();
+    for verdict in [Verdict::Slower, Verdict::Faster, Verdict::Unknown] {
+        let names = named(verdict);
+        if names.len() == Pass::ALL.len() {
+            said.push(verdict.name().to_string());
+        } else if !names.is_empty() {
+            said.push(format!("{} {}", verdict.name(), names.join(", ")));
+        }
+    }
+    if said.is_empty() {
+        said.push("within noise".into());
+    }
+    said.join("; ")
 }
 
 #[cfg(test)]
