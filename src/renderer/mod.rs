@@ -6,7 +6,7 @@
 //! frame:  G-buffer ─▶ cull (count │ host sizes the lists │ fill) ─▶ shade ─▶ tonemap ─▶ readback
 //! ```
 //!
-//! [`settings`] holds what a frame is asked for, `resident` the scene on the device,
+//! `settings` holds what a frame is asked for, `resident` the scene on the device,
 //! `targets` the images of one size, and `frame` the recording of a frame as a list
 //! of passes (`crate::passes`), whose barriers the recorder derives.
 
