@@ -26,6 +26,10 @@ struct Cli {
     /// Turn on VK_LAYER_KHRONOS_validation (also LIGHTSUM_VALIDATION=1 or =sync).
     #[arg(long, global = true)]
     validation: bool,
+    /// No progress bar and no informational lines on stderr (warnings and errors
+    /// still go there).
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -390,7 +394,7 @@ fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
 fn run(cli: &Cli) -> Result<ExitCode, Error> {
     match &cli.command {
         Command::Bench(args) => return bench(cli, args),
-        Command::Render(args) => render(cli, args)?,
+        Command::Render(args) => return render(cli, args),
         Command::Gallery { output, panel } => gallery(cli, output, *panel)?,
         Command::Info => print_info(&DeviceInfo::query(&context_options(cli)?)?),
         Command::Scenes => {
@@ -405,11 +409,13 @@ fn run(cli: &Cli) -> Result<ExitCode, Error> {
 /// `lightsum gallery`.
 fn gallery(cli: &Cli, output: &std::path::Path, panel: u32) -> Result<(), Error> {
     let mut renderer = Renderer::new(&context_options(cli)?)?;
-    eprintln!(
-        "lightsum: rendering the gallery into {} on {}",
-        output.display(),
-        renderer.device_info().name
-    );
+    if !cli.quiet {
+        eprintln!(
+            "lightsum: rendering the gallery into {} on {}",
+            output.display(),
+            renderer.device_info().name
+        );
+    }
     lightsum::gallery::write_gallery(&mut renderer, output, panel, |p| {
         println!("{}", p.display())
     })?;
@@ -464,7 +470,9 @@ fn print_info(i: &DeviceInfo) {
 }
 
 /// `lightsum render`: loads the scene, renders `--frames` frames and writes the last.
-fn render(cli: &Cli, args: &RenderArgs) -> Result<(), Error> {
+/// Ctrl-C stops it between frames with exit code 130, writing nothing.
+fn render(cli: &Cli, args: &RenderArgs) -> Result<ExitCode, Error> {
+    interrupt::install();
     let format = Format::from_path(&args.output)?;
     let scene = args
         .edit
@@ -472,8 +480,13 @@ fn render(cli: &Cli, args: &RenderArgs) -> Result<(), Error> {
     let view = args.view.view();
     check_view(view, format, args.culling)?;
     let settings = args.settings(view);
+    let progress = Progress::start(args.frames, cli.quiet);
+    progress.stage("opening the device");
     let mut renderer = Renderer::new(&context_options(cli)?)?;
-    eprintln!(
+    if interrupt::requested() {
+        return Ok(interrupted(renderer, &progress));
+    }
+    progress.say(&format!(
         "lightsum: rendering `{}` ({} lights, {} objects) at {}x{} on {}",
         args.scene,
         scene.lights.len(),
@@ -481,15 +494,169 @@ fn render(cli: &Cli, args: &RenderArgs) -> Result<(), Error> {
         args.width,
         args.height,
         renderer.device_info().name
-    );
-    let mut frame = renderer.render(&scene, &settings)?;
-    for _ in 1..args.frames {
-        frame = renderer.render(&scene, &settings)?;
+    ));
+    let mut frame = None;
+    for k in 1..=args.frames {
+        if interrupt::requested() {
+            break;
+        }
+        progress.frame(k, args.frames);
+        frame = Some(renderer.render(&scene, &settings)?);
+        progress.frame_done(k);
     }
+    let frame = match frame {
+        Some(frame) if !interrupt::requested() => frame,
+        _ => return Ok(interrupted(renderer, &progress)),
+    };
+    progress.stage(&format!("writing {}", args.output.display()));
+    interrupt::writing(true);
     write_output(&frame, &scene.camera, view, format, &args.output)?;
-    report_frame(&frame);
+    progress.finish();
+    if !cli.quiet {
+        report_frame(&frame);
+    }
     println!("{}", args.output.display());
-    Ok(())
+    Ok(if interrupt::requested() {
+        // Ctrl-C while the file was written: it is whole (written under a temporary
+        // name, then renamed), but the run was interrupted.
+        ExitCode::from(interrupt::EXIT_CODE)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Ends an interrupted render: the renderer waits for the device and destroys
+/// everything, and nothing is written.
+fn interrupted(renderer: Renderer, progress: &Progress) -> ExitCode {
+    drop(renderer);
+    progress.finish();
+    eprintln!("lightsum: interrupted; nothing was written");
+    ExitCode::from(interrupt::EXIT_CODE)
+}
+
+/// Ctrl-C during `render`. The first stops the render after the frame in flight
+/// (the device finishes it and is idle when the renderer is destroyed) and nothing
+/// is written; a second quits at once, leaving the device to the driver. Once the
+/// output is being written (to a temporary name, then renamed), the write finishes.
+mod interrupt {
+    use std::sync::atomic::{AtomicBool, Ordering::SeqCst};
+
+    /// The exit status of an interrupted run (128 + SIGINT, as a shell reports it).
+    pub const EXIT_CODE: u8 = 130;
+
+    static REQUESTED: AtomicBool = AtomicBool::new(false);
+    static WRITING: AtomicBool = AtomicBool::new(false);
+
+    /// Takes over Ctrl-C (SIGINT) for the rest of the run.
+    pub fn install() {
+        if let Err(e) = ctrlc::set_handler(on_ctrl_c) {
+            eprintln!("lightsum: warning: Ctrl-C will not stop cleanly: {e}");
+        }
+    }
+
+    fn on_ctrl_c() {
+        if REQUESTED.swap(true, SeqCst) {
+            if !WRITING.load(SeqCst) {
+                // SAFETY: _exit ends the process without running anything more in it.
+                unsafe { libc::_exit(i32::from(EXIT_CODE)) };
+            }
+            return;
+        }
+        if !WRITING.load(SeqCst) {
+            super::say(
+                "lightsum: interrupted; stopping after this frame (Ctrl-C again to quit at once)",
+            );
+        }
+    }
+
+    /// Whether Ctrl-C was pressed.
+    pub fn requested() -> bool {
+        REQUESTED.load(SeqCst)
+    }
+
+    /// The output is being written: Ctrl-C no longer quits at once.
+    pub fn writing(on: bool) {
+        WRITING.store(on, SeqCst);
+    }
+}
+
+/// The bar or spinner `render` shows on stderr when stderr is a terminal (and not
+/// `--quiet`); lines said while it shows are printed above it.
+static BAR: std::sync::OnceLock<indicatif::ProgressBar> = std::sync::OnceLock::new();
+
+/// Prints an informational line on stderr, above the progress bar if one shows.
+fn say(line: &str) {
+    match BAR.get() {
+        Some(bar) => bar.suspend(|| eprintln!("{line}")),
+        None => eprintln!("{line}"),
+    }
+}
+
+/// The progress of `render`: a stage, then frame k of N, with the time spent.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    quiet: bool,
+}
+
+impl Progress {
+    /// A spinner (one frame) or a bar (several) on a terminal, nothing otherwise.
+    fn start(frames: u32, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        if quiet || !std::io::stderr().is_terminal() {
+            return Self { bar: None, quiet };
+        }
+        let template = if frames > 1 {
+            "{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len}"
+        } else {
+            "{spinner} {msg} [{elapsed}]"
+        };
+        let bar = indicatif::ProgressBar::new(u64::from(frames)).with_style(
+            indicatif::ProgressStyle::with_template(template).expect("a valid template"),
+        );
+        // Redrawn while a frame runs, so that the time goes on.
+        bar.enable_steady_tick(std::time::Duration::from_millis(100));
+        let bar = BAR.get_or_init(|| bar).clone();
+        Self {
+            bar: Some(bar),
+            quiet,
+        }
+    }
+
+    fn stage(&self, what: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(what.to_string());
+        }
+    }
+
+    fn frame(&self, k: u32, frames: u32) {
+        self.stage(&format!("frame {k}/{frames}"));
+    }
+
+    fn frame_done(&self, k: u32) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(u64::from(k));
+        }
+    }
+
+    /// An informational line (none with `--quiet`).
+    fn say(&self, line: &str) {
+        if !self.quiet {
+            say(line);
+        }
+    }
+
+    /// Clears the bar; lines after it are printed as usual.
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
+    }
 }
 
 impl ViewArg {
@@ -754,15 +921,25 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     let base = load_scene(&args.scene, &options)?;
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
-    eprintln!("lightsum: bench on {} ({})", info.name, info.driver);
+    let say = |line: String| {
+        if !cli.quiet {
+            eprintln!("{line}");
+        }
+    };
+    say(format!(
+        "lightsum: bench on {} ({})",
+        info.name, info.driver
+    ));
     // Every size is checked before anything is measured.
     for &(width, height) in &args.resolution {
         RenderSettings::new(width, height).validate_for(renderer.device_info())?;
     }
     let roofline = renderer.measure_roofline(3)?;
-    eprintln!("lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s");
+    say(format!(
+        "lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s"
+    ));
     let configs = args.configs();
-    let bar = progress_bar(configs.len() as u64 * u64::from(args.repeat));
+    let bar = progress_bar(configs.len() as u64 * u64::from(args.repeat), cli.quiet);
     let mut report = empty_report(&info, roofline, args);
     let measured = args.drop_slow_naive(&configs, &bar, &mut report.skipped);
     let run = lightsum::bench::RunOptions {
@@ -782,14 +959,15 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             roofline,
         ));
     }
-    roofline_again(&mut renderer, &mut report)?;
+    let again = roofline_again(&mut renderer, &mut report)?;
+    say(again);
     Ok(report)
 }
 
-/// A progress bar on a terminal, hidden otherwise.
-fn progress_bar(len: u64) -> indicatif::ProgressBar {
+/// A progress bar on a terminal (unless `quiet`), hidden otherwise.
+fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
-    if std::io::stderr().is_terminal() {
+    if !quiet && std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(len)
     } else {
         indicatif::ProgressBar::hidden()
@@ -939,22 +1117,21 @@ fn measure_rounds(
 
 /// The roofline is the most the device showed: measured again after the sweep, the
 /// higher figure is the one efficiencies are quoted against (a shared machine can be
-/// slowed for a while by others' work).
+/// slowed for a while by others' work). The line that says which was used.
 fn roofline_again(
     renderer: &mut Renderer,
     report: &mut lightsum::bench::Report,
-) -> Result<(), Error> {
+) -> Result<String, Error> {
     let again = renderer.measure_roofline(3)?;
+    let mut line = format!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
     if again > report.roofline_gflops {
-        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s (used)");
+        line.push_str(" (used)");
         report.roofline_gflops = again;
         for r in &mut report.records {
             r.roofline_efficiency = r.shade_gflops / again;
         }
-    } else {
-        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
     }
-    Ok(())
+    Ok(line)
 }
 
 fn main() -> ExitCode {

@@ -294,3 +294,146 @@ fn device_faults_exit_1_and_leave_no_file() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("LIGHTSUM_FAULT"), "{}", stderr(&o));
 }
+
+/// Files in `out`'s folder whose name holds `out`'s stem: the output and any
+/// temporary file of it.
+fn files_like(out: &Path) -> Vec<std::path::PathBuf> {
+    let stem = out.file_stem().unwrap().to_string_lossy().into_owned();
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(&stem))
+        .map(|e| e.path())
+        .collect()
+}
+
+/// Starts `lightsum render ARGS -o out`, waits until it says it is rendering, and
+/// sends it SIGINT `signals` times; its exit status, its stderr and the seconds from
+/// the last signal to its exit.
+fn interrupt_render(args: &[&str], out: &Path, signals: usize) -> (Option<i32>, String, f64) {
+    use std::io::{BufRead, BufReader, Read};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lightsum"))
+        .arg("render")
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .env("LIGHTSUM_VALIDATION", "sync")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run lightsum");
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        if stderr.read_line(&mut line).unwrap() == 0 {
+            panic!("lightsum ended before rendering: {seen}");
+        }
+        seen.push_str(&line);
+        if line.contains("rendering `") {
+            break;
+        }
+    }
+    // Into the frames (the first ones take longest: shader compilation).
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut last = std::time::Instant::now();
+    for _ in 0..signals {
+        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+        last = std::time::Instant::now();
+        std::thread::sleep(std::time::Duration::from_millis(300));
+    }
+    let status = child.wait().unwrap();
+    let seconds = last.elapsed().as_secs_f64();
+    stderr.read_to_string(&mut seen).unwrap();
+    (status.code(), seen, seconds)
+}
+
+/// Ctrl-C stops a render between frames: exit code 130, a message, no output file
+/// (not even the temporary one), and validation silent (the device was idle when
+/// the renderer was destroyed).
+#[test]
+fn ctrl_c_stops_a_render_with_130_and_no_file() {
+    let out = tmp("interrupted.png");
+    let args = [
+        "sphere", "--width", "64", "--height", "64", "--frames", "1000",
+    ];
+    let (code, stderr, _) = interrupt_render(&args, &out, 1);
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(!stderr.contains("validation:"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(files_like(&out), Vec::<std::path::PathBuf>::new());
+}
+
+/// A second Ctrl-C quits at once, without waiting for the frame in flight (here a
+/// naive frame of 200,000 lights at 320×320, about a minute on lavapipe; the bound
+/// leaves room for a busy machine).
+#[test]
+fn a_second_ctrl_c_quits_at_once() {
+    let out = tmp("interrupted-twice.png");
+    let args = [
+        "sphere",
+        "--width",
+        "320",
+        "--height",
+        "320",
+        "--lights",
+        "200000",
+        "--culling",
+        "naive",
+        "--frames",
+        "3",
+    ];
+    let (code, stderr, seconds) = interrupt_render(&args, &out, 2);
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(
+        seconds < 15.0,
+        "{seconds:.1} s after the second Ctrl-C: {stderr}"
+    );
+    assert_eq!(files_like(&out), Vec::<std::path::PathBuf>::new());
+}
+
+/// On a terminal (`script` gives it one), `render` shows its progress on stderr;
+/// with --quiet it says nothing there; without a terminal it shows no progress.
+#[test]
+fn progress_on_a_terminal_and_quiet_otherwise() {
+    let out = tmp("progress.png");
+    let render = format!(
+        "{} render sphere --width 32 --height 32 --frames 3 -o {}",
+        env!("CARGO_BIN_EXE_lightsum"),
+        out.display()
+    );
+    let on_tty = |extra: &str| {
+        let o = Command::new("script")
+            .args(["-qefc", &format!("{render} {extra}"), "/dev/null"])
+            .output()
+            .expect("script (util-linux) runs a command on a terminal");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let shown = on_tty("");
+    assert!(shown.contains("frame 1/3"), "{shown}");
+    assert!(shown.contains("rendering `sphere`"), "{shown}");
+    let quiet = on_tty("--quiet");
+    assert!(!quiet.contains("frame"), "{quiet}");
+    assert!(!quiet.contains("lightsum:"), "{quiet}");
+    assert!(
+        quiet.contains("progress.png"),
+        "the output is still named: {quiet}"
+    );
+    let o = lightsum(&[
+        "render",
+        "sphere",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--frames",
+        "3",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("frame 1/3"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("rendering `sphere`"), "{}", stderr(&o));
+}
