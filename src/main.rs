@@ -26,6 +26,10 @@ struct Cli {
     /// Turn on VK_LAYER_KHRONOS_validation (also LIGHTSUM_VALIDATION=1 or =sync).
     #[arg(long, global = true)]
     validation: bool,
+    /// No progress bar and no informational lines on stderr (warnings and errors
+    /// still go there).
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -188,53 +192,56 @@ enum ToneArg {
     Reinhard,
 }
 
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A scene file (.gltf, .glb, .obj, .toml) or a built-in scene name
+    /// (`lightsum scenes` lists them).
+    #[arg(default_value = "default")]
+    scene: String,
+    #[command(flatten)]
+    edit: SceneEdit,
+    /// Output file; the extension picks the format (.png or .exr).
+    #[arg(short, long, default_value = "lightsum.png")]
+    output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1920)]
+    width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 1080)]
+    height: u32,
+    /// Linear factor applied before tonemapping.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// HDR → LDR operator for PNG output.
+    #[arg(long, value_enum, default_value = "clamp")]
+    tonemap: ToneArg,
+    /// Render this many frames (the first ones warm up the driver's shader
+    /// compiler and caches) and report the GPU time of the last.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    frames: u32,
+    /// Light culling: auto picks naive for few light-pixel pairs, else the
+    /// fastest certified mode.
+    #[arg(long, value_enum, default_value = "auto")]
+    culling: CullArg,
+    /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    epsilon: f32,
+    /// The far field's error target E: a node of a pixel's cut is refined while
+    /// its certified bound exceeds E times the pixel's value.
+    #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
+    error: f32,
+    /// Tiled and clustered: what becomes of the lights beyond their range.
+    #[arg(long, value_enum, default_value = "tree")]
+    far_field: FarArg,
+    /// What to write: the shaded image, or a debug view (PNG only).
+    #[arg(long, value_enum, default_value = "final")]
+    view: ViewArg,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene to a PNG (sRGB 8-bit) or EXR (linear HDR) file.
-    Render {
-        /// A scene file (.gltf, .glb, .obj, .toml) or a built-in scene name
-        /// (`lightsum scenes` lists them).
-        #[arg(default_value = "default")]
-        scene: String,
-        #[command(flatten)]
-        edit: SceneEdit,
-        /// Output file; the extension picks the format (.png or .exr).
-        #[arg(short, long, default_value = "lightsum.png")]
-        output: PathBuf,
-        /// Image width in pixels.
-        #[arg(long, default_value_t = 1920)]
-        width: u32,
-        /// Image height in pixels.
-        #[arg(long, default_value_t = 1080)]
-        height: u32,
-        /// Linear factor applied before tonemapping.
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-        exposure: f32,
-        /// HDR → LDR operator for PNG output.
-        #[arg(long, value_enum, default_value = "clamp")]
-        tonemap: ToneArg,
-        /// Render this many frames (the first ones warm up the driver's shader
-        /// compiler and caches) and report the GPU time of the last.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
-        frames: u32,
-        /// Light culling: auto picks naive for few light-pixel pairs, else the
-        /// fastest certified mode.
-        #[arg(long, value_enum, default_value = "auto")]
-        culling: CullArg,
-        /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
-        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
-        epsilon: f32,
-        /// The far field's error target E: a node of a pixel's cut is refined while
-        /// its certified bound exceeds E times the pixel's value.
-        #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
-        error: f32,
-        /// Tiled and clustered: what becomes of the lights beyond their range.
-        #[arg(long, value_enum, default_value = "tree")]
-        far_field: FarArg,
-        /// What to write: the shaded image, or a debug view (PNG only).
-        #[arg(long, value_enum, default_value = "final")]
-        view: ViewArg,
-    },
+    Render(RenderArgs),
     /// The headless deferred-shading benchmark (see the README).
     Bench(BenchArgs),
     /// Render the lecture's figures (PNG each) and a labelled contact sheet.
@@ -307,6 +314,16 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
 }
 
 impl SceneEdit {
+    /// How the scene file is read.
+    fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            camera: self.camera,
+            allow_paths: self.files.allow_path.clone(),
+            ambient: self.ambient,
+            ..LoadOptions::default()
+        }
+    }
+
     fn apply(&self, mut scene: Scene) -> Result<Scene, Error> {
         if let Some(p) = self.look_from {
             scene.camera.position = p;
@@ -401,173 +418,345 @@ fn context_options(cli: &Cli) -> Result<ContextOptions, Error> {
 }
 
 fn run(cli: &Cli) -> Result<ExitCode, Error> {
-    if let Command::Bench(args) = &cli.command {
-        return bench(cli, args);
-    }
-    run_other(cli).map(|()| ExitCode::SUCCESS)
-}
-
-fn run_other(cli: &Cli) -> Result<(), Error> {
     match &cli.command {
+        Command::Bench(args) => return bench(cli, args),
+        Command::Render(args) => return render(cli, args),
+        Command::Gallery { output, panel } => gallery(cli, output, *panel)?,
+        Command::Info => print_info(&DeviceInfo::query(&context_options(cli)?)?),
         Command::Scenes => {
             for (name, about) in BUILTIN_SCENES {
                 println!("{name:10} {about}");
             }
-            Ok(())
         }
-        Command::Gallery { output, panel } => {
-            let mut renderer = Renderer::new(&context_options(cli)?)?;
-            eprintln!(
-                "lightsum: rendering the gallery into {} on {}",
-                output.display(),
-                renderer.device_info().name
-            );
-            lightsum::gallery::write_gallery(&mut renderer, output, *panel, |p| {
-                println!("{}", p.display())
-            })?;
-            Ok(())
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `lightsum gallery`.
+fn gallery(cli: &Cli, output: &std::path::Path, panel: u32) -> Result<(), Error> {
+    let mut renderer = Renderer::new(&context_options(cli)?)?;
+    if !cli.quiet {
+        eprintln!(
+            "lightsum: rendering the gallery into {} on {}",
+            output.display(),
+            renderer.device_info().name
+        );
+    }
+    lightsum::gallery::write_gallery(&mut renderer, output, panel, |p| {
+        println!("{}", p.display())
+    })?;
+    Ok(())
+}
+
+/// `lightsum info`: the device and the limits that matter.
+fn print_info(i: &DeviceInfo) {
+    println!("device:            {} ({})", i.name, i.device_type);
+    println!("driver:            {}", i.driver);
+    println!("vulkan:            {}", i.api_version);
+    println!(
+        "vendor/device id:  {:#06x} / {:#06x}",
+        i.vendor_id, i.device_id
+    );
+    println!(
+        "device-local heap: {:.1} GiB",
+        i.device_local_bytes as f64 / (1u64 << 30) as f64
+    );
+    println!("max image 2D:      {}", i.max_image_dimension_2d);
+    println!(
+        "max storage range: {} bytes ({} lights)",
+        i.max_storage_buffer_range,
+        i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
+    );
+    println!(
+        "max texel buffer:  {} texels ({} lights)",
+        i.max_texel_buffer_elements,
+        i.max_texel_buffer_elements as usize / (lightsum::GPU_LIGHT_BYTES / 16)
+    );
+    println!("max workgroups:    {:?}", i.max_compute_work_group_count);
+    println!(
+        "max invocations:   {}",
+        i.max_compute_work_group_invocations
+    );
+    println!(
+        "shared memory:     {} bytes",
+        i.max_compute_shared_memory_size
+    );
+    println!("push constants:    {} bytes", i.max_push_constants_size);
+    println!(
+        "timestamps:        {}",
+        if i.timestamps {
+            format!("yes, {} ns/tick", i.timestamp_period_ns)
+        } else {
+            "no".into()
         }
-        Command::Bench(_) => unreachable!("run() handles bench"),
-        Command::Info => {
-            let i = &DeviceInfo::query(&context_options(cli)?)?;
-            println!("device:            {} ({})", i.name, i.device_type);
-            println!("driver:            {}", i.driver);
-            println!("vulkan:            {}", i.api_version);
-            println!(
-                "vendor/device id:  {:#06x} / {:#06x}",
-                i.vendor_id, i.device_id
-            );
-            println!(
-                "device-local heap: {:.1} GiB",
-                i.device_local_bytes as f64 / (1u64 << 30) as f64
-            );
-            println!("max image 2D:      {}", i.max_image_dimension_2d);
-            println!(
-                "max storage range: {} bytes ({} lights)",
-                i.max_storage_buffer_range,
-                i.max_storage_buffer_range as usize / lightsum::GPU_LIGHT_BYTES
-            );
-            println!(
-                "max texel buffer:  {} texels ({} lights)",
-                i.max_texel_buffer_elements,
-                i.max_texel_buffer_elements as usize / (lightsum::GPU_LIGHT_BYTES / 16)
-            );
-            println!("max workgroups:    {:?}", i.max_compute_work_group_count);
-            println!(
-                "max invocations:   {}",
-                i.max_compute_work_group_invocations
-            );
-            println!(
-                "shared memory:     {} bytes",
-                i.max_compute_shared_memory_size
-            );
-            println!("push constants:    {} bytes", i.max_push_constants_size);
-            println!(
-                "timestamps:        {}",
-                if i.timestamps {
-                    format!("yes, {} ns/tick", i.timestamp_period_ns)
-                } else {
-                    "no".into()
-                }
-            );
-            for other in &i.other_devices {
-                println!("also available:    {other}");
+    );
+    for other in &i.other_devices {
+        println!("also available:    {other}");
+    }
+}
+
+/// `lightsum render`: loads the scene, renders `--frames` frames and writes the last.
+/// Ctrl-C stops it between frames with exit code 130, writing nothing.
+fn render(cli: &Cli, args: &RenderArgs) -> Result<ExitCode, Error> {
+    interrupt::install();
+    let format = Format::from_path(&args.output)?;
+    let scene = args
+        .edit
+        .apply(load_scene(&args.scene, &args.edit.load_options())?)?;
+    let view = args.view.view();
+    check_view(view, format, args.culling)?;
+    let settings = args.settings(view);
+    let progress = Progress::start(args.frames, cli.quiet);
+    progress.stage("opening the device");
+    let mut renderer = Renderer::new(&context_options(cli)?)?;
+    if interrupt::requested() {
+        return Ok(interrupted(renderer, &progress));
+    }
+    progress.say(&format!(
+        "lightsum: rendering `{}` ({} lights, {} objects) at {}x{} on {}",
+        args.scene,
+        scene.lights.len(),
+        scene.objects.len(),
+        args.width,
+        args.height,
+        renderer.device_info().name
+    ));
+    let mut frame = None;
+    for k in 1..=args.frames {
+        if interrupt::requested() {
+            break;
+        }
+        progress.frame(k, args.frames);
+        frame = Some(renderer.render(&scene, &settings)?);
+        progress.frame_done(k);
+    }
+    let frame = match frame {
+        Some(frame) if !interrupt::requested() => frame,
+        _ => return Ok(interrupted(renderer, &progress)),
+    };
+    progress.stage(&format!("writing {}", args.output.display()));
+    interrupt::writing(true);
+    write_output(&frame, &scene.camera, view, format, &args.output)?;
+    progress.finish();
+    if !cli.quiet {
+        report_frame(&frame);
+    }
+    println!("{}", args.output.display());
+    Ok(if interrupt::requested() {
+        // Ctrl-C while the file was written: it is whole (written under a temporary
+        // name, then renamed), but the run was interrupted.
+        ExitCode::from(interrupt::EXIT_CODE)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Ends an interrupted render: the renderer waits for the device and destroys
+/// everything, and nothing is written.
+fn interrupted(renderer: Renderer, progress: &Progress) -> ExitCode {
+    drop(renderer);
+    progress.finish();
+    eprintln!("lightsum: interrupted; nothing was written");
+    ExitCode::from(interrupt::EXIT_CODE)
+}
+
+/// Ctrl-C during `render`. The first stops the render after the frame in flight
+/// (the device finishes it and is idle when the renderer is destroyed) and nothing
+/// is written; a second quits at once, leaving the device to the driver. Once the
+/// output is being written (to a temporary name, then renamed), the write finishes.
+mod interrupt {
+    use std::sync::atomic::{AtomicBool, Ordering::SeqCst};
+
+    /// The exit status of an interrupted run (128 + SIGINT, as a shell reports it).
+    pub const EXIT_CODE: u8 = 130;
+
+    static REQUESTED: AtomicBool = AtomicBool::new(false);
+    static WRITING: AtomicBool = AtomicBool::new(false);
+
+    /// Takes over Ctrl-C (SIGINT) for the rest of the run.
+    pub fn install() {
+        if let Err(e) = ctrlc::set_handler(on_ctrl_c) {
+            eprintln!("lightsum: warning: Ctrl-C will not stop cleanly: {e}");
+        }
+    }
+
+    fn on_ctrl_c() {
+        if REQUESTED.swap(true, SeqCst) {
+            if !WRITING.load(SeqCst) {
+                // SAFETY: _exit ends the process without running anything more in it.
+                unsafe { libc::_exit(i32::from(EXIT_CODE)) };
             }
-            Ok(())
+            return;
         }
-        Command::Render {
-            scene,
-            output,
-            width,
-            height,
-            exposure,
-            tonemap,
-            frames,
-            edit,
-            culling,
-            epsilon,
-            error,
-            far_field,
-            view,
-        } => {
-            Format::from_path(output)?;
-            let options = LoadOptions {
-                camera: edit.camera,
-                allow_paths: edit.files.allow_path.clone(),
-                ambient: edit.ambient,
-                ..LoadOptions::default()
-            };
-            let scene_value = edit.apply(load_scene(scene, &options)?)?;
-            let settings = RenderSettings {
-                tonemap: Tonemap {
-                    operator: match tonemap {
-                        ToneArg::Clamp => ToneOperator::Clamp,
-                        ToneArg::Reinhard => ToneOperator::Reinhard,
-                    },
-                    exposure: *exposure,
+        if !WRITING.load(SeqCst) {
+            super::say(
+                "lightsum: interrupted; stopping after this frame (Ctrl-C again to quit at once)",
+            );
+        }
+    }
+
+    /// Whether Ctrl-C was pressed.
+    pub fn requested() -> bool {
+        REQUESTED.load(SeqCst)
+    }
+
+    /// The output is being written: Ctrl-C no longer quits at once.
+    pub fn writing(on: bool) {
+        WRITING.store(on, SeqCst);
+    }
+}
+
+/// The bar or spinner `render` shows on stderr when stderr is a terminal (and not
+/// `--quiet`); lines said while it shows are printed above it.
+static BAR: std::sync::OnceLock<indicatif::ProgressBar> = std::sync::OnceLock::new();
+
+/// Prints an informational line on stderr, above the progress bar if one shows.
+fn say(line: &str) {
+    match BAR.get() {
+        Some(bar) => bar.suspend(|| eprintln!("{line}")),
+        None => eprintln!("{line}"),
+    }
+}
+
+/// The progress of `render`: a stage, then frame k of N, with the time spent.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    quiet: bool,
+}
+
+impl Progress {
+    /// A spinner (one frame) or a bar (several) on a terminal, nothing otherwise.
+    fn start(frames: u32, quiet: bool) -> Self {
+        use std::io::IsTerminal;
+        if quiet || !std::io::stderr().is_terminal() {
+            return Self { bar: None, quiet };
+        }
+        let template = if frames > 1 {
+            "{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len}"
+        } else {
+            "{spinner} {msg} [{elapsed}]"
+        };
+        let bar = indicatif::ProgressBar::new(u64::from(frames)).with_style(
+            indicatif::ProgressStyle::with_template(template).expect("a valid template"),
+        );
+        // Redrawn while a frame runs, so that the time goes on.
+        bar.enable_steady_tick(std::time::Duration::from_millis(100));
+        let bar = BAR.get_or_init(|| bar).clone();
+        Self {
+            bar: Some(bar),
+            quiet,
+        }
+    }
+
+    fn stage(&self, what: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(what.to_string());
+        }
+    }
+
+    fn frame(&self, k: u32, frames: u32) {
+        self.stage(&format!("frame {k}/{frames}"));
+    }
+
+    fn frame_done(&self, k: u32) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(u64::from(k));
+        }
+    }
+
+    /// An informational line (none with `--quiet`).
+    fn say(&self, line: &str) {
+        if !self.quiet {
+            say(line);
+        }
+    }
+
+    /// Clears the bar; lines after it are printed as usual.
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+impl ViewArg {
+    /// The debug view to write, `None` for the shaded image.
+    fn view(self) -> Option<View> {
+        match self {
+            ViewArg::Final => None,
+            ViewArg::LightCount => Some(View::LightCount),
+            ViewArg::Position => Some(View::Position),
+            ViewArg::Normal => Some(View::Normal),
+            ViewArg::Material => Some(View::Material),
+            ViewArg::Depth => Some(View::Depth),
+            ViewArg::ErrorBound => Some(View::ErrorBound),
+        }
+    }
+}
+
+/// Debug views are PNG only (the error bound PNG or EXR), and naive has no bound.
+fn check_view(view: Option<View>, format: Format, culling: CullArg) -> Result<(), Error> {
+    if format == Format::Exr && view.is_some_and(|v| v != View::ErrorBound) {
+        return Err(Error::invalid(
+            "--view",
+            "debug views are written as PNG (the error bound as PNG or EXR): use a .png output",
+        ));
+    }
+    if view == Some(View::ErrorBound) && culling == CullArg::Naive {
+        return Err(Error::invalid(
+            "--view",
+            "error-bound: naive shading is exact and has no bound; choose another --culling",
+        ));
+    }
+    Ok(())
+}
+
+impl RenderArgs {
+    /// What each frame is rendered with.
+    fn settings(&self, view: Option<View>) -> RenderSettings {
+        RenderSettings {
+            tonemap: Tonemap {
+                operator: match self.tonemap {
+                    ToneArg::Clamp => ToneOperator::Clamp,
+                    ToneArg::Reinhard => ToneOperator::Reinhard,
                 },
-                ..RenderSettings::new(*width, *height)
-            };
-            let view = match view {
-                ViewArg::Final => None,
-                ViewArg::LightCount => Some(View::LightCount),
-                ViewArg::Position => Some(View::Position),
-                ViewArg::Normal => Some(View::Normal),
-                ViewArg::Material => Some(View::Material),
-                ViewArg::Depth => Some(View::Depth),
-                ViewArg::ErrorBound => Some(View::ErrorBound),
-            };
-            let exr = Format::from_path(output)? == Format::Exr;
-            if exr && view.is_some_and(|v| v != View::ErrorBound) {
-                return Err(Error::invalid(
-                    "--view",
-                    "debug views are written as PNG (the error bound as PNG or EXR): use a .png output",
-                ));
-            }
-            if view == Some(View::ErrorBound) && *culling == CullArg::Naive {
-                return Err(Error::invalid(
-                    "--view",
-                    "error-bound: naive shading is exact and has no bound; choose another --culling",
-                ));
-            }
-            let settings = RenderSettings {
-                culling: Culling {
-                    mode: (*culling).into(),
-                    epsilon: *epsilon,
-                    error: *error,
-                    far_field: match far_field {
-                        FarArg::Tree => FarField::Tree,
-                        FarArg::Drop => FarField::Drop,
-                    },
+                exposure: self.exposure,
+            },
+            culling: Culling {
+                mode: self.culling.into(),
+                epsilon: self.epsilon,
+                error: self.error,
+                far_field: match self.far_field {
+                    FarArg::Tree => FarField::Tree,
+                    FarArg::Drop => FarField::Drop,
                 },
-                read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
-                ..settings
-            };
-            let mut renderer = Renderer::new(&context_options(cli)?)?;
-            eprintln!(
-                "lightsum: rendering `{scene}` ({} lights, {} objects) at {width}x{height} on {}",
-                scene_value.lights.len(),
-                scene_value.objects.len(),
-                renderer.device_info().name
-            );
-            let mut frame = renderer.render(&scene_value, &settings)?;
-            for _ in 1..*frames {
-                frame = renderer.render(&scene_value, &settings)?;
-            }
-            match (view, frame.error_bound.as_ref()) {
-                (None, _) => write_frame(&frame, output)?,
-                (Some(View::ErrorBound), Some(bound)) if exr => {
-                    lightsum::output::write_exr(bound, frame.width, frame.height, output)?
-                }
-                (Some(v), _) => lightsum::output::write_png(
-                    &render_view(&frame, &scene_value.camera, v),
-                    output,
-                )?,
-            }
-            report_frame(&frame);
-            println!("{}", output.display());
-            Ok(())
+            },
+            read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
+            ..RenderSettings::new(self.width, self.height)
         }
+    }
+}
+
+/// Writes the frame, or the debug view of it, to `output`.
+fn write_output(
+    frame: &lightsum::Frame,
+    camera: &lightsum::scene::Camera,
+    view: Option<View>,
+    format: Format,
+    output: &std::path::Path,
+) -> Result<(), Error> {
+    match (view, frame.error_bound.as_ref()) {
+        (None, _) => write_frame(frame, output),
+        (Some(View::ErrorBound), Some(bound)) if format == Format::Exr => {
+            lightsum::output::write_exr(bound, frame.width, frame.height, output)
+        }
+        (Some(v), _) => lightsum::output::write_png(&render_view(frame, camera, v), output),
     }
 }
 
@@ -602,60 +791,7 @@ fn report_frame(frame: &lightsum::Frame) {
 }
 
 fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
-    use lightsum::bench::*;
-    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
-        return Err(Error::invalid(
-            "--epsilon",
-            format!("{} is not > 0", args.epsilon),
-        ));
-    }
-    if !(args.error.is_finite() && args.error > 0.0 && args.error < 1.0) {
-        return Err(Error::invalid(
-            "--error",
-            format!("{} is not in (0, 1)", args.error),
-        ));
-    }
-    for &n in &args.lights {
-        if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
-            return Err(Error::invalid(
-                "--lights",
-                format!("{n} is not in 1..={}", lightsum::scene::limits::MAX_LIGHTS),
-            ));
-        }
-    }
-    if !(args.noise.is_finite() && (0.0..100.0).contains(&args.noise)) {
-        return Err(Error::invalid(
-            "--noise",
-            format!("{} is not a percentage in [0, 100)", args.noise),
-        ));
-    }
-    if let Some(pct) = args.fail_if_slower {
-        if !(pct.is_finite() && pct >= 0.0) {
-            return Err(Error::invalid(
-                "--fail-if-slower",
-                format!("{pct} is not a percentage >= 0"),
-            ));
-        }
-    }
-    for path in [&args.json, &args.csv, &args.plot].into_iter().flatten() {
-        if path
-            .parent()
-            .is_some_and(|p| !p.as_os_str().is_empty() && !p.is_dir())
-        {
-            return Err(Error::invalid(
-                format!("output {}", path.display()),
-                "its folder does not exist",
-            ));
-        }
-    }
-    if let Some(p) = &args.plot {
-        if p.extension().and_then(|e| e.to_str()) != Some("svg") {
-            return Err(Error::invalid(
-                format!("--plot {}", p.display()),
-                "the plot is written as SVG: use a .svg path",
-            ));
-        }
-    }
+    args.check()?;
     // The baseline is read before anything is measured.
     let baseline = match &args.baseline {
         Some(p) => Some(read_report("--baseline", p)?),
@@ -666,8 +802,96 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
         None => measure(cli, args)?,
     };
     if let (Some(b), Some(p)) = (&baseline, &args.baseline) {
-        compare::compare(&mut report, b, &p.display().to_string(), args.noise / 100.0);
+        lightsum::bench::compare::compare(
+            &mut report,
+            b,
+            &p.display().to_string(),
+            args.noise / 100.0,
+        );
     }
+    write_reports(args, &report, baseline.as_ref())?;
+    print!("{}", lightsum::bench::summary_table(&report));
+    if report.baseline.is_some() {
+        println!();
+        print!("{}", lightsum::bench::compare::comparison_table(&report));
+    }
+    Ok(match args.fail_if_slower {
+        Some(pct) => slower_verdict(&report, pct),
+        None => ExitCode::SUCCESS,
+    })
+}
+
+impl BenchArgs {
+    /// The checks clap cannot make, before anything is read or measured.
+    fn check(&self) -> Result<(), Error> {
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return Err(Error::invalid(
+                "--epsilon",
+                format!("{} is not > 0", self.epsilon),
+            ));
+        }
+        if !(self.error.is_finite() && self.error > 0.0 && self.error < 1.0) {
+            return Err(Error::invalid(
+                "--error",
+                format!("{} is not in (0, 1)", self.error),
+            ));
+        }
+        for &n in &self.lights {
+            if n == 0 || n > lightsum::scene::limits::MAX_LIGHTS {
+                return Err(Error::invalid(
+                    "--lights",
+                    format!("{n} is not in 1..={}", lightsum::scene::limits::MAX_LIGHTS),
+                ));
+            }
+        }
+        if !(self.noise.is_finite() && (0.0..100.0).contains(&self.noise)) {
+            return Err(Error::invalid(
+                "--noise",
+                format!("{} is not a percentage in [0, 100)", self.noise),
+            ));
+        }
+        if let Some(pct) = self.fail_if_slower {
+            if !(pct.is_finite() && pct >= 0.0) {
+                return Err(Error::invalid(
+                    "--fail-if-slower",
+                    format!("{pct} is not a percentage >= 0"),
+                ));
+            }
+        }
+        self.check_outputs()
+    }
+
+    /// Every output's folder exists, and the plot is SVG.
+    fn check_outputs(&self) -> Result<(), Error> {
+        for path in [&self.json, &self.csv, &self.plot].into_iter().flatten() {
+            if path
+                .parent()
+                .is_some_and(|p| !p.as_os_str().is_empty() && !p.is_dir())
+            {
+                return Err(Error::invalid(
+                    format!("output {}", path.display()),
+                    "its folder does not exist",
+                ));
+            }
+        }
+        if let Some(p) = &self.plot {
+            if p.extension().and_then(|e| e.to_str()) != Some("svg") {
+                return Err(Error::invalid(
+                    format!("--plot {}", p.display()),
+                    "the plot is written as SVG: use a .svg path",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The JSON, CSV and plot that `args` asks for.
+fn write_reports(
+    args: &BenchArgs,
+    report: &lightsum::bench::Report,
+    baseline: Option<&lightsum::bench::Report>,
+) -> Result<(), Error> {
     let write = |path: &PathBuf, text: String| {
         std::fs::write(path, text).map_err(|e| Error::Output {
             path: path.display().to_string(),
@@ -677,35 +901,35 @@ fn bench(cli: &Cli, args: &BenchArgs) -> Result<ExitCode, Error> {
     if let Some(p) = &args.json {
         write(
             p,
-            serde_json::to_string_pretty(&report).expect("plain data serialises"),
+            serde_json::to_string_pretty(report).expect("plain data serialises"),
         )?;
     }
     if let Some(p) = &args.csv {
-        write(p, to_csv(&report))?;
+        write(p, lightsum::bench::to_csv(report))?;
     }
     if let Some(p) = &args.plot {
-        write_plot(&report, baseline.as_ref(), p)?;
+        lightsum::bench::write_plot(report, baseline, p)?;
     }
-    print!("{}", summary_table(&report));
-    if report.baseline.is_some() {
-        println!();
-        print!("{}", compare::comparison_table(&report));
+    Ok(())
+}
+
+/// `--fail-if-slower PCT`: failure, naming them, when some configuration is slower
+/// than the baseline by more than PCT percent with confidence.
+fn slower_verdict(report: &lightsum::bench::Report, pct: f64) -> ExitCode {
+    use lightsum::bench::compare;
+    let slower = compare::slower_than(report, pct);
+    if slower.is_empty() {
+        return ExitCode::SUCCESS;
     }
-    if let Some(pct) = args.fail_if_slower {
-        let slower = compare::slower_than(&report, pct);
-        if !slower.is_empty() {
-            eprintln!(
-                "lightsum: slower than the baseline by more than {pct} % (with {:.0} % confidence) in {}:",
-                100.0 * compare::CONFIDENCE,
-                slower.len()
-            );
-            for s in &slower {
-                eprintln!("  {s}");
-            }
-            return Ok(ExitCode::FAILURE);
-        }
+    eprintln!(
+        "lightsum: slower than the baseline by more than {pct} % (with {:.0} % confidence) in {}:",
+        100.0 * compare::CONFIDENCE,
+        slower.len()
+    );
+    for s in &slower {
+        eprintln!("  {s}");
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::FAILURE
 }
 
 /// A `lightsum bench --json` report from a file named by `flag`.
@@ -722,8 +946,6 @@ fn read_report(flag: &str, path: &std::path::Path) -> Result<lightsum::bench::Re
 
 /// Runs the sweep.
 fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error> {
-    use lightsum::bench::*;
-    use std::io::IsTerminal;
     let options = LoadOptions {
         allow_paths: args.files.allow_path.clone(),
         ..LoadOptions::default()
@@ -731,39 +953,64 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     let base = load_scene(&args.scene, &options)?;
     let mut renderer = Renderer::new(&context_options(cli)?)?;
     let info = renderer.device_info().clone();
-    eprintln!("lightsum: bench on {} ({})", info.name, info.driver);
+    let say = |line: String| {
+        if !cli.quiet {
+            eprintln!("{line}");
+        }
+    };
+    say(format!(
+        "lightsum: bench on {} ({})",
+        info.name, info.driver
+    ));
     // Every size is checked before anything is measured.
     for &(width, height) in &args.resolution {
         RenderSettings::new(width, height).validate_for(renderer.device_info())?;
     }
     let roofline = renderer.measure_roofline(3)?;
-    eprintln!("lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s");
-    let mut configs = Vec::new();
-    for &dist in &args.distribution {
-        for &(width, height) in &args.resolution {
-            for &lights in &args.lights {
-                for &culling in &args.culling {
-                    configs.push(Config {
-                        lights,
-                        width,
-                        height,
-                        culling: culling.into(),
-                        distribution: match dist {
-                            DistArg::Uniform => Distribution::Uniform,
-                            DistArg::Clustered => Distribution::Clustered,
-                        },
-                        falloff: args.falloff.into(),
-                    });
-                }
-            }
-        }
+    say(format!(
+        "lightsum: roofline (FMA kernel): {roofline:.1} GFLOP/s"
+    ));
+    let configs = args.configs();
+    let bar = progress_bar(configs.len() as u64 * u64::from(args.repeat), cli.quiet);
+    let mut report = empty_report(&info, roofline, args);
+    let measured = args.drop_slow_naive(&configs, &bar, &mut report.skipped);
+    let run = lightsum::bench::RunOptions {
+        epsilon: args.epsilon,
+        error: args.error,
+        warmup: args.warmup,
+        frames: args.frames,
+        roofline_gflops: roofline,
+    };
+    let rounds = measure_rounds(&mut renderer, &base, &measured, args, &run, &bar)?;
+    bar.finish_and_clear();
+    for (c, r) in measured.iter().zip(&rounds) {
+        report.records.push(lightsum::bench::record_of_rounds(
+            &args.scene,
+            c.lights,
+            c,
+            r,
+            roofline,
+        ));
     }
-    let bar = if std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::new(configs.len() as u64 * u64::from(args.repeat))
+    lightsum::bench::attach_errors(&mut report.records, &rounds);
+    let again = roofline_again(&mut renderer, &mut report)?;
+    say(again);
+    Ok(report)
+}
+
+/// A progress bar on a terminal (unless `quiet`), hidden otherwise.
+fn progress_bar(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !quiet && std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(len)
     } else {
         indicatif::ProgressBar::hidden()
-    };
-    let mut report = Report {
+    }
+}
+
+/// The report of this run before any record is added.
+fn empty_report(info: &DeviceInfo, roofline: f64, args: &BenchArgs) -> lightsum::bench::Report {
+    lightsum::bench::Report {
         device: info.name.clone(),
         driver: info.driver.clone(),
         vulkan: info.api_version.clone(),
@@ -777,7 +1024,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             }
         ),
         roofline_gflops: roofline,
-        flops_per_pair: FLOPS_PER_PAIR,
+        flops_per_pair: lightsum::bench::FLOPS_PER_PAIR,
         epsilon: args.epsilon,
         error: Some(args.error),
         records: Vec::new(),
@@ -785,68 +1032,114 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
         seed: Some(args.seed),
         rounds: args.repeat,
         baseline: None,
-    };
-    let run = RunOptions {
-        epsilon: args.epsilon,
-        error: args.error,
-        warmup: args.warmup,
-        frames: args.frames,
-        roofline_gflops: roofline,
-    };
-    let label = |c: &Config| {
-        let mut s = format!(
-            "{} lights {}x{} {} {}",
-            c.lights,
-            c.width,
-            c.height,
-            c.culling.name(),
-            c.distribution.name()
-        );
-        if c.falloff != Falloff::Windowed {
-            s = format!("{s} {}", c.falloff.name());
-        }
-        s
-    };
-    // Which configurations are measured, and the naive ones skipped as too slow.
-    let mut measured = Vec::new();
-    for c in &configs {
-        let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
-        if c.culling == CullMode::Naive && pairs > args.max_naive_pairs {
-            let why = format!(
-                "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
-                label(c),
-                args.max_naive_pairs
-            );
-            bar.println(&why);
-            report.skipped.push(why);
-            bar.inc(u64::from(args.repeat));
-        } else {
-            measured.push(c);
-        }
     }
+}
+
+/// A configuration as the progress lines name it.
+fn config_label(c: &lightsum::bench::Config) -> String {
+    let mut s = format!(
+        "{} lights {}x{} {} {}",
+        c.lights,
+        c.width,
+        c.height,
+        c.culling.name(),
+        c.distribution.name()
+    );
+    if c.falloff != lightsum::bench::Falloff::Windowed {
+        s = format!("{s} {}", c.falloff.name());
+    }
+    s
+}
+
+impl BenchArgs {
+    /// Every configuration of the sweep, distribution by resolution by light count
+    /// by culling mode.
+    fn configs(&self) -> Vec<lightsum::bench::Config> {
+        use lightsum::bench::{Config, Distribution};
+        let mut configs = Vec::new();
+        for &dist in &self.distribution {
+            for &(width, height) in &self.resolution {
+                for &lights in &self.lights {
+                    for &culling in &self.culling {
+                        configs.push(Config {
+                            lights,
+                            width,
+                            height,
+                            culling: culling.into(),
+                            distribution: match dist {
+                                DistArg::Uniform => Distribution::Uniform,
+                                DistArg::Clustered => Distribution::Clustered,
+                            },
+                            falloff: self.falloff.into(),
+                        });
+                    }
+                }
+            }
+        }
+        configs
+    }
+
+    /// The configurations to measure: all but the naive ones above
+    /// `--max-naive-pairs`, which are listed in `skipped`.
+    fn drop_slow_naive<'c>(
+        &self,
+        configs: &'c [lightsum::bench::Config],
+        bar: &indicatif::ProgressBar,
+        skipped: &mut Vec<String>,
+    ) -> Vec<&'c lightsum::bench::Config> {
+        let mut measured = Vec::new();
+        for c in configs {
+            let pairs = c.lights as f64 * f64::from(c.width) * f64::from(c.height);
+            if c.culling == CullMode::Naive && pairs > self.max_naive_pairs {
+                let why = format!(
+                    "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
+                    config_label(c),
+                    self.max_naive_pairs
+                );
+                bar.println(&why);
+                skipped.push(why);
+                bar.inc(u64::from(self.repeat));
+            } else {
+                measured.push(c);
+            }
+        }
+        measured
+    }
+}
+
+/// Measures every configuration `--repeat` times, round after round, so that a slow
+/// spell of the machine falls on every configuration rather than on a few; the
+/// rounds of each configuration, in the order of `measured`.
+fn measure_rounds(
+    renderer: &mut Renderer,
+    base: &Scene,
+    measured: &[&lightsum::bench::Config],
+    args: &BenchArgs,
+    run: &lightsum::bench::RunOptions,
+    bar: &indicatif::ProgressBar,
+) -> Result<Vec<Vec<lightsum::bench::Round>>, Error> {
+    use lightsum::bench::{measure_round, scene_with_lights, Pass, Stat};
+    use std::collections::hash_map::Entry;
     let mut scenes = std::collections::HashMap::new();
-    let mut rounds: Vec<Vec<Round>> = vec![Vec::new(); measured.len()];
-    // Round after round of the whole sweep, so that a slow spell of the machine falls
-    // on every configuration rather than on a few.
+    let mut rounds = vec![Vec::new(); measured.len()];
     for k in 1..=args.repeat {
         for (c, done) in measured.iter().zip(&mut rounds) {
-            let mut text = label(c);
+            let mut text = config_label(c);
             if args.repeat > 1 {
                 text = format!("round {k}/{}: {text}", args.repeat);
             }
             bar.set_message(text.clone());
-            let key = (c.lights, c.distribution.name());
-            let scene = match scenes.entry(key) {
-                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-                std::collections::hash_map::Entry::Vacant(e) => e.insert(scene_with_lights(
-                    &base,
+            let scene = match scenes.entry((c.lights, c.distribution.name())) {
+                Entry::Occupied(e) => e.into_mut(),
+                Entry::Vacant(e) => e.insert(scene_with_lights(
+                    base,
                     c.lights,
                     c.distribution,
                     c.falloff,
                     args.seed,
                 )?),
             };
-            let mut r = measure_round(&mut renderer, scene, c, &run)?;
+            let mut r = measure_round(renderer, scene, c, run)?;
             let median = |p: Pass| Stat::of(r.timings.iter().map(|t| p.of(t)).collect()).median;
             bar.println(format!(
                 "{text}: frame {:.1} ms (median; shade {:.1}, cull {:.1}), {:.1} lights/pixel (max {})",
@@ -874,27 +1167,26 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
             bar.inc(1);
         }
     }
-    bar.finish_and_clear();
-    for (c, r) in measured.iter().zip(&rounds) {
-        report
-            .records
-            .push(record_of_rounds(&args.scene, c.lights, c, r, roofline));
-    }
-    attach_errors(&mut report.records, &rounds);
-    // The roofline is the most the device showed: measured again after the sweep, the
-    // higher figure is the one efficiencies are quoted against (a shared machine can
-    // be slowed for a while by others' work).
+    Ok(rounds)
+}
+
+/// The roofline is the most the device showed: measured again after the sweep, the
+/// higher figure is the one efficiencies are quoted against (a shared machine can be
+/// slowed for a while by others' work). The line that says which was used.
+fn roofline_again(
+    renderer: &mut Renderer,
+    report: &mut lightsum::bench::Report,
+) -> Result<String, Error> {
     let again = renderer.measure_roofline(3)?;
-    if again > roofline {
-        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s (used)");
+    let mut line = format!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
+    if again > report.roofline_gflops {
+        line.push_str(" (used)");
         report.roofline_gflops = again;
         for r in &mut report.records {
             r.roofline_efficiency = r.shade_gflops / again;
         }
-    } else {
-        eprintln!("lightsum: roofline again after the sweep: {again:.1} GFLOP/s");
     }
-    Ok(report)
+    Ok(line)
 }
 
 fn main() -> ExitCode {
