@@ -42,6 +42,9 @@ pub struct Sampled<'a> {
 pub enum Resource<'a> {
     /// A storage image (`GENERAL` layout).
     StorageImage(&'a Image),
+    /// A sampled image without a sampler (`texture2D`, read with `texelFetch`;
+    /// `SHADER_READ_ONLY_OPTIMAL` layout).
+    Texture(&'a Image),
     /// A sampled image and its sampler.
     Sampled(Sampled<'a>),
     /// A uniform texel buffer.
@@ -56,6 +59,7 @@ impl Resource<'_> {
         use vk::Handle;
         match self {
             Resource::StorageImage(i) => [i.view.as_raw(), 0],
+            Resource::Texture(i) => [i.view.as_raw(), 1],
             Resource::Sampled(s) => [s.image.view.as_raw(), s.sampler.as_raw()],
             Resource::Texels(t) => [t.view.as_raw(), 0],
             Resource::Buffer(b) => [b.raw.as_raw(), 0],
@@ -68,30 +72,52 @@ impl Resource<'_> {
 pub enum FieldKind {
     /// `&Image`, a storage image.
     Image,
+    /// `&Image`, a sampled image without a sampler.
+    Texture,
     /// [`Sampled`].
     Sampled,
     /// [`Texels`].
     Texels,
     /// `&Buffer`, a storage buffer.
     Buffer,
+    /// Another [`bindings!`] struct's fields, in its order: resources that several
+    /// passes bind together (the G-buffer), declared once.
+    Group(&'static [(&'static str, FieldKind)]),
 }
 
 impl FieldKind {
+    /// The binding kind a field of this kind fills (a group fills none itself).
     fn expects(self) -> BindingKind {
         match self {
             FieldKind::Image => BindingKind::StorageImage,
+            FieldKind::Texture => BindingKind::SampledImage,
             FieldKind::Sampled => BindingKind::CombinedImageSampler,
             FieldKind::Texels => BindingKind::UniformTexelBuffer,
             FieldKind::Buffer => BindingKind::StorageBuffer,
+            FieldKind::Group(_) => unreachable!("groups are flattened before matching"),
         }
     }
 }
 
-/// A pass's resources, one field per binding of its shaders; made by [`bindings!`].
+/// `fields` with every group replaced by its fields: one entry per resource, in the
+/// order of [`Bindings::resources`].
+pub fn flatten(fields: &[(&'static str, FieldKind)]) -> Vec<(&'static str, FieldKind)> {
+    let mut out = Vec::new();
+    for &(name, kind) in fields {
+        match kind {
+            FieldKind::Group(inner) => out.extend(flatten(inner)),
+            _ => out.push((name, kind)),
+        }
+    }
+    out
+}
+
+/// A pass's resources, one field per binding of its shaders (or a group of them);
+/// made by [`bindings!`].
 pub trait Bindings<'a> {
     /// The fields, in declaration order, and what each holds.
     const FIELDS: &'static [(&'static str, FieldKind)];
-    /// The resources, in the order of [`Bindings::FIELDS`].
+    /// The resources, in the order of [`flatten`]ed [`Bindings::FIELDS`].
     fn resources(&self) -> Vec<Resource<'a>>;
 }
 
@@ -107,34 +133,49 @@ pub trait Bindings<'a> {
 /// }
 /// ```
 ///
-/// Kinds: `image` (`&Image`, storage), `sampled` ([`Sampled`]), `texels`
-/// ([`Texels`]), `buffer` (`&Buffer`, storage).
+/// Kinds: `image` (`&Image`, storage), `texture` (`&Image`, sampled without a
+/// sampler), `sampled` ([`Sampled`]), `texels` ([`Texels`]), `buffer` (`&Buffer`,
+/// storage), and `group T` (a field of the [`bindings!`] struct `T`, in scope,
+/// whose fields bind as if written out here: `gbuffer: group GbufferReads`).
 macro_rules! bindings {
-    ($(#[$meta:meta])* $vis:vis struct $name:ident { $($(#[$fmeta:meta])* $field:ident : $kind:ident),* $(,)? }) => {
+    ($(#[$meta:meta])* $vis:vis struct $name:ident { $($(#[$fmeta:meta])* $field:ident : $kind:ident $($group:ident)?),* $(,)? }) => {
         $(#[$meta])*
         $vis struct $name<'a> {
-            $($(#[$fmeta])* pub $field: $crate::gpu::bind::bindings!(@type $kind),)*
+            $($(#[$fmeta])* pub $field: $crate::gpu::bind::bindings!(@type $kind $($group)?),)*
         }
         impl<'a> $crate::gpu::bind::Bindings<'a> for $name<'a> {
             const FIELDS: &'static [(&'static str, $crate::gpu::bind::FieldKind)] =
-                &[$((stringify!($field), $crate::gpu::bind::bindings!(@kind $kind))),*];
+                &[$((stringify!($field), $crate::gpu::bind::bindings!(@kind $kind $($group)?))),*];
+            #[allow(clippy::vec_init_then_push)] // a group extends it
             fn resources(&self) -> Vec<$crate::gpu::bind::Resource<'a>> {
-                vec![$($crate::gpu::bind::bindings!(@resource $kind, self.$field)),*]
+                let mut out = Vec::new();
+                $($crate::gpu::bind::bindings!(@push out, $kind, self.$field);)*
+                out
             }
         }
     };
     (@type image) => { &'a $crate::gpu::Image };
+    (@type texture) => { &'a $crate::gpu::Image };
     (@type sampled) => { $crate::gpu::bind::Sampled<'a> };
     (@type texels) => { $crate::gpu::bind::Texels<'a> };
     (@type buffer) => { &'a $crate::gpu::Buffer };
+    (@type group $g:ident) => { $g<'a> };
     (@kind image) => { $crate::gpu::bind::FieldKind::Image };
+    (@kind texture) => { $crate::gpu::bind::FieldKind::Texture };
     (@kind sampled) => { $crate::gpu::bind::FieldKind::Sampled };
     (@kind texels) => { $crate::gpu::bind::FieldKind::Texels };
     (@kind buffer) => { $crate::gpu::bind::FieldKind::Buffer };
-    (@resource image, $e:expr) => { $crate::gpu::bind::Resource::StorageImage($e) };
-    (@resource sampled, $e:expr) => { $crate::gpu::bind::Resource::Sampled($e) };
-    (@resource texels, $e:expr) => { $crate::gpu::bind::Resource::Texels($e) };
-    (@resource buffer, $e:expr) => { $crate::gpu::bind::Resource::Buffer($e) };
+    (@kind group $g:ident) => {
+        $crate::gpu::bind::FieldKind::Group(<$g<'static> as $crate::gpu::bind::Bindings<'static>>::FIELDS)
+    };
+    (@push $out:ident, image, $e:expr) => { $out.push($crate::gpu::bind::Resource::StorageImage($e)) };
+    (@push $out:ident, texture, $e:expr) => { $out.push($crate::gpu::bind::Resource::Texture($e)) };
+    (@push $out:ident, sampled, $e:expr) => { $out.push($crate::gpu::bind::Resource::Sampled($e)) };
+    (@push $out:ident, texels, $e:expr) => { $out.push($crate::gpu::bind::Resource::Texels($e)) };
+    (@push $out:ident, buffer, $e:expr) => { $out.push($crate::gpu::bind::Resource::Buffer($e)) };
+    (@push $out:ident, group, $e:expr) => {
+        $out.extend($crate::gpu::bind::Bindings::resources(&$e))
+    };
 }
 pub(crate) use bindings;
 
@@ -160,8 +201,9 @@ pub struct Slot {
     pub field: usize,
 }
 
-/// Matches `fields` with the bindings of `shaders` (one set, 0): every binding must
-/// have a field of its kind and every field a binding. The slots are in binding order.
+/// Matches `fields` (groups [`flatten`]ed) with the bindings of `shaders` (one set,
+/// 0): every binding must have a field of its kind and every field a binding. The
+/// slots are in binding order; a slot's field indexes the flattened fields.
 pub fn check(
     pass: &str,
     shaders: &[&Shader],
@@ -172,6 +214,7 @@ pub fn check(
         binding: binding.to_string(),
         reason,
     };
+    let fields = &flatten(fields)[..];
     let mut slots: Vec<Slot> = Vec::new();
     for shader in shaders {
         for b in shader.bindings {
@@ -337,7 +380,7 @@ impl BoundSet {
         for slot in &self.slots {
             let u = slot_use(slot);
             match resources[slot.field] {
-                Resource::StorageImage(i) => rec.use_image(i, u),
+                Resource::StorageImage(i) | Resource::Texture(i) => rec.use_image(i, u),
                 Resource::Sampled(s) => rec.use_image(s.image, u),
                 Resource::Texels(t) => rec.use_buffer(t.buffer, u),
                 Resource::Buffer(b) => rec.use_buffer(b, u),

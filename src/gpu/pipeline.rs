@@ -152,6 +152,9 @@ impl Context {
                 Resource::StorageImage(i) => images.push([vk::DescriptorImageInfo::default()
                     .image_view(i.view)
                     .image_layout(vk::ImageLayout::GENERAL)]),
+                Resource::Texture(i) => images.push([vk::DescriptorImageInfo::default()
+                    .image_view(i.view)
+                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]),
                 Resource::Sampled(t) => images.push([vk::DescriptorImageInfo::default()
                     .image_view(t.image.view)
                     .sampler(t.sampler)
@@ -171,7 +174,7 @@ impl Context {
                     .dst_binding(s.binding.binding)
                     .descriptor_type(s.binding.kind.descriptor_type());
                 match resources[s.field] {
-                    Resource::StorageImage(_) | Resource::Sampled(_) => {
+                    Resource::StorageImage(_) | Resource::Texture(_) | Resource::Sampled(_) => {
                         image += 1;
                         w.image_info(&images[image - 1])
                     }
