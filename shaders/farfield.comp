@@ -20,12 +20,14 @@
 // refined. BOUND_ONLY (a culled mode that drops its far lights): the cut adds
 // nothing and bounds what is dropped.
 #extension GL_KHR_shader_subgroup_basic : require
+#extension GL_EXT_samplerless_texture_functions : require
 #extension GL_KHR_shader_subgroup_vote : require
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
 #include "tree.glsl"
 #include "farfield.glsl"
+#include "tonemap.glsl"
 
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
 
@@ -39,16 +41,13 @@ layout(constant_id = 3) const bool BOUND_ONLY = false;
 layout(constant_id = 5) const bool LEAN = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
-layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
-layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
-layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
-layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
+// Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D bound;
 layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node
 layout(std430, set = 0, binding = 9) readonly buffer Tree { TreeInfo tree; };
+layout(set = 0, binding = 10, rgba8) uniform writeonly image2D ldr; // pc.tonemap
 
 layout(push_constant) uniform Push { FarfieldPush pc; };
 
@@ -223,5 +222,8 @@ void main() {
         }
         float nodes = float(cut.nodes);
         imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
+        if (pc.tonemap.mode != TONEMAP_NONE) {
+            imageStore(ldr, px, tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
+        }
     }
 }

@@ -4,6 +4,7 @@
 #ifndef LIGHTSUM_GBUFFER_FRAG_GLSL
 #define LIGHTSUM_GBUFFER_FRAG_GLSL
 #include "types.glsl"
+#include "gbuffer_pack.glsl"
 
 #define VARYING in
 #include "gbuffer_varyings.glsl"
@@ -15,12 +16,12 @@ layout(set = 0, binding = 1) uniform sampler2DArray textures;
 // (masked) for every fragment.
 layout(constant_id = 0) const bool TEXTURED = true;
 
-layout(location = 0) out vec4 out_position; // w = 1 marks covered pixels
-layout(location = 1) out vec4 out_normal;
-layout(location = 2) out uint out_material;
+// The packed layout of docs/gbuffer.md (encodings: gbuffer_pack.glsl).
+layout(location = 0) out vec4 out_position; // RGBA32F: w = material index + 1 (0: not covered)
+layout(location = 1) out uint out_normal;   // R32UI: octahedral, 2 x 16-bit snorm
 #ifndef LEAN
-layout(location = 3) out vec4 out_tangent;  // xyz unnormalised (0 where none), w handedness
-layout(location = 4) out vec4 out_albedo;   // multiplies rho_a and rho_d: vertex colour x texture
+layout(location = 2) out uint out_tangent;  // R32UI: the shading frame's x, octahedral, 2 x 15 bits; bit 31: its sign
+layout(location = 3) out vec4 out_albedo;   // RGBA8 sRGB: rgb multiplies rho_a and rho_d, a is the ambient occlusion
 #endif
 
 void main() {
@@ -29,16 +30,19 @@ void main() {
     if (!gl_FrontFacing) {
         n = -n;
     }
-    out_position = vec4(world_position, 1.0);
-    out_normal = vec4(n, 0.0);
-    out_material = material;
+    out_position = vec4(world_position, pack_material(material));
+    out_normal = pack_normal(n);
 #ifndef LEAN
-    out_tangent = world_tangent;
-    vec4 albedo = color;
+    // The frame is made here, in full precision (the shade pass makes the decoded x
+    // orthogonal to the decoded normal again).
+    vec3 x, y;
+    shading_frame(n, world_tangent, x, y);
+    out_tangent = pack_tangent(x, dot(cross(n, x), y));
+    vec3 albedo = color.rgb;
     if (TEXTURED && texture_layer != NO_TEXTURE) {
-        albedo *= texture(textures, vec3(uv, float(texture_layer)));
+        albedo *= texture(textures, vec3(uv, float(texture_layer))).rgb;
     }
-    out_albedo = albedo;
+    out_albedo = vec4(albedo, 1.0); // no occlusion (yet): 1
 #endif
 }
 

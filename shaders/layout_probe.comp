@@ -40,13 +40,14 @@ void main() {
     put(pc.background); put(pc.width); put(pc.height); put(pc.chunk_begin); put(pc.chunk);
     put(pc.kind_end.x); put(pc.kind_end.y); put(pc.kind_end.z); put(pc.kind_end.w);
     put(pc.view_direction); put(pc.orthographic);
+    put(pc.tonemap.exposure); put(pc.tonemap.mode); put(pc.tonemap.width); put(pc.tonemap.height);
     put(cull.view_proj); put(cull.eye); put(cull.width); put(cull.forward); put(cull.height);
     put(cull.tiles_x); put(cull.tiles_y); put(cull.slices); put(cull.mode); put(cull.culled_begin); put(cull.slots);
     put(cull.culled_end.x); put(cull.culled_end.y); put(cull.culled_end.z); put(cull.culled_end.w);
     // The shader's view of the enums, so a renumbering on one side is caught.
     put(LIGHT_POINT); put(LIGHT_DIRECTIONAL); put(LIGHT_SPOT); put(LIGHT_SPOT_SMOOTH);
     put(MODEL_PHONG); put(MODEL_BLINN_PHONG); put(MODEL_LAMBERT); put(MODEL_COOK_TORRANCE_GGX);
-    put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD);
+    put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD); put(TONEMAP_NONE);
     put(NO_MATERIAL); put(NO_TEXTURE);
     put(CULL_NONE); put(CULL_TILED); put(CULL_CLUSTERED); put(TILE_SIZE); put(BLOCK_SIZE);
 }

@@ -10,7 +10,7 @@
 // splits long loops over several dispatches, since llvmpipe ends a shader's loops
 // after 65535 iterations in all. The first writes I_e + rho_a I_a + its sum, later
 // ones add to the image; each adds the number of lights the pixel summed to the HDR
-// image's alpha.
+// image's alpha. Where no far field follows, the last also writes the 8-bit image.
 //
 // Culled modes sum only the listed lights within their culling range of the pixel;
 // the far field (farfield.comp) adds or bounds the rest.
@@ -27,11 +27,13 @@
 // the subgroup active, so no invocation leaves early, and the choice of reflection
 // model is made per subgroup.
 #extension GL_KHR_shader_subgroup_basic : require
+#extension GL_EXT_samplerless_texture_functions : require
 #extension GL_KHR_shader_subgroup_vote : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
+#include "tonemap.glsl"
 
 // One workgroup per block of BLOCK_SIZE^2 pixels.
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
@@ -52,11 +54,7 @@ layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
 layout(constant_id = 5) const bool LEAN = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
-layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
-layout(set = 0, binding = 2, r32ui) uniform readonly uimage2D g_material;
-layout(set = 0, binding = 3, rgba32f) uniform readonly image2D g_tangent;
-layout(set = 0, binding = 4, rgba32f) uniform readonly image2D g_albedo;
+// Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 7) uniform utextureBuffer light_texels;    // fetch_light
@@ -67,6 +65,7 @@ layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; }
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
 layout(set = 0, binding = 13) uniform utextureBuffer refined_texels;
 layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
+layout(set = 0, binding = 15, rgba8) uniform writeonly image2D ldr; // pc.tonemap
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -242,5 +241,9 @@ void main() {
     // loops, one per channel, at every imageStore in the code.
     if (inside && (shaded || pc.chunk_begin == 0u)) {
         imageStore(hdr, px, shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0));
+    }
+    // The frame's last dispatch tonemaps as it stores (tonemap.glsl).
+    if (inside && pc.tonemap.mode != TONEMAP_NONE) {
+        imageStore(ldr, px, tonemap(shaded ? sum : pc.background, pc.tonemap));
     }
 }

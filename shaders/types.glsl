@@ -23,6 +23,7 @@ const uint MODEL_GLTF = 6u;
 
 const uint TONEMAP_CLAMP = 0u;
 const uint TONEMAP_REINHARD = 1u;
+const uint TONEMAP_NONE = 2u; // a pass that may tonemap as it stores HDR: not this dispatch
 
 // Written to the material attachment where no geometry covers a pixel.
 const uint NO_MATERIAL = 0xffffffffu;
@@ -137,6 +138,14 @@ struct GbufferPush {
     uint _pad2;
 };
 
+// Push constants of the tonemap pass, and the tonemapping of the passes that fold it in.
+struct TonemapPush {
+    float exposure;
+    uint mode;
+    uint width;
+    uint height;
+};
+
 // The shade pass reads lights sorted by kind: [0, kind_end.x) point,
 // [kind_end.x, kind_end.y) directional, then spot, then smooth spot.
 struct ShadePush {
@@ -153,6 +162,7 @@ struct ShadePush {
     uvec4 kind_end;      // one past the last light of each kind
     vec3 view_direction; // unit, camera to target
     uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)
+    TonemapPush tonemap; // mode TONEMAP_NONE but in the frame's last HDR dispatch
 };
 
 // Push constants of the far-field pass (farfield.comp).
@@ -165,6 +175,7 @@ struct FarfieldPush {
     uint orthographic;
     float error;         // E: a node is refined while its bound exceeds E times the pixel's lower bound
     uint cap;            // nodes a subgroup visits in one tree before it stops refining
+    TonemapPush tonemap; // mode TONEMAP_NONE unless this pass is the frame's last
 };
 
 // Per-frame parameters of the culling passes and of the shade pass's list lookup.
@@ -185,11 +196,5 @@ struct CullFrame {
     uvec4 culled_end;    // one past the last culled point, spot, smooth spot light
 };
 
-struct TonemapPush {
-    float exposure;
-    uint mode;
-    uint width;
-    uint height;
-};
 
 #endif

@@ -34,7 +34,9 @@ pub const MODEL_GLTF: u32 = 6;
 pub const TONEMAP_CLAMP: u32 = 0;
 /// x / (1 + x) per channel.
 pub const TONEMAP_REINHARD: u32 = 1;
-/// Material attachment value where no geometry covers the pixel.
+/// A pass that can tonemap as it stores the HDR image: not this dispatch.
+pub const TONEMAP_NONE: u32 = 2;
+/// Material index of a pixel that no geometry covers.
 pub const NO_MATERIAL: u32 = u32::MAX;
 /// `GpuObject::texture` of an untextured object.
 pub const NO_TEXTURE: u32 = u32::MAX;
@@ -99,7 +101,7 @@ pub struct GbufferPush {
     pub _pad: [u32; 3],
 }
 
-/// `struct ShadePush` (push constants of the shade pass, 96 bytes).
+/// `struct ShadePush` (push constants of the shade pass, 112 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct ShadePush {
@@ -116,9 +118,11 @@ pub struct ShadePush {
     pub kind_end: [u32; 4],
     pub view_direction: [f32; 3],
     pub orthographic: u32,
+    /// Mode [`TONEMAP_NONE`] but in the frame's last HDR dispatch.
+    pub tonemap: TonemapPush,
 }
 
-/// `struct FarfieldPush` (push constants of the far-field pass, 48 bytes).
+/// `struct FarfieldPush` (push constants of the far-field pass, 64 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct FarfieldPush {
@@ -130,6 +134,8 @@ pub struct FarfieldPush {
     pub orthographic: u32,
     pub error: f32,
     pub cap: u32,
+    /// Mode [`TONEMAP_NONE`] unless the pass is the frame's last.
+    pub tonemap: TonemapPush,
 }
 
 /// `struct TreeKind` (std430, 16 bytes): where one culled kind's lights and tree are.
@@ -256,7 +262,8 @@ const _: () = {
     assert!(size_of::<GbufferPush>() == 80);
     assert!(offset_of!(GbufferPush, object) == 64);
 
-    assert!(size_of::<ShadePush>() == 96);
+    assert!(size_of::<ShadePush>() == 112);
+    assert!(offset_of!(ShadePush, tonemap) == 96);
     assert!(offset_of!(ShadePush, view_direction) == 80);
     assert!(offset_of!(ShadePush, orthographic) == 92);
     assert!(offset_of!(ShadePush, kind_end) == 64);
@@ -278,7 +285,8 @@ const _: () = {
     assert!(offset_of!(GpuCullFrame, culled_begin) == 112);
     assert!(offset_of!(GpuCullFrame, culled_end) == 128);
     assert!(size_of::<GpuCullStats>() == 20);
-    assert!(size_of::<FarfieldPush>() == 48);
+    assert!(size_of::<FarfieldPush>() == 64);
+    assert!(offset_of!(FarfieldPush, tonemap) == 48);
     assert!(offset_of!(FarfieldPush, view_direction) == 16);
     assert!(offset_of!(FarfieldPush, error) == 40);
     assert!(size_of::<GpuTreeInfo>() == 48);
@@ -442,6 +450,12 @@ mod layout_probe {
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
             view_direction: seq.v3(),
             orthographic: seq.u(),
+            tonemap: TonemapPush {
+                exposure: seq.f(),
+                mode: seq.u(),
+                width: seq.u(),
+                height: seq.u(),
+            },
         }
     }
 
@@ -465,7 +479,7 @@ mod layout_probe {
 
     /// The constants `types.glsl` shares with the host, in the order the probe writes
     /// them.
-    const SHARED_CONSTANTS: [u32; 20] = [
+    const SHARED_CONSTANTS: [u32; 21] = [
         LIGHT_POINT,
         LIGHT_DIRECTIONAL,
         LIGHT_SPOT,
@@ -479,6 +493,7 @@ mod layout_probe {
         MODEL_GLTF,
         TONEMAP_CLAMP,
         TONEMAP_REINHARD,
+        TONEMAP_NONE,
         NO_MATERIAL,
         NO_TEXTURE,
         CULL_NONE,
@@ -566,6 +581,9 @@ mod layout_probe {
         expected.extend(shade_push.kind_end);
         put_f(expected, &shade_push.view_direction);
         expected.push(shade_push.orthographic);
+        let t = &shade_push.tonemap;
+        put_f(expected, &[t.exposure]);
+        expected.extend([t.mode, t.width, t.height]);
     }
 
     fn put_cull_frame(expected: &mut Vec<u32>, cull: &GpuCullFrame) {

@@ -514,7 +514,15 @@ fn run_other(cli: &Cli) -> Result<(), Error> {
                         FarArg::Drop => FarField::Drop,
                     },
                 },
+                // What it writes: the 8-bit image (PNG) or the HDR one (EXR), or a
+                // view's inputs; the HDR image and the bound for the cut statistics
+                // it reports.
+                read_ldr: view.is_none() && !exr,
+                read_hdr: exr
+                    || *culling != CullArg::Naive
+                    || matches!(view, Some(View::LightCount | View::ErrorBound)),
                 read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
+                read_error_bound: *culling != CullArg::Naive,
                 ..settings
             };
             let mut renderer = Renderer::new(&context_options(cli)?)?;

@@ -3,8 +3,10 @@
 //!
 //! `LIGHTSUM_TEST_SLOW_PASS=tonemap:N` makes every frame dispatch the tonemap pass N
 //! times in all instead of once (the pass reads the HDR image and writes the LDR
-//! image, so repeating it changes no pixel; only its GPU timestamp grows). Only
-//! `tonemap` is wired; the variable is read once per process.
+//! image, so repeating it changes no pixel; only its GPU timestamp grows), and a
+//! frame that would fold the tonemapping into its last HDR pass runs the separate
+//! pass instead (`tonemap:1`: the frame as it was before the fold, to measure it).
+//! Only `tonemap` is wired; the variable is read once per process.
 
 use std::sync::OnceLock;
 
@@ -14,6 +16,17 @@ const SLOW_PASS_VAR: &str = "LIGHTSUM_TEST_SLOW_PASS";
 /// How many times `pass` is to be dispatched per frame: N where
 /// `LIGHTSUM_TEST_SLOW_PASS=pass:N`, else 1.
 pub(crate) fn slow_pass_repeats(pass: &str) -> u32 {
+    slow_pass(pass).unwrap_or(1)
+}
+
+/// Whether `LIGHTSUM_TEST_SLOW_PASS` names `pass`: then a frame runs it as a pass of
+/// its own even where it would fold it into another (the tonemap into the last HDR
+/// dispatch), so that `tonemap:1` measures the frame with the separate pass.
+pub(crate) fn pass_forced(pass: &str) -> bool {
+    slow_pass(pass).is_some()
+}
+
+fn slow_pass(pass: &str) -> Option<u32> {
     static SLOW: OnceLock<Option<(String, u32)>> = OnceLock::new();
     let slow = SLOW.get_or_init(|| {
         let value = std::env::var(SLOW_PASS_VAR).ok()?;
@@ -24,8 +37,8 @@ pub(crate) fn slow_pass_repeats(pass: &str) -> u32 {
         parsed
     });
     match slow {
-        Some((name, n)) if name == pass => *n,
-        _ => 1,
+        Some((name, n)) if name == pass => Some(*n),
+        _ => None,
     }
 }
 

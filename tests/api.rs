@@ -346,3 +346,66 @@ fn frames_without_g_buffer_readback_render_the_same_image() {
         }
     });
 }
+
+/// `draw` reads back only what it is asked for (the HDR image, the 8-bit one, the
+/// error bound), and the images it reads are the same whichever it reads; the 8-bit
+/// image is the tonemapping of the HDR one whichever pass tonemapped it (the last
+/// shade dispatch, of two here, or the far field).
+#[test]
+fn draw_reads_back_only_what_it_is_asked_for() {
+    use lightsum::reference::tonemap;
+    use lightsum::{ToneOperator, Tonemap};
+    with_renderer(|r| {
+        let mut scene = Scene::default_scene();
+        // More lights than one shade dispatch sums (shade::LIGHTS_PER_DISPATCH).
+        scene.add_random_lights(8000, 7).unwrap();
+        r.set_scene(&scene).unwrap();
+        let (w, h) = (24, 16);
+        for mode in [CullMode::Naive, CullMode::Tiled] {
+            let all = RenderSettings {
+                culling: Culling {
+                    mode,
+                    ..Culling::default()
+                },
+                tonemap: Tonemap {
+                    operator: ToneOperator::Reinhard,
+                    exposure: 1.5,
+                },
+                ..RenderSettings::new(w, h)
+            };
+            let both = r.draw(&all).unwrap();
+            assert_eq!((both.hdr.len(), both.ldr.len()), (384, 384));
+            assert_eq!(both.error_bound.is_some(), mode != CullMode::Naive);
+            for (i, (hdr, ldr)) in both.hdr.iter().zip(&both.ldr).enumerate() {
+                let expected = tonemap([hdr[0], hdr[1], hdr[2]], &all.tonemap);
+                for c in 0..3 {
+                    assert!(
+                        expected[c].abs_diff(ldr[c]) <= 1,
+                        "{mode:?} pixel {i}: 8-bit {ldr:?}, tonemapped HDR {expected:?}"
+                    );
+                }
+            }
+            let ldr_only = RenderSettings {
+                read_hdr: false,
+                read_error_bound: false,
+                ..all
+            };
+            let f = r.draw(&ldr_only).unwrap();
+            assert!(f.hdr.is_empty() && f.error_bound.is_none());
+            assert_eq!(f.ldr, both.ldr, "{mode:?}");
+            let hdr_only = RenderSettings {
+                read_ldr: false,
+                ..all
+            };
+            let f = r.draw(&hdr_only).unwrap();
+            assert!(f.ldr.is_empty());
+            let bits = |hdr: &[[f32; 4]]| -> Vec<[u32; 4]> {
+                hdr.iter().map(|p| p.map(f32::to_bits)).collect()
+            };
+            assert!(
+                bits(&f.hdr) == bits(&both.hdr),
+                "{mode:?}: another HDR image"
+            );
+        }
+    });
+}

@@ -193,3 +193,69 @@ fn attenuation_falls_off_with_distance() {
         }
     });
 }
+
+/// The packed G-buffer's normal is off by at most NORMAL_MAX_ERROR_DEG (the codec's
+/// tests measure it); on the most sensitive sphere, the default scene's k = 512 one
+/// (in the README's picture), tilting every pixel's normal that far in any of eight
+/// directions moves its 8-bit value by at most one level. Writes the largest change
+/// per pixel, ×64, as `gallery_normal_error/k512_change_x64.png`.
+#[test]
+fn normal_encoding_error_is_invisible_on_the_k512_sphere() {
+    use lightsum::reference::{shade_point, tonemap, Surface};
+    use lightsum::renderer::gbuffer_codec::NORMAL_MAX_ERROR_DEG;
+    with_renderer(|r| {
+        let scene = lightsum::Scene::default_scene();
+        let k512 = scene
+            .materials
+            .iter()
+            .position(|m| m.name == "k=512")
+            .expect("the k = 512 sphere") as u32;
+        let (w, h) = (480, 270);
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(w, h)
+        };
+        let frame = r.render(&scene, &settings).unwrap();
+        let gb = frame.gbuffer.as_ref().unwrap();
+        let delta = NORMAL_MAX_ERROR_DEG.to_radians();
+        let (mut worst, mut covered) = (0u8, 0);
+        let mut img = image::RgbImage::new(w, h);
+        for i in 0..gb.material.len() {
+            if gb.material[i] != k512 {
+                continue;
+            }
+            let m = &scene.materials[k512 as usize];
+            covered += 1;
+            let p = Vec3::from_slice(&gb.position[i][..3]).as_dvec3();
+            let n = Vec3::from_slice(&gb.normal[i][..3]).as_dvec3();
+            let shade = |n| {
+                let s = Surface::new(p, n, gb.tangent[i], &scene.camera);
+                let v = shade_point(&scene, m, &s).value.as_vec3();
+                tonemap(v.to_array(), &settings.tonemap)
+            };
+            let base = shade(n);
+            let f = Surface::new(p, n, gb.tangent[i], &scene.camera).frame;
+            let mut change = 0u8;
+            for k in 0..8 {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                let axis = f.x * a.cos() + f.y * a.sin();
+                let tilted = glam::DQuat::from_axis_angle(axis, delta) * n;
+                let c = shade(tilted);
+                for ch in 0..3 {
+                    change = change.max(base[ch].abs_diff(c[ch]));
+                }
+            }
+            worst = worst.max(change);
+            let v = change.saturating_mul(64);
+            img.put_pixel(i as u32 % w, i as u32 / w, image::Rgb([v, v, v]));
+        }
+        let dir = output_dir("gallery_normal_error");
+        img.save(dir.join("k512_change_x64.png")).unwrap();
+        eprintln!("k = 512 sphere: {covered} pixels, largest change {worst} of 255");
+        assert!(covered > 500, "{covered} pixels cover the sphere");
+        assert!(
+            worst <= 1,
+            "a normal {NORMAL_MAX_ERROR_DEG}° off changes a pixel by {worst}/255"
+        );
+    });
+}

@@ -323,16 +323,16 @@ fn resources_are_released() {
             )
             .unwrap();
         }
-        // Eight render targets persist (five G-buffer colour images, depth, HDR, LDR),
+        // Seven render targets persist (four G-buffer colour images, depth, HDR, LDR),
         // the eleven culling buffers made with them (tile bounds, occupancy, counts,
         // offsets, list, block boxes, refined lists and their lengths, survivors,
         // statistics, frame), the HDR and LDR readback buffers and
-        // the five G-buffer readback buffers; and the scene's vertices, indices,
+        // the four G-buffer readback buffers; and the scene's vertices, indices,
         // objects, materials, lights and textures. A resize or a new scene replaces
         // its set; nothing accumulates.
-        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 5 + 6);
+        assert_eq!(r.live_allocations(), before + 7 + 11 + 2 + 4 + 6);
         r.render(&scene, &RenderSettings::new(48, 16)).unwrap();
-        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 5 + 6);
+        assert_eq!(r.live_allocations(), before + 7 + 11 + 2 + 4 + 6);
     });
 }
 
@@ -383,6 +383,90 @@ fn a_million_lights() {
         eprintln!(
             "million lights: worst |gpu-ref|/tolerance = {:.3}",
             cmp.worst_ratio
+        );
+    });
+}
+
+/// The packed G-buffer holds each pixel's normal and tangent within the stated
+/// worst angular error of the exact ones (planes in 48 orientations, whose
+/// interpolated normal and tangent are the rotated +y and +x, bitangent sign
+/// included), so the GPU's encoder is checked, not only the host's decoder.
+#[test]
+fn packed_normals_and_tangents_are_within_the_stated_error() {
+    use glam::{Mat4, Quat};
+    use lightsum::renderer::gbuffer_codec::{NORMAL_MAX_ERROR_DEG, TANGENT_MAX_ERROR_DEG};
+    use lightsum::scene::{Camera, Mesh, Object};
+    with_renderer(|r| {
+        let mut rng = SplitMix64::new(18);
+        // Small enough that every point lies nearer its own plane's centre.
+        let mut mirrored = Mesh::plane(0.4);
+        for v in &mut mirrored.vertices {
+            v.tangent.w = -1.0;
+        }
+        let mut scene = Scene::single_sphere();
+        scene.meshes = vec![Mesh::plane(0.4), mirrored];
+        let mut rotations = Vec::new();
+        scene.objects = (0..48)
+            .map(|i| {
+                let axis = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 1.0).normalize();
+                let q = Quat::from_axis_angle(axis, rng.range(0.2, 1.3));
+                rotations.push(q);
+                let at = Vec3::new((i % 8) as f32 - 3.5, (i / 8) as f32 - 2.5, 0.0) * 0.6;
+                Object {
+                    mesh: i % 2,
+                    // Stood up to face the camera (+z), then turned.
+                    transform: Mat4::from_translation(at)
+                        * Mat4::from_quat(q * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2)),
+                    material: 0,
+                }
+            })
+            .collect();
+        scene.camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO);
+        let (w, h) = (256, 192);
+        let settings = RenderSettings {
+            read_gbuffer: true,
+            ..RenderSettings::new(w, h)
+        };
+        let frame = r.render(&scene, &settings).unwrap();
+        let gb = frame.gbuffer.as_ref().unwrap();
+        let angle = |a: Vec3, b: Vec3| a.as_dvec3().angle_between(b.as_dvec3()).to_degrees();
+        // Rounding of the interpolated f32 vectors themselves.
+        let slack = 1e-4;
+        let (mut worst_n, mut worst_t, mut covered) = (0.0f64, 0.0f64, 0);
+        let stood = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        for i in 0..gb.material.len() {
+            if gb.position[i][3] == 0.0 {
+                continue;
+            }
+            let p = Vec3::from_slice(&gb.position[i][..3]);
+            // The plane it lies on: the nearest centre.
+            let (cx, cy) = (((p.x / 0.6) + 3.5).round(), ((p.y / 0.6) + 2.5).round());
+            let k = (cy as usize) * 8 + cx as usize;
+            let q = rotations[k] * stood;
+            let mut n = q * Vec3::Y;
+            if n.dot(scene.camera.position - p) < 0.0 {
+                n = -n; // seen from behind: two-sided, the normal flips
+            }
+            let t = q * Vec3::X;
+            covered += 1;
+            let got_n = Vec3::from_slice(&gb.normal[i][..3]);
+            let got_t = Vec3::from_slice(&gb.tangent[i][..3]);
+            worst_n = worst_n.max(angle(got_n, n));
+            worst_t = worst_t.max(angle(got_t, t));
+            // The bitangent's sign is the mesh's handedness (y = w (n × x) with the
+            // normal as drawn).
+            let expected_w = if k % 2 == 1 { -1.0 } else { 1.0 };
+            assert_eq!(gb.tangent[i][3], expected_w, "pixel {i}: bitangent sign");
+        }
+        eprintln!("{covered} pixels: normal within {worst_n:.5}°, tangent within {worst_t:.5}°");
+        assert!(covered > 5000, "{covered} pixels covered");
+        assert!(
+            worst_n <= NORMAL_MAX_ERROR_DEG + slack,
+            "normal off by {worst_n}°"
+        );
+        assert!(
+            worst_t <= TANGENT_MAX_ERROR_DEG + slack,
+            "tangent off by {worst_t}°"
         );
     });
 }

@@ -401,7 +401,9 @@ pub struct Round {
     pub list_entries: u64,
 }
 
-/// The settings a configuration renders with.
+/// The settings a configuration's timed frames render with: the 8-bit image read
+/// back, what a viewer shows (the HDR image, error bound and G-buffer not; a frame
+/// moves only what it needs).
 fn settings(config: &Config, epsilon: f32) -> RenderSettings {
     RenderSettings {
         culling: Culling {
@@ -409,7 +411,10 @@ fn settings(config: &Config, epsilon: f32) -> RenderSettings {
             epsilon,
             ..Culling::default()
         },
+        read_hdr: false,
+        read_ldr: true,
         read_gbuffer: false,
+        read_error_bound: false,
         ..RenderSettings::new(config.width, config.height)
     }
 }
@@ -428,7 +433,6 @@ pub fn measure_round(
         renderer.draw(&settings)?;
     }
     let mut timings: Vec<PassTimings> = Vec::new();
-    let mut last = None;
     for _ in 0..run.frames.max(1) {
         let frame = renderer.draw(&settings)?;
         timings.push(
@@ -436,9 +440,13 @@ pub fn measure_round(
                 .timings
                 .ok_or_else(|| Error::Unsupported("the device has no timestamps".into()))?,
         );
-        last = Some(frame);
     }
-    let frame = last.expect("at least one frame");
+    // One more frame, untimed, reads the HDR image, whose alpha counts the lights
+    // each pixel summed (the same in every frame).
+    let frame = renderer.draw(&RenderSettings {
+        read_hdr: true,
+        ..settings
+    })?;
     let (mut pairs, mut covered, mut max) = (0u64, 0u64, 0u32);
     for c in frame.lights_per_pixel().filter(|&c| c > 0) {
         pairs += u64::from(c);

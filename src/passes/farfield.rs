@@ -15,6 +15,7 @@ use crate::gpu::pipeline::group_count;
 use crate::gpu::recorder::Recorder;
 use crate::gpu::{shaders, Context};
 use crate::gpu_types::{FarfieldPush, BLOCK_SIZE};
+use crate::passes::gbuffer::GbufferReads;
 use ash::vk;
 
 /// Error-bound image format: RGB bound, alpha node count.
@@ -29,16 +30,13 @@ pub const CUT_CAP: u32 = 2048;
 bindings! {
     /// What the far-field pass reads and writes.
     pub struct FarfieldBindings {
-        g_position: image,
-        g_normal: image,
-        g_material: image,
-        g_tangent: image,
-        g_albedo: image,
+        gbuffer: group GbufferReads,
         hdr: image,
         bound: image,
         material_texels: texels,
         node_texels: texels,
         tree: buffer,
+        ldr: image,
     }
 }
 

@@ -1,5 +1,6 @@
-//! G-buffer pass: rasterises every object into world-space position, normal,
-//! material-index, tangent and albedo attachments plus depth.
+//! G-buffer pass: rasterises every object into the packed G-buffer of
+//! `docs/gbuffer.md`: world-space position with the material index, octahedral
+//! normal and tangent frame, sRGB albedo, plus depth (32 bytes a pixel; 24 lean).
 //!
 //! Reads: vertex/index buffers, the object storage buffer, the base-colour textures.
 //! Writes: the G-buffer images and depth.
@@ -23,24 +24,25 @@ use crate::error::{Result, VkResultExt};
 use crate::gpu::bind::{bindings, BoundSet};
 use crate::gpu::recorder::{Recorder, Use};
 use crate::gpu::{shaders, Buffer, Context, Image};
-use crate::gpu_types::{GbufferPush, GpuVertex, NO_MATERIAL};
+use crate::gpu_types::{GbufferPush, GpuVertex};
 use crate::scene::Camera;
 use ash::vk;
 use glam::Vec3;
 use std::mem::{offset_of, size_of};
 
-/// World-space position (w = 1 where covered).
+/// World-space position, exact (xyz), and the material index + 1 (w; 0 where nothing
+/// is drawn).
 pub const POSITION_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-/// World-space unit normal.
-pub const NORMAL_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-/// World-space tangent (xyz, zero where the mesh has none) and handedness (w).
-pub const TANGENT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-/// Base-colour multiplier: vertex colour × texture (linear RGBA).
-pub const ALBEDO_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// World-space unit normal, octahedral, two 16-bit snorms.
+pub const NORMAL_FORMAT: vk::Format = vk::Format::R32_UINT;
+/// The shading frame's unit tangent, octahedral, two 15-bit snorms, and in bit 31
+/// the bitangent's sign.
+pub const TANGENT_FORMAT: vk::Format = vk::Format::R32_UINT;
+/// Base-colour multiplier (vertex colour × texture; rgb, stored sRGB) and ambient
+/// occlusion (a, linear).
+pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 /// Base-colour texture array: sRGB, so sampling returns linear values.
 pub const TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
-/// Index into the material buffer, `NO_MATERIAL` where nothing is drawn.
-pub const MATERIAL_FORMAT: vk::Format = vk::Format::R32_UINT;
 /// Depth.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
@@ -82,12 +84,16 @@ impl Draw {
     }
 }
 
+/// Bytes per pixel of the G-buffer, depth included: every attachment, and a lean
+/// frame's (position, normal, depth).
+pub const BYTES_PER_PIXEL: [u32; 2] = [16 + 4 + 4 + 4 + 4, 16 + 4 + 4];
+
 /// The pass's framebuffers over one set of attachments.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Framebuffers {
     /// Every attachment.
     pub full: vk::Framebuffer,
-    /// Position, normal, material and depth: a lean frame's.
+    /// Position, normal and depth: a lean frame's.
     pub lean: vk::Framebuffer,
 }
 
@@ -111,11 +117,23 @@ bindings! {
     }
 }
 
+bindings! {
+    /// The G-buffer as the shade-side passes read it (`shaders/surface.glsl`), a
+    /// group of their bindings: storage images but the sRGB albedo (sampled, read
+    /// with `texelFetch`).
+    pub struct GbufferReads {
+        g_position: image,
+        g_normal: image,
+        g_tangent: image,
+        g_albedo: texture,
+    }
+}
+
 /// The images the pass draws into.
 #[derive(Clone, Copy)]
 pub struct GbufferTargets<'a> {
-    /// Position, normal, material, tangent, albedo.
-    pub colors: [&'a Image; 5],
+    /// Position, normal, tangent, albedo.
+    pub colors: [&'a Image; 4],
     /// Depth.
     pub depth: &'a Image,
     /// Framebuffers over them.
@@ -139,7 +157,7 @@ pub struct GbufferScene<'a> {
 /// The pass's pipelines and render passes.
 pub struct GbufferPass {
     render_pass: vk::RenderPass,
-    /// Position, normal, material and depth only.
+    /// Position, normal and depth only.
     lean_render_pass: vk::RenderPass,
     set: BoundSet,
     /// Indexed by [`pipeline_index`]: without and with the base-colour texture lookup
@@ -210,11 +228,11 @@ impl GbufferPass {
     }
 
     /// The framebuffers over the attachments, in the order position, normal,
-    /// material, tangent, albedo, depth.
+    /// tangent, albedo, depth.
     pub fn create_framebuffers(
         &self,
         ctx: &Context,
-        attachments: [&Image; 6],
+        attachments: [&Image; 5],
     ) -> Result<Framebuffers> {
         let create = |render_pass, views: &[vk::ImageView], name| {
             let info = vk::FramebufferCreateInfo::default()
@@ -230,7 +248,7 @@ impl GbufferPass {
         };
         let views = attachments.map(|i| i.view);
         let full = create(self.render_pass, &views, "gbuffer.framebuffer")?;
-        let lean = [views[0], views[1], views[2], views[5]];
+        let lean = [views[0], views[1], views[4]];
         match create(self.lean_render_pass, &lean, "gbuffer.framebuffer.lean") {
             Ok(lean) => Ok(Framebuffers { full, lean }),
             Err(e) => {
@@ -269,7 +287,7 @@ impl GbufferPass {
                 vk::ImageLayout::UNDEFINED,
             ),
         );
-        let colors = if lean { 3 } else { 5 };
+        let colors = if lean { 2 } else { 4 };
         for image in &targets.colors[..colors] {
             let u = Use::new(
                 vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
@@ -385,15 +403,11 @@ impl GbufferPass {
     }
 }
 
-/// Clear values in attachment order (lean: position, normal, material, depth).
+/// Clear values in attachment order (lean: position, normal, depth): zero, which
+/// in position.w means that nothing is drawn.
 fn clear_values(lean: bool) -> Vec<vk::ClearValue> {
     let zero = vk::ClearValue {
-        color: vk::ClearColorValue { float32: [0.0; 4] },
-    };
-    let material = vk::ClearValue {
-        color: vk::ClearColorValue {
-            uint32: [NO_MATERIAL; 4],
-        },
+        color: vk::ClearColorValue { uint32: [0; 4] },
     };
     let depth = vk::ClearValue {
         depth_stencil: vk::ClearDepthStencilValue {
@@ -402,9 +416,9 @@ fn clear_values(lean: bool) -> Vec<vk::ClearValue> {
         },
     };
     if lean {
-        vec![zero, zero, material, depth]
+        vec![zero, zero, depth]
     } else {
-        vec![zero, zero, material, zero, zero, depth]
+        vec![zero, zero, zero, zero, depth]
     }
 }
 
@@ -423,11 +437,7 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
             .initial_layout(COLOR_LAYOUT)
             .final_layout(COLOR_LAYOUT)
     };
-    let mut attachments = vec![
-        color(POSITION_FORMAT),
-        color(NORMAL_FORMAT),
-        color(MATERIAL_FORMAT),
-    ];
+    let mut attachments = vec![color(POSITION_FORMAT), color(NORMAL_FORMAT)];
     if !lean {
         attachments.extend([color(TANGENT_FORMAT), color(ALBEDO_FORMAT)]);
     }
@@ -637,8 +647,8 @@ fn create_graphics_pipeline(
         .depth_compare_op(vk::CompareOp::LESS);
     // Lean: no tangent and albedo attachments.
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA); 5];
-    let colors = if lean { 3 } else { 5 };
+        .color_write_mask(vk::ColorComponentFlags::RGBA); 4];
+    let colors = if lean { 2 } else { 4 };
     let blend =
         vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments[..colors]);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];

@@ -1,7 +1,7 @@
 //! Shade pass: every pixel sums its lights (all of them, naive; the global ones and
 //! its cell's list, culled).
 //!
-//! Reads: the G-buffer (storage images), the material and light buffers, and when
+//! Reads: the G-buffer (`passes::gbuffer::GbufferReads`), the material and light buffers, and when
 //! culling the cells' lists. Writes: the HDR image (RGBA32F), adding to it in every
 //! dispatch after the first.
 
@@ -12,6 +12,7 @@ use crate::gpu::pipeline::group_count;
 use crate::gpu::recorder::Recorder;
 use crate::gpu::{shaders, Context};
 use crate::gpu_types::{ShadePush, BLOCK_SIZE};
+use crate::passes::gbuffer::GbufferReads;
 use ash::vk;
 
 /// Positions of each of the shade pass's seven light loops (four global kinds, three
@@ -28,11 +29,7 @@ pub const HDR_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 bindings! {
     /// What the shade pass reads and writes.
     pub struct ShadeBindings {
-        g_position: image,
-        g_normal: image,
-        g_material: image,
-        g_tangent: image,
-        g_albedo: image,
+        gbuffer: group GbufferReads,
         hdr: image,
         material_texels: texels,
         light_texels: texels,
@@ -43,6 +40,7 @@ bindings! {
         frame: buffer,
         refined_texels: texels,
         refined_counts: buffer,
+        ldr: image,
     }
 }
 

@@ -377,16 +377,17 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
             gbuffer.tangent[i],
             &scene.camera,
         );
-        // The G-buffer's albedo (vertex colour × texture) multiplies ρ_a and ρ_d.
+        // The G-buffer's albedo (vertex colour × texture) multiplies ρ_a and ρ_d, its
+        // ambient occlusion (alpha) ρ_a only.
         let m = &scene.materials[mat as usize];
         let albedo = gbuffer.albedo[i];
-        let t = if albedo[..3] == [1.0; 3] {
+        let t = if albedo == [1.0; 4] {
             shade_point(scene, m, &s)
         } else {
             let a = glam::Vec3::new(albedo[0], albedo[1], albedo[2]);
             let tinted = Material {
                 diffuse: m.diffuse * a,
-                ambient: m.ambient * a,
+                ambient: m.ambient * a * albedo[3],
                 ..m.clone()
             };
             shade_point(scene, &tinted, &s)

@@ -3,38 +3,45 @@
 //! them). Each pass declares what it reads and writes; the recorder derives the
 //! barriers.
 
+use super::gbuffer_codec as codec;
 use super::resident::Resident;
+use super::settings::Outputs;
 use super::settings::{CullMode, RenderSettings, ToneOperator};
-use super::targets::{Targets, ALBEDO, MATERIAL, NORMAL, POSITION, TANGENT};
+use super::targets::{Targets, ALBEDO, NORMAL, POSITION, TANGENT};
 use crate::error::{Error, Result};
 use crate::gpu::recorder::Recorder;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Buffer, Context};
 use crate::gpu_types::{
     FarfieldPush, GpuCullFrame, GpuCullStats, ShadePush, TonemapPush, BLOCKS_PER_TILE,
-    TONEMAP_CLAMP, TONEMAP_REINHARD,
+    TONEMAP_CLAMP, TONEMAP_NONE, TONEMAP_REINHARD,
 };
 use crate::passes::cull::{self, CullBuffers, CullFrame, CullPasses};
 use crate::passes::farfield::{self, FarfieldBindings, FarfieldPass};
-use crate::passes::gbuffer::GbufferPass;
+use crate::passes::gbuffer::{GbufferPass, GbufferReads};
 use crate::passes::shade::{self, ShadeBindings, ShadePass};
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::tree::{TreeBindings, TreePass};
 use ash::vk;
 
-/// The G-buffer as read back: row-major, row 0 at the top.
+/// The G-buffer as read back and decoded from its packed layout
+/// (`docs/gbuffer.md`): row-major, row 0 at the top. These are the values the
+/// shade pass decodes too, so the CPU reference shades what the GPU shaded.
 #[derive(Clone, Debug)]
 pub struct GBuffer {
-    /// World-space position; w = 1 where geometry covers the pixel, else 0.
+    /// World-space position (exact); w = 1 where geometry covers the pixel, else 0.
     pub position: Vec<[f32; 4]>,
-    /// World-space unit normal (xyz).
+    /// World-space unit normal (xyz), as decoded from its octahedral 32 bits.
     pub normal: Vec<[f32; 4]>,
     /// Material index, [`crate::NO_MATERIAL`] where nothing is drawn.
     pub material: Vec<u32>,
-    /// World-space tangent as interpolated (xyz, not normalised; zero where the mesh
-    /// has none) and handedness (w).
+    /// The shading frame's unit tangent (xyz, made orthogonal to the exact normal
+    /// before it was encoded: the mesh's tangent, or where it has none the basis of
+    /// Duff et al.) as decoded from its octahedral 30 bits, and the bitangent's sign
+    /// (w = ±1).
     pub tangent: Vec<[f32; 4]>,
-    /// Linear RGBA multiplier of ρ_a and ρ_d: vertex colour × base-colour texture.
+    /// Linear multiplier of ρ_a and ρ_d (rgb: vertex colour × base-colour texture,
+    /// stored as 8-bit sRGB) and the ambient occlusion, which multiplies ρ_a only (a).
     pub albedo: Vec<[f32; 4]>,
 }
 
@@ -53,7 +60,9 @@ pub struct PassTimings {
     /// The far field: the cut of the light trees (0 when naive or when there is no
     /// far field).
     pub far_field_ms: f64,
-    /// Tonemap compute pass.
+    /// Tonemap compute pass: 0 where the frame's last HDR pass tonemaps as it
+    /// stores (every frame that reads the 8-bit image, unless a test forces the
+    /// separate pass), or where the frame did not ask for the 8-bit image.
     pub tonemap_ms: f64,
     /// Copies of the results into host-visible memory.
     pub readback_ms: f64,
@@ -79,13 +88,16 @@ pub struct Frame {
     pub width: u32,
     /// Height in pixels.
     pub height: u32,
-    /// Linear HDR RGBA, row-major, row 0 at the top.
+    /// Linear HDR RGBA, row-major, row 0 at the top; empty unless
+    /// [`RenderSettings::read_hdr`].
     pub hdr: Vec<[f32; 4]>,
-    /// sRGB-encoded 8-bit RGBA after tonemapping.
+    /// sRGB-encoded 8-bit RGBA after tonemapping; empty unless
+    /// [`RenderSettings::read_ldr`].
     pub ldr: Vec<[u8; 4]>,
     /// The G-buffer, when [`RenderSettings::read_gbuffer`] was set.
     pub gbuffer: Option<GBuffer>,
-    /// Every mode but naive: per pixel, the certified bound on |this image − the exact
+    /// Every mode but naive, when [`RenderSettings::read_error_bound`]: per pixel, the
+    /// certified bound on |this image − the exact
     /// sum| in each of R, G, B (linear, the HDR image's units), and in alpha the
     /// number of nodes in the pixel's cut of the light trees, negative where the cut
     /// reached its cap.
@@ -101,7 +113,8 @@ pub struct Frame {
 impl Frame {
     /// Terms summed at each pixel (0 where no geometry), row-major: every light when
     /// naive, the global lights plus the pixel's cell list when culling, plus the
-    /// nodes and lights of its cut of the far field.
+    /// nodes and lights of its cut of the far field. Empty unless the frame read
+    /// the HDR image back, whose alpha holds them.
     pub fn lights_per_pixel(&self) -> impl Iterator<Item = u32> + '_ {
         self.hdr.iter().map(|p| p[3] as u32)
     }
@@ -153,6 +166,7 @@ pub(super) fn draw(
     plan: &FramePlan,
 ) -> Result<Frame> {
     let lists = plan.mode.lists();
+    let outputs = settings.outputs();
     let culled = r.culled_end[2] - r.kind_end[3];
     t.cull
         .write_frame(&cull_frame(&t.cull, r, plan.mode, t.width, t.height));
@@ -201,20 +215,37 @@ pub(super) fn draw(
             p.cull.fill(rec, &inputs, stats.survivors, dispatches)?;
         }
         rec.stamp(BOTTOM, 5);
-        let push = |k| shade_push(r, t.width, t.height, k);
+        // The 8-bit image: tonemapped by the last pass that writes the HDR image as it
+        // stores it (one pass and one read of the HDR image fewer), or by the pass.
+        let fold = outputs.ldr && !crate::test_hooks::pass_forced("tonemap");
+        let by_far_field = plan.farfield.is_some() && t.bound.is_some();
+        let tonemap = tonemap_push(settings, t.width, t.height);
+        let none = TonemapPush {
+            mode: TONEMAP_NONE,
+            ..tonemap
+        };
+        let push = |k| ShadePush {
+            tonemap: if fold && !by_far_field && k + 1 == dispatches {
+                tonemap
+            } else {
+                none
+            },
+            ..shade_push(r, t.width, t.height, k)
+        };
         p.shade
             .record(rec, plan.shade, &shade_bindings(t, r), dispatches, push)?;
         rec.stamp(BOTTOM, 6);
-        far_field(rec, p, t, r, plan)?;
+        far_field(rec, p, t, r, plan, if fold { tonemap } else { none })?;
         rec.stamp(BOTTOM, 7);
-        let tonemap = tonemap_push(settings, t.width, t.height);
-        // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
-        // idempotent pass N times in all, so the bench tests see a slower pass.
-        for _ in 0..crate::test_hooks::slow_pass_repeats("tonemap") {
-            p.tonemap.record(rec, &t.hdr, &t.ldr, &tonemap)?;
+        if outputs.ldr && !fold {
+            // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
+            // idempotent pass N times in all, so the bench tests see a slower pass.
+            for _ in 0..crate::test_hooks::slow_pass_repeats("tonemap") {
+                p.tonemap.record(rec, &t.hdr, &t.ldr, &tonemap)?;
+            }
         }
         rec.stamp(BOTTOM, 8);
-        read_back(rec, t, settings.read_gbuffer, plan.mode != CullMode::Naive);
+        read_back(rec, t, outputs);
         rec.stamp(BOTTOM, 9);
         Ok::<(), Error>(())
     })??;
@@ -222,13 +253,7 @@ pub(super) fn draw(
         Some(s) => Some(timings(&s.read_intervals_ms(ctx)?)),
         None => None,
     };
-    Ok(frame(
-        t,
-        settings.read_gbuffer,
-        plan.mode,
-        timings,
-        stats.total,
-    ))
+    Ok(frame(t, outputs, plan.mode, timings, stats.total))
 }
 
 /// The cut of the light trees, or (a mode whose far field is zero) a cleared bound.
@@ -238,6 +263,7 @@ fn far_field<'a>(
     t: &'a Targets,
     r: &'a Resident,
     plan: &FramePlan,
+    tonemap: TonemapPush,
 ) -> Result<()> {
     let Some((bound, _)) = t.bound.as_ref() else {
         return Ok(()); // naive: exact, no bound
@@ -248,16 +274,13 @@ fn far_field<'a>(
     };
     let tree = r.tree();
     let bindings = FarfieldBindings {
-        g_position: &t.gbuffer[POSITION],
-        g_normal: &t.gbuffer[NORMAL],
-        g_material: &t.gbuffer[MATERIAL],
-        g_tangent: &t.gbuffer[TANGENT],
-        g_albedo: &t.gbuffer[ALBEDO],
+        gbuffer: gbuffer_reads(t),
         hdr: &t.hdr,
         bound,
         material_texels: r.material_texels(),
         node_texels: tree.node_texels(),
         tree: &tree.info,
+        ldr: &t.ldr,
     };
     let camera = &r.scene.camera;
     let push = FarfieldPush {
@@ -269,6 +292,7 @@ fn far_field<'a>(
         orthographic: u32::from(camera.orthographic.is_some()),
         error: plan.error,
         cap: farfield::CUT_CAP,
+        tonemap,
     };
     p.farfield.record(rec, pipeline, &bindings, &push)
 }
@@ -350,11 +374,7 @@ fn size_lists(
 fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident) -> ShadeBindings<'a> {
     let cb = &t.cull;
     ShadeBindings {
-        g_position: &t.gbuffer[POSITION],
-        g_normal: &t.gbuffer[NORMAL],
-        g_material: &t.gbuffer[MATERIAL],
-        g_tangent: &t.gbuffer[TANGENT],
-        g_albedo: &t.gbuffer[ALBEDO],
+        gbuffer: gbuffer_reads(t),
         hdr: &t.hdr,
         material_texels: r.material_texels(),
         light_texels: r.light_texels(),
@@ -365,6 +385,16 @@ fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident) -> ShadeBindings<'a> {
         frame: &cb.frame,
         refined_texels: cb.refined_texels(),
         refined_counts: &cb.refined_counts,
+        ldr: &t.ldr,
+    }
+}
+
+fn gbuffer_reads(t: &Targets) -> GbufferReads<'_> {
+    GbufferReads {
+        g_position: &t.gbuffer[POSITION],
+        g_normal: &t.gbuffer[NORMAL],
+        g_tangent: &t.gbuffer[TANGENT],
+        g_albedo: &t.gbuffer[ALBEDO],
     }
 }
 
@@ -385,6 +415,10 @@ fn shade_push(r: &Resident, width: u32, height: u32, k: u32) -> ShadePush {
         kind_end: r.kind_end,
         view_direction: (camera.target - camera.position).normalize().to_array(),
         orthographic: u32::from(camera.orthographic.is_some()),
+        tonemap: TonemapPush {
+            mode: TONEMAP_NONE,
+            ..TonemapPush::default()
+        },
     }
 }
 
@@ -400,15 +434,21 @@ fn tonemap_push(settings: &RenderSettings, width: u32, height: u32) -> TonemapPu
     }
 }
 
-/// Copies the HDR and LDR images (and, when asked, the G-buffer, and the error bound
-/// where there is one) to the host.
-fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, gbuffer: bool, bound: bool) {
+/// Copies what was asked for of the HDR and LDR images, the G-buffer and the error
+/// bound (where there is one) to the host.
+fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs) {
     let rb = &t.readback;
-    let mut copies = vec![(&t.hdr, &rb.hdr), (&t.ldr, &rb.ldr)];
-    if let Some((image, buffer)) = t.bound.as_ref().filter(|_| bound) {
+    let mut copies = Vec::new();
+    if let Some(b) = rb.hdr.as_ref().filter(|_| read.hdr) {
+        copies.push((&t.hdr, b));
+    }
+    if let Some(b) = rb.ldr.as_ref().filter(|_| read.ldr) {
+        copies.push((&t.ldr, b));
+    }
+    if let Some((image, buffer)) = t.bound.as_ref().filter(|_| read.error_bound) {
         copies.push((image, buffer));
     }
-    if let Some(buffers) = rb.gbuffer.as_ref().filter(|_| gbuffer) {
+    if let Some(buffers) = rb.gbuffer.as_ref().filter(|_| read.gbuffer) {
         copies.extend(t.gbuffer.iter().zip(buffers));
     }
     rec.copy_images_to_buffers(&copies);
@@ -432,40 +472,64 @@ fn timings(ms: &[f64]) -> PassTimings {
 
 fn frame(
     t: &Targets,
-    read_gbuffer: bool,
+    read: Outputs,
     mode: CullMode,
     timings: Option<PassTimings>,
     entries: u32,
 ) -> Frame {
-    fn read(b: &Buffer) -> &[u8] {
-        b.mapped().expect("readback memory is mapped")
-    }
     let rb = &t.readback;
     let gbuffer = rb
         .gbuffer
         .as_ref()
-        .filter(|_| read_gbuffer)
-        .map(|b| GBuffer {
-            position: bytemuck::pod_collect_to_vec(read(&b[POSITION])),
-            normal: bytemuck::pod_collect_to_vec(read(&b[NORMAL])),
-            material: bytemuck::pod_collect_to_vec(read(&b[MATERIAL])),
-            tangent: bytemuck::pod_collect_to_vec(read(&b[TANGENT])),
-            albedo: bytemuck::pod_collect_to_vec(read(&b[ALBEDO])),
-        });
+        .filter(|_| read.gbuffer)
+        .map(decode_gbuffer);
     let error_bound = t
         .bound
         .as_ref()
-        .filter(|_| mode != CullMode::Naive)
-        .map(|(_, b)| bytemuck::pod_collect_to_vec(read(b)));
+        .filter(|_| read.error_bound && mode != CullMode::Naive)
+        .map(|(_, b)| bytemuck::pod_collect_to_vec(mapped(b)));
     Frame {
         width: t.width,
         height: t.height,
-        hdr: bytemuck::pod_collect_to_vec(read(&rb.hdr)),
-        ldr: bytemuck::pod_collect_to_vec(read(&rb.ldr)),
+        hdr: rb
+            .hdr
+            .as_ref()
+            .filter(|_| read.hdr)
+            .map_or_else(Vec::new, |b| bytemuck::pod_collect_to_vec(mapped(b))),
+        ldr: rb
+            .ldr
+            .as_ref()
+            .filter(|_| read.ldr)
+            .map_or_else(Vec::new, |b| bytemuck::pod_collect_to_vec(mapped(b))),
         gbuffer,
         error_bound,
         culling: mode,
         timings,
         list_entries: u64::from(entries),
+    }
+}
+
+fn mapped(b: &Buffer) -> &[u8] {
+    b.mapped().expect("readback memory is mapped")
+}
+
+/// The packed G-buffer's readback, decoded (`gbuffer_codec`).
+fn decode_gbuffer(b: &[Buffer; 4]) -> GBuffer {
+    let position: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(mapped(&b[POSITION]));
+    let (position, material) = position.into_iter().map(codec::decode_position).unzip();
+    let words = |i: usize| -> Vec<u32> { bytemuck::pod_collect_to_vec(mapped(&b[i])) };
+    let albedo: Vec<[u8; 4]> = bytemuck::pod_collect_to_vec(mapped(&b[ALBEDO]));
+    GBuffer {
+        position,
+        normal: words(NORMAL)
+            .into_iter()
+            .map(codec::decode_normal)
+            .collect(),
+        material,
+        tangent: words(TANGENT)
+            .into_iter()
+            .map(codec::decode_tangent)
+            .collect(),
+        albedo: albedo.into_iter().map(codec::decode_albedo).collect(),
     }
 }

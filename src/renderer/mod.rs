@@ -11,6 +11,7 @@
 //! of passes (`crate::passes`), whose barriers the recorder derives.
 
 mod frame;
+pub mod gbuffer_codec;
 mod resident;
 mod roofline;
 mod settings;
@@ -234,11 +235,13 @@ impl Renderer {
     /// it too). Fails with [`Error::OutOfMemory`] when the targets cannot fit in the
     /// device's memory.
     pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
-        check_size(self.ctx.info(), width, height, false, false)?;
+        check_size(self.ctx.info(), width, height, Default::default(), false)?;
         self.ensure_targets(width, height)
     }
 
-    /// Renders the uploaded scene and reads the result back.
+    /// Renders the uploaded scene and reads back what `settings` asks for
+    /// ([`RenderSettings::read_hdr`], [`RenderSettings::read_ldr`],
+    /// [`RenderSettings::read_gbuffer`]).
     ///
     /// Where no surface needs the tangent or albedo attachment
     /// ([`Scene::needs_tangent_or_albedo`]) and `settings.read_gbuffer` is false, the
@@ -249,9 +252,7 @@ impl Renderer {
         self.resident_mut()?;
         self.ensure_targets(settings.width, settings.height)?;
         let t = self.targets.as_mut().expect("ensured");
-        if settings.read_gbuffer {
-            t.ensure_gbuffer_readback(&self.ctx)?;
-        }
+        t.ensure_readback(&self.ctx, settings.outputs())?;
         let plan = self.plan(settings)?;
         let t = self.targets.as_mut().expect("ensured");
         if plan.mode != CullMode::Naive {

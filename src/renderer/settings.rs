@@ -148,21 +148,52 @@ pub struct RenderSettings {
     pub height: u32,
     /// HDR → LDR mapping.
     pub tonemap: Tonemap,
-    /// Also read the G-buffer back (for the CPU reference and G-buffer views).
+    /// Read the linear HDR image back into [`super::Frame::hdr`] (default true;
+    /// otherwise that is empty, and so is [`super::Frame::lights_per_pixel`]).
+    pub read_hdr: bool,
+    /// Read the tonemapped 8-bit image back into [`super::Frame::ldr`] (default true;
+    /// otherwise that is empty, and the frame skips the tonemapping too).
+    pub read_ldr: bool,
+    /// Also read the G-buffer back, decoded (for the CPU reference and G-buffer views).
     pub read_gbuffer: bool,
+    /// Read the certified error bound back into [`super::Frame::error_bound`] in a
+    /// mode other than naive (default true; otherwise that is `None`).
+    pub read_error_bound: bool,
     /// Light culling.
     pub culling: Culling,
 }
 
+/// What a frame copies to the host.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Outputs {
+    pub hdr: bool,
+    pub ldr: bool,
+    pub gbuffer: bool,
+    pub error_bound: bool,
+}
+
 impl RenderSettings {
-    /// `width`×`height`, default tonemap, no G-buffer readback.
+    /// `width`×`height`, default tonemap, the HDR and 8-bit images and the error
+    /// bound read back, the G-buffer not.
     pub fn new(width: u32, height: u32) -> Self {
         Self {
             width,
             height,
             tonemap: Tonemap::default(),
+            read_hdr: true,
+            read_ldr: true,
             read_gbuffer: false,
+            read_error_bound: true,
             culling: Culling::default(),
+        }
+    }
+
+    pub(crate) fn outputs(&self) -> Outputs {
+        Outputs {
+            hdr: self.read_hdr,
+            ldr: self.read_ldr,
+            gbuffer: self.read_gbuffer,
+            error_bound: self.read_error_bound && self.culling.mode != CullMode::Naive,
         }
     }
 
@@ -170,7 +201,7 @@ impl RenderSettings {
     /// and its memory), ε, E and exposure. [`super::Renderer::draw`] does this first.
     pub fn validate_for(&self, info: &DeviceInfo) -> Result<()> {
         let bound = self.culling.mode != CullMode::Naive;
-        check_size(info, self.width, self.height, self.read_gbuffer, bound)?;
+        check_size(info, self.width, self.height, self.outputs(), bound)?;
         let eps = self.culling.epsilon;
         if !(eps.is_finite() && eps > 0.0) {
             return Err(Error::invalid(
@@ -196,22 +227,21 @@ impl RenderSettings {
     }
 }
 
-/// Bytes of device memory per pixel: the G-buffer's five colour attachments
-/// (4 × RGBA32F + R32UI), depth (D32), HDR (RGBA32F), LDR (RGBA8) and the HDR + LDR
-/// readback buffers.
-const BYTES_PER_PIXEL: u64 = 4 * 16 + 4 + 4 + 16 + 4 + 16 + 4;
+/// Bytes of device memory per pixel: the G-buffer (`docs/gbuffer.md`; depth
+/// included), HDR (RGBA32F) and LDR (RGBA8).
+const BYTES_PER_PIXEL: u64 = crate::passes::gbuffer::BYTES_PER_PIXEL[0] as u64 + 16 + 4;
 /// More bytes per pixel for a mode other than naive: the error bound (RGBA32F) and
 /// its readback buffer.
 const BOUND_BYTES_PER_PIXEL: u64 = 16 + 16;
-/// More bytes per pixel when the G-buffer is read back too.
-const GBUFFER_READBACK_BYTES_PER_PIXEL: u64 = 4 * 16 + 4;
+/// More bytes per pixel for each readback buffer: HDR, LDR, the G-buffer's images.
+const READBACK_BYTES_PER_PIXEL: [u64; 3] = [16, 4, 16 + 4 + 4 + 4];
 
 /// Checks an image size against the device's largest image and its memory.
 pub(crate) fn check_size(
     info: &DeviceInfo,
     width: u32,
     height: u32,
-    read_gbuffer: bool,
+    read: Outputs,
     bound: bool,
 ) -> Result<()> {
     let max = info.max_image_dimension_2d;
@@ -224,12 +254,13 @@ pub(crate) fn check_size(
         }
     }
     let per_pixel = BYTES_PER_PIXEL
-        + if read_gbuffer {
-            GBUFFER_READBACK_BYTES_PER_PIXEL
-        } else {
-            0
-        }
-        + if bound { BOUND_BYTES_PER_PIXEL } else { 0 };
+        + [read.hdr, read.ldr, read.gbuffer]
+            .into_iter()
+            .zip(READBACK_BYTES_PER_PIXEL)
+            .map(|(read, bytes)| if read { bytes } else { 0 })
+            .sum::<u64>()
+        + if bound { BOUND_BYTES_PER_PIXEL } else { 0 }
+        - if bound && !read.error_bound { 16 } else { 0 };
     let bytes = u64::from(width) * u64::from(height) * per_pixel;
     if bytes > info.device_local_bytes {
         let gib = |b: u64| b as f64 / f64::from(1u32 << 30);

@@ -1,7 +1,8 @@
 //! The render targets of one image size: the G-buffer, depth, HDR and LDR images, the
 //! G-buffer pass's framebuffers, the culling buffers, and the host-visible buffers
-//! the results are read back into.
+//! the results are read back into (each made on the first frame that reads it).
 
+use super::settings::Outputs;
 use crate::error::Result;
 use crate::gpu::{Buffer, BufferDesc, Context, Image, ImageDesc};
 use crate::passes::cull::CullBuffers;
@@ -9,23 +10,24 @@ use crate::passes::gbuffer::{self, Framebuffers, GbufferPass, GbufferTargets};
 use crate::passes::{farfield, shade, tonemap};
 use ash::vk;
 
-/// Index of each G-buffer colour attachment in [`Targets::gbuffer`].
+/// Index of each G-buffer colour attachment in [`Targets::gbuffer`]
+/// (`docs/gbuffer.md`).
 pub const POSITION: usize = 0;
 /// The normal attachment.
 pub const NORMAL: usize = 1;
-/// The material attachment.
-pub const MATERIAL: usize = 2;
 /// The tangent attachment.
-pub const TANGENT: usize = 3;
+pub const TANGENT: usize = 2;
 /// The albedo attachment.
-pub const ALBEDO: usize = 4;
+pub const ALBEDO: usize = 3;
+/// Bytes per pixel of each, in that order.
+pub const GBUFFER_TEXEL_BYTES: [u64; 4] = [16, 4, 4, 4];
 
 /// Images and buffers for `width`×`height` frames.
 pub struct Targets {
     pub width: u32,
     pub height: u32,
-    /// Position, normal, material, tangent, albedo: the colour attachments in order.
-    pub gbuffer: [Image; 5],
+    /// Position, normal, tangent, albedo: the colour attachments in order.
+    pub gbuffer: [Image; 4],
     pub depth: Image,
     pub hdr: Image,
     pub ldr: Image,
@@ -37,57 +39,44 @@ pub struct Targets {
     pub bound: Option<(Image, Buffer)>,
 }
 
-/// Host-visible copies of the results.
+/// Host-visible copies of the results, each made on the first frame that reads it.
+#[derive(Default)]
 pub struct Readback {
-    pub hdr: Buffer,
-    pub ldr: Buffer,
-    /// Made on the first frame that reads the G-buffer back.
-    pub gbuffer: Option<[Buffer; 5]>,
+    pub hdr: Option<Buffer>,
+    pub ldr: Option<Buffer>,
+    pub gbuffer: Option<[Buffer; 4]>,
 }
 
 impl Targets {
     /// Makes every target; on failure destroys what was made.
     pub fn new(ctx: &Context, pass: &GbufferPass, width: u32, height: u32) -> Result<Self> {
-        let storage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC;
-        let attachment = storage | vk::ImageUsageFlags::COLOR_ATTACHMENT;
+        use vk::ImageUsageFlags as U;
+        let storage = U::STORAGE | U::TRANSFER_SRC;
+        // Read by the shade passes (surface.glsl): the albedo sampled, the rest as
+        // storage images.
+        let attachment = U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC;
+        let st = attachment | U::STORAGE;
         let desc = |format| ImageDesc::new_2d(width, height, format);
-        let [position, normal, material, tangent, albedo, depth, hdr, ldr] =
-            ctx.create_images([
-                (
-                    "gbuffer.position",
-                    desc(gbuffer::POSITION_FORMAT).usage(attachment),
-                ),
-                (
-                    "gbuffer.normal",
-                    desc(gbuffer::NORMAL_FORMAT).usage(attachment),
-                ),
-                (
-                    "gbuffer.material",
-                    desc(gbuffer::MATERIAL_FORMAT).usage(attachment),
-                ),
-                (
-                    "gbuffer.tangent",
-                    desc(gbuffer::TANGENT_FORMAT).usage(attachment),
-                ),
-                (
-                    "gbuffer.albedo",
-                    desc(gbuffer::ALBEDO_FORMAT).usage(attachment),
-                ),
-                (
-                    "gbuffer.depth",
-                    desc(gbuffer::DEPTH_FORMAT)
-                        .usage(vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
-                ),
-                ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
-                ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
-            ])?;
-        let images = [position, normal, material, tangent, albedo, depth, hdr, ldr];
-        let destroy_images = |images: [Image; 8]| images.map(|i| ctx.destroy_image(i));
+        let [position, normal, tangent, albedo, depth, hdr, ldr] = ctx.create_images([
+            ("gbuffer.position", desc(gbuffer::POSITION_FORMAT).usage(st)),
+            ("gbuffer.normal", desc(gbuffer::NORMAL_FORMAT).usage(st)),
+            ("gbuffer.tangent", desc(gbuffer::TANGENT_FORMAT).usage(st)),
+            (
+                "gbuffer.albedo",
+                desc(gbuffer::ALBEDO_FORMAT).usage(attachment),
+            ),
+            (
+                "gbuffer.depth",
+                desc(gbuffer::DEPTH_FORMAT).usage(U::DEPTH_STENCIL_ATTACHMENT),
+            ),
+            ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
+            ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
+        ])?;
+        let images = [position, normal, tangent, albedo, depth, hdr, ldr];
+        let destroy_images = |images: [Image; 7]| images.map(|i| ctx.destroy_image(i));
         let framebuffers = match pass.create_framebuffers(
             ctx,
-            [
-                &images[0], &images[1], &images[2], &images[3], &images[4], &images[5],
-            ],
+            [&images[0], &images[1], &images[2], &images[3], &images[4]],
         ) {
             Ok(f) => f,
             Err(e) => {
@@ -95,47 +84,49 @@ impl Targets {
                 return Err(e);
             }
         };
-        let rest = CullBuffers::new(ctx, width, height).and_then(|cull| {
-            let pixels = u64::from(width) * u64::from(height);
-            match ctx.create_buffers([
-                ("readback.hdr", BufferDesc::readback(pixels * 16)),
-                ("readback.ldr", BufferDesc::readback(pixels * 4)),
-            ]) {
-                Ok([hdr, ldr]) => Ok((
-                    cull,
-                    Readback {
-                        hdr,
-                        ldr,
-                        gbuffer: None,
-                    },
-                )),
-                Err(e) => {
-                    cull.destroy(ctx);
-                    Err(e)
-                }
-            }
-        });
-        let (cull, readback) = match rest {
-            Ok(r) => r,
+        let cull = match CullBuffers::new(ctx, width, height) {
+            Ok(c) => c,
             Err(e) => {
                 framebuffers.destroy(ctx);
                 destroy_images(images);
                 return Err(e);
             }
         };
-        let [position, normal, material, tangent, albedo, depth, hdr, ldr] = images;
+        let [position, normal, tangent, albedo, depth, hdr, ldr] = images;
         Ok(Self {
             width,
             height,
-            gbuffer: [position, normal, material, tangent, albedo],
+            gbuffer: [position, normal, tangent, albedo],
             depth,
             hdr,
             ldr,
             framebuffers,
             cull,
-            readback,
+            readback: Readback::default(),
             bound: None,
         })
+    }
+
+    /// Makes the readback buffers `what` needs, once each.
+    pub fn ensure_readback(&mut self, ctx: &Context, what: Outputs) -> Result<()> {
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        let rb = &mut self.readback;
+        if what.hdr && rb.hdr.is_none() {
+            rb.hdr = Some(ctx.create_buffer(BufferDesc::readback(pixels * 16), "readback.hdr")?);
+        }
+        if what.ldr && rb.ldr.is_none() {
+            rb.ldr = Some(ctx.create_buffer(BufferDesc::readback(pixels * 4), "readback.ldr")?);
+        }
+        if what.gbuffer && rb.gbuffer.is_none() {
+            let desc = |i: usize| BufferDesc::readback(pixels * GBUFFER_TEXEL_BYTES[i]);
+            rb.gbuffer = Some(ctx.create_buffers([
+                ("readback.position", desc(POSITION)),
+                ("readback.normal", desc(NORMAL)),
+                ("readback.tangent", desc(TANGENT)),
+                ("readback.albedo", desc(ALBEDO)),
+            ])?);
+        }
+        Ok(())
     }
 
     /// Makes the error-bound image and its readback buffer, once.
@@ -167,30 +158,12 @@ impl Targets {
             colors: [
                 &self.gbuffer[POSITION],
                 &self.gbuffer[NORMAL],
-                &self.gbuffer[MATERIAL],
                 &self.gbuffer[TANGENT],
                 &self.gbuffer[ALBEDO],
             ],
             depth: &self.depth,
             framebuffers: self.framebuffers,
         }
-    }
-
-    /// Makes the G-buffer's readback buffers, once.
-    pub fn ensure_gbuffer_readback(&mut self, ctx: &Context) -> Result<()> {
-        if self.readback.gbuffer.is_some() {
-            return Ok(());
-        }
-        let pixels = u64::from(self.width) * u64::from(self.height);
-        let desc = |bytes_per_pixel: u64| BufferDesc::readback(pixels * bytes_per_pixel);
-        self.readback.gbuffer = Some(ctx.create_buffers([
-            ("readback.position", desc(16)),
-            ("readback.normal", desc(16)),
-            ("readback.material", desc(4)),
-            ("readback.tangent", desc(16)),
-            ("readback.albedo", desc(16)),
-        ])?);
-        Ok(())
     }
 
     /// Destroys everything.
@@ -211,6 +184,7 @@ impl Targets {
         let r = self.readback;
         for b in [r.hdr, r.ldr]
             .into_iter()
+            .flatten()
             .chain(r.gbuffer.into_iter().flatten())
         {
             ctx.destroy_buffer(b);
