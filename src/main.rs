@@ -505,7 +505,7 @@ fn render(cli: &Cli, args: &RenderArgs) -> Result<ExitCode, Error> {
         .apply(load_scene(&args.scene, &args.edit.load_options())?)?;
     let view = args.view.view();
     check_view(view, format, args.culling)?;
-    let settings = args.settings(view);
+    let settings = args.settings(view, format);
     let progress = Progress::start(args.frames, cli.quiet);
     progress.stage("opening the device");
     let mut renderer = Renderer::new(&context_options(cli)?)?;
@@ -719,7 +719,7 @@ fn check_view(view: Option<View>, format: Format, culling: CullArg) -> Result<()
 
 impl RenderArgs {
     /// What each frame is rendered with.
-    fn settings(&self, view: Option<View>) -> RenderSettings {
+    fn settings(&self, view: Option<View>, format: Format) -> RenderSettings {
         RenderSettings {
             tonemap: Tonemap {
                 operator: match self.tonemap {
@@ -737,7 +737,14 @@ impl RenderArgs {
                     FarArg::Drop => FarField::Drop,
                 },
             },
+            // What it writes: the 8-bit image (PNG) or the HDR one (EXR), or a view's
+            // inputs; the HDR image and the bound for the cut statistics it reports.
+            read_ldr: view.is_none() && format != Format::Exr,
+            read_hdr: format == Format::Exr
+                || self.culling != CullArg::Naive
+                || matches!(view, Some(View::LightCount | View::ErrorBound)),
             read_gbuffer: view.is_some_and(|v| v != View::LightCount && v != View::ErrorBound),
+            read_error_bound: self.culling != CullArg::Naive,
             ..RenderSettings::new(self.width, self.height)
         }
     }
