@@ -390,22 +390,39 @@ fn draw_reads_back_only_what_it_is_asked_for() {
                 read_error_bound: false,
                 ..all
             };
+            // Naive sums every pixel's lights in one order: the same bits every frame.
+            // The culled lists are filled with atomics, so a pixel may sum its lights
+            // in another order from frame to frame: the same image to float rounding.
+            let exact = mode == CullMode::Naive;
             let f = r.draw(&ldr_only).unwrap();
             assert!(f.hdr.is_empty() && f.error_bound.is_none());
-            assert_eq!(f.ldr, both.ldr, "{mode:?}");
+            for (i, (a, b)) in f.ldr.iter().zip(&both.ldr).enumerate() {
+                for c in 0..4 {
+                    let allowed = if exact { 0 } else { 1 };
+                    assert!(
+                        a[c].abs_diff(b[c]) <= allowed,
+                        "{mode:?} pixel {i}: 8-bit {a:?}, before {b:?}"
+                    );
+                }
+            }
             let hdr_only = RenderSettings {
                 read_ldr: false,
                 ..all
             };
             let f = r.draw(&hdr_only).unwrap();
             assert!(f.ldr.is_empty());
-            let bits = |hdr: &[[f32; 4]]| -> Vec<[u32; 4]> {
-                hdr.iter().map(|p| p.map(f32::to_bits)).collect()
-            };
-            assert!(
-                bits(&f.hdr) == bits(&both.hdr),
-                "{mode:?}: another HDR image"
-            );
+            assert_eq!(f.hdr.len(), both.hdr.len());
+            for (i, (a, b)) in f.hdr.iter().zip(&both.hdr).enumerate() {
+                // Alpha counts the lights summed: exact in every mode.
+                assert_eq!(a[3], b[3], "{mode:?} pixel {i}: another light count");
+                for c in 0..3 {
+                    let allowed = if exact { 0.0 } else { 1e-5 * b[c].abs() + 1e-7 };
+                    assert!(
+                        (a[c] - b[c]).abs() <= allowed,
+                        "{mode:?} pixel {i}: HDR {a:?}, before {b:?}"
+                    );
+                }
+            }
         }
     });
 }
