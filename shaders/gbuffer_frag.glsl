@@ -21,7 +21,7 @@ layout(location = 0) out vec4 out_position; // RGBA32F: w = material index + 1 (
 layout(location = 1) out uint out_normal;   // R32UI: octahedral, 2 x 16-bit snorm
 #ifndef LEAN
 layout(location = 2) out uint out_tangent;  // R32UI: the shading frame's x, octahedral, 2 x 15 bits; bit 31: its sign
-layout(location = 3) out vec4 out_albedo;   // RGBA8 sRGB: rgb multiplies rho_a and rho_d, a is the ambient occlusion
+layout(location = 3) out vec4 out_albedo;   // RGBA8 UNORM holding sRGB bytes: rgb multiplies rho_a and rho_d, a is the ambient occlusion
 #endif
 
 void main() {
@@ -42,7 +42,10 @@ void main() {
     if (TEXTURED && texture_layer != NO_TEXTURE) {
         albedo *= texture(textures, vec3(uv, float(texture_layer))).rgb;
     }
-    out_albedo = vec4(albedo, 1.0); // no occlusion (yet): 1
+    // Stored sRGB-encoded in an UNORM attachment (decoded exactly by srgb_table.glsl).
+    vec3 a = clamp(albedo, 0.0, 1.0);
+    vec3 encoded = mix(1.055 * pow(a, vec3(1.0 / 2.4)) - 0.055, 12.92 * a, lessThanEqual(a, vec3(0.0031308)));
+    out_albedo = vec4(encoded, 1.0); // no occlusion (yet): 1
 #endif
 }
 

@@ -8,6 +8,7 @@
 #define LIGHTSUM_SURFACE_GLSL
 #include "types.glsl"
 #include "gbuffer_pack.glsl"
+#include "srgb_table.glsl"
 
 // Position, normal and tangent are storage images: on llvmpipe their loads beat
 // texelFetch from sampled images (alternating runs, README "Measured"); the albedo
@@ -34,6 +35,7 @@ bool load_surface(ivec2 px, bool inside, out vec3 p, out vec3 n, out vec3 x, out
     // colour); the ambient occlusion (albedo.a) rho_a only.
     if (!LEAN) {
         vec4 albedo = texelFetch(g_albedo, at, 0);
+        albedo.rgb = srgb_decode_exact(albedo.rgb);
         m.diffuse *= albedo.rgb;
         m.ambient *= albedo.rgb * albedo.a;
     }

@@ -38,9 +38,10 @@ pub const NORMAL_FORMAT: vk::Format = vk::Format::R32_UINT;
 /// The shading frame's unit tangent, octahedral, two 15-bit snorms, and in bit 31
 /// the bitangent's sign.
 pub const TANGENT_FORMAT: vk::Format = vk::Format::R32_UINT;
-/// Base-colour multiplier (vertex colour × texture; rgb, stored sRGB) and ambient
+/// Base-colour multiplier (vertex colour × texture; rgb, sRGB-encoded bytes in UNORM,
+/// decoded exactly by `srgb_table.glsl` as the host decodes them) and ambient
 /// occlusion (a, linear).
-pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 /// Base-colour texture array: sRGB, so sampling returns linear values.
 pub const TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 /// Depth.
