@@ -5,6 +5,7 @@
 #define LIGHTSUM_GBUFFER_FRAG_GLSL
 #include "types.glsl"
 #include "gbuffer_pack.glsl"
+#include "tonemap.glsl"
 
 #define VARYING in
 #include "gbuffer_varyings.glsl"
@@ -43,9 +44,7 @@ void main() {
         albedo *= texture(textures, vec3(uv, float(texture_layer))).rgb;
     }
     // Stored sRGB-encoded in an UNORM attachment (decoded exactly by srgb_table.glsl).
-    vec3 a = clamp(albedo, 0.0, 1.0);
-    vec3 encoded = mix(1.055 * pow(a, vec3(1.0 / 2.4)) - 0.055, 12.92 * a, lessThanEqual(a, vec3(0.0031308)));
-    out_albedo = vec4(encoded, 1.0); // no occlusion (yet): 1
+    out_albedo = vec4(srgb_encode(clamp(albedo, 0.0, 1.0)), 1.0); // no occlusion (yet): 1
 #endif
 }
 

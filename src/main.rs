@@ -1042,22 +1042,6 @@ fn empty_report(info: &DeviceInfo, roofline: f64, args: &BenchArgs) -> lightsum:
     }
 }
 
-/// A configuration as the progress lines name it.
-fn config_label(c: &lightsum::bench::Config) -> String {
-    let mut s = format!(
-        "{} lights {}x{} {} {}",
-        c.lights,
-        c.width,
-        c.height,
-        c.culling.name(),
-        c.distribution.name()
-    );
-    if c.falloff != lightsum::bench::Falloff::Windowed {
-        s = format!("{s} {}", c.falloff.name());
-    }
-    s
-}
-
 impl BenchArgs {
     /// Every configuration of the sweep, distribution by resolution by light count
     /// by culling mode.
@@ -1100,7 +1084,7 @@ impl BenchArgs {
             if c.culling == CullMode::Naive && pairs > self.max_naive_pairs {
                 let why = format!(
                     "{}: skipped, {pairs:.2e} pairs > --max-naive-pairs {:.2e}",
-                    config_label(c),
+                    c.label(),
                     self.max_naive_pairs
                 );
                 bar.println(&why);
@@ -1131,7 +1115,7 @@ fn measure_rounds(
     let mut rounds = vec![Vec::new(); measured.len()];
     for k in 1..=args.repeat {
         for (c, done) in measured.iter().zip(&mut rounds) {
-            let mut text = config_label(c);
+            let mut text = c.label();
             if args.repeat > 1 {
                 text = format!("round {k}/{}: {text}", args.repeat);
             }

@@ -1,21 +1,10 @@
 //! `lightsum bench` and the debug views, through the binary.
 
+mod common;
+
+use common::{lightsum, lightsum_with};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn lightsum(args: &[&str]) -> Output {
-    lightsum_with(args, &[])
-}
-
-/// `lightsum args` with extra environment variables.
-fn lightsum_with(args: &[&str], env: &[(&str, &str)]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lightsum"))
-        .args(args)
-        .env("LIGHTSUM_VALIDATION", "sync")
-        .envs(env.iter().copied())
-        .output()
-        .unwrap()
-}
+use std::process::Output;
 
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()

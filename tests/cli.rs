@@ -1,15 +1,10 @@
 //! The `lightsum` binary: outputs, exit codes and messages.
 
+mod common;
+
+use common::lightsum;
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn lightsum(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lightsum"))
-        .args(args)
-        .env("LIGHTSUM_VALIDATION", "sync")
-        .output()
-        .expect("run lightsum")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

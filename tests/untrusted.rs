@@ -12,18 +12,9 @@
 mod common;
 
 use common::opens::OpenWatch;
-use common::sphere_gltf;
+use common::{lightsum, sphere_gltf};
 use lightsum::scene::loaders::{load_file, LoadOptions, ReadLimits, MAX_FILE_BYTES};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn lightsum(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lightsum"))
-        .args(args)
-        .env("LIGHTSUM_VALIDATION", "sync")
-        .output()
-        .expect("run lightsum")
-}
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

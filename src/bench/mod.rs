@@ -109,6 +109,29 @@ pub struct Config {
     pub falloff: Falloff,
 }
 
+impl Config {
+    /// The configuration in words, e.g. `1000 lights 960x540 tiled uniform` (and the
+    /// falloff where it is not the windowed default), as [`Record::label`] says it.
+    pub fn label(&self) -> String {
+        label(
+            self.lights,
+            (self.width, self.height),
+            self.culling.name(),
+            self.distribution.name(),
+            self.falloff.name(),
+        )
+    }
+}
+
+/// The words of [`Config::label`] and [`Record::label`].
+fn label(lights: usize, (w, h): (u32, u32), culling: &str, dist: &str, falloff: &str) -> String {
+    let mut s = format!("{lights} lights {w}x{h} {culling} {dist}");
+    if falloff != Falloff::Windowed.name() {
+        s = format!("{s} {falloff}");
+    }
+    s
+}
+
 /// min / median / p95 of one quantity, in milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stat {
@@ -451,14 +474,13 @@ impl Record {
     /// The configuration in words, e.g. `1000 lights 960x540 tiled uniform` (and the
     /// falloff where it is not the windowed default).
     pub fn label(&self) -> String {
-        let mut s = format!(
-            "{} lights {}x{} {} {}",
-            self.lights, self.width, self.height, self.culling, self.distribution
-        );
-        if self.falloff != Falloff::Windowed.name() {
-            s = format!("{s} {}", self.falloff);
-        }
-        s
+        label(
+            self.lights,
+            (self.width, self.height),
+            &self.culling,
+            &self.distribution,
+            &self.falloff,
+        )
     }
 
     /// The statistics of `pass`.

@@ -10,7 +10,24 @@ use lightsum::scene::{Attenuation, Light, Material, SplitMix64};
 use lightsum::{ContextOptions, Validation, ValidationLog};
 use lightsum::{Frame, RenderSettings, Renderer, Scene};
 use std::path::PathBuf;
+use std::process::{Command, Output};
 use std::sync::Arc;
+
+/// `lightsum args` (the binary under test) with the validation layer and its
+/// synchronization validation on.
+pub fn lightsum(args: &[&str]) -> Output {
+    lightsum_with(args, &[])
+}
+
+/// [`lightsum`] with extra environment variables.
+pub fn lightsum_with(args: &[&str], env: &[(&str, &str)]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lightsum"))
+        .args(args)
+        .env("LIGHTSUM_VALIDATION", "sync")
+        .envs(env.iter().copied())
+        .output()
+        .expect("run lightsum")
+}
 
 /// A renderer on the test device (LIGHTSUM_DEVICE, lavapipe in CI) with the
 /// validation layer and synchronization validation on.
