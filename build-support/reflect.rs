@@ -164,9 +164,7 @@ fn bindings(module: &Module) -> Result<Vec<Binding>, String> {
                         ("UniformTexelBuffer", var_name, true, false)
                     }
                     (Some(Operand::Dim(Dim::DimBuffer)), _) => {
-                        return Err(format!(
-                            "{var_name}: storage texel buffers are not supported"
-                        ))
+                        ("StorageTexelBuffer", var_name, read_only, write_only)
                     }
                     (_, Some(Operand::LiteralBit32(2))) => {
                         ("StorageImage", var_name, read_only, write_only)

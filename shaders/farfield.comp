@@ -77,14 +77,14 @@ struct Cut {
 // Whether node t is far (all of its lights beyond their range of p), near (all
 // within) or mixed: with a margin, so that far and near agree with within_range for
 // every light.
-uint classify(TreeNode t, Range d) {
+uint classify(NodeHead h, Range d) {
     if (!NEAR_FIELD) {
         return FAR;
     }
-    if (d.hi * (1.0 + 1e-5) < t.ranges.x) {
+    if (d.hi * (1.0 + 1e-5) < h.ranges.x) {
         return NEAR;
     }
-    return d.lo > t.ranges.y * (1.0 + 1e-5) ? FAR : MIXED;
+    return d.lo > h.ranges.y * (1.0 + 1e-5) ? FAR : MIXED;
 }
 
 // The node's estimate: its children's summaries shaded. Where the children are
@@ -113,16 +113,17 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
     uint visits = 0u;
     do {
         ++visits;
-        TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
-        Range d = box_distance(p, t.lo, t.hi);
-        uint cls = classify(t, d);
-        bool open = t.exact == 0u && (cls == MIXED || length(t.hi - t.lo) > OPENING * d.lo);
+        NodeHead h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
+        Range d = box_distance(p, h.lo, h.hi);
+        uint cls = classify(h, d);
+        bool open = !h.exact && (cls == MIXED || length(h.hi - h.lo) > OPENING * d.lo);
         if (subgroupAny(mine && open) && visits < ESTIMATE_CAP) {
             i *= 2u;
             continue;
         }
+        TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
         vec3 e = estimate(t, kind, model, m, p, n, x, y, v);
-        sum += cls == FAR || t.exact != 0u ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
+        sum += cls == FAR || h.exact ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
         i = next_subtree(i);
     } while (i != 1u);
     return sum;
@@ -136,10 +137,18 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
     uint visits = 0u;
     do {
         ++visits;
+        NodeHead h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
+        Range d = box_distance(p, h.lo, h.hi);
+        uint cls = classify(h, d);
+        bool exact = h.exact;
+        // A mixed node is refined whatever its bound: where some invocation has one,
+        // the subgroup descends on the node's head alone (most of a near-field pixel's
+        // visits are on the paths down to its listed lights).
+        if (subgroupAny(mine && !exact && cls == MIXED) && visits < pc.cap) {
+            i *= 2u;
+            continue;
+        }
         TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
-        Range d = box_distance(p, t.lo, t.hi);
-        uint cls = classify(t, d);
-        bool exact = t.exact != 0u;
         NodeEval e = bound_node(t, kind, model, m, p, n, v, d);
         e.est = estimate(t, kind, model, m, p, n, x, y, v);
         if (cls == NEAR) {

@@ -11,7 +11,9 @@
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
-layout(std430, set = 0, binding = 1) buffer Nodes { TreeNode nodes[]; };
+// The nodes as RGBA32UI texels (tree.glsl's layout): a storage texel buffer binds
+// more than a storage buffer may (1M lights need ~450 MB of nodes).
+layout(set = 0, binding = 1, rgba32ui) uniform uimageBuffer nodes;
 layout(std430, set = 0, binding = 2) readonly buffer Tree { TreeInfo tree; };
 
 // The level built: its nodes are [2^level, 2^(level + 1)).
@@ -89,41 +91,17 @@ Light summarize(Light a, Light b, float na, float nb) {
     return s;
 }
 
-// Member by member: a whole-struct copy between the buffer's layout and a local
-// struct is not valid SPIR-V before 1.4.
-Light load_light_of(uint i, bool left) {
-    return left
-        ? Light(nodes[i].left.position, nodes[i].left.kind, nodes[i].left.direction, nodes[i].left.r_min,
-                nodes[i].left.intensity, nodes[i].left.spot_exponent, nodes[i].left.cos_cutoff, nodes[i].left.a1,
-                nodes[i].left.a2, nodes[i].left.a3, nodes[i].left.cos_inner, nodes[i].left.inv_range,
-                nodes[i].left.range, 0.0)
-        : Light(nodes[i].right.position, nodes[i].right.kind, nodes[i].right.direction, nodes[i].right.r_min,
-                nodes[i].right.intensity, nodes[i].right.spot_exponent, nodes[i].right.cos_cutoff, nodes[i].right.a1,
-                nodes[i].right.a2, nodes[i].right.a3, nodes[i].right.cos_inner, nodes[i].right.inv_range,
-                nodes[i].right.range, 0.0);
-}
-
 // Node i of the level below as a child: its bounds, and the summary of its two.
 Child node_child(uint i) {
+    int at = int(i * NODE_TEXELS);
+    uvec4 w[NODE_TEXELS];
+    for (uint k = 0u; k < NODE_TEXELS; ++k) {
+        w[k] = imageLoad(nodes, at + int(k));
+    }
+    TreeNode n = decode_node(w, true, true);
+    Light a = n.left;
+    Light b = n.right;
     Child c;
-    TreeNode n;
-    n.lo = nodes[i].lo;
-    n.intensity_r = nodes[i].intensity_r;
-    n.hi = nodes[i].hi;
-    n.intensity_g = nodes[i].intensity_g;
-    n.att_min = nodes[i].att_min;
-    n.att_max = nodes[i].att_max;
-    n.inv_range_min = nodes[i].inv_range_min;
-    n.inv_range_max = nodes[i].inv_range_max;
-    n.intensity_b = nodes[i].intensity_b;
-    n.exact = nodes[i].exact;
-    n.ranges = nodes[i].ranges;
-    n.axis = nodes[i].axis;
-    n.spot = nodes[i].spot;
-    Light a = load_light_of(i, true);
-    Light b = load_light_of(i, false);
-    n.left = a;
-    n.right = b;
     c.bounds = n;
     // A node's lights: its summed intensity is zero only where all are dark or absent.
     c.empty = n.lo.x > n.hi.x;
@@ -192,47 +170,11 @@ TreeNode merge(Child a, Child b, bool exact) {
 }
 
 void store_node(uint i, TreeNode t) {
-    nodes[i].lo = t.lo;
-    nodes[i].intensity_r = t.intensity_r;
-    nodes[i].hi = t.hi;
-    nodes[i].intensity_g = t.intensity_g;
-    nodes[i].att_min = t.att_min;
-    nodes[i].att_max = t.att_max;
-    nodes[i].inv_range_min = t.inv_range_min;
-    nodes[i].inv_range_max = t.inv_range_max;
-    nodes[i].intensity_b = t.intensity_b;
-    nodes[i].exact = t.exact;
-    nodes[i].ranges = t.ranges;
-    nodes[i].axis = t.axis;
-    nodes[i].spot = t.spot;
-    nodes[i].left.position = t.left.position;
-    nodes[i].left.kind = t.left.kind;
-    nodes[i].left.direction = t.left.direction;
-    nodes[i].left.r_min = t.left.r_min;
-    nodes[i].left.intensity = t.left.intensity;
-    nodes[i].left.spot_exponent = t.left.spot_exponent;
-    nodes[i].left.cos_cutoff = t.left.cos_cutoff;
-    nodes[i].left.a1 = t.left.a1;
-    nodes[i].left.a2 = t.left.a2;
-    nodes[i].left.a3 = t.left.a3;
-    nodes[i].left.cos_inner = t.left.cos_inner;
-    nodes[i].left.inv_range = t.left.inv_range;
-    nodes[i].left.range = t.left.range;
-    nodes[i].left._pad2 = 0.0;
-    nodes[i].right.position = t.right.position;
-    nodes[i].right.kind = t.right.kind;
-    nodes[i].right.direction = t.right.direction;
-    nodes[i].right.r_min = t.right.r_min;
-    nodes[i].right.intensity = t.right.intensity;
-    nodes[i].right.spot_exponent = t.right.spot_exponent;
-    nodes[i].right.cos_cutoff = t.right.cos_cutoff;
-    nodes[i].right.a1 = t.right.a1;
-    nodes[i].right.a2 = t.right.a2;
-    nodes[i].right.a3 = t.right.a3;
-    nodes[i].right.cos_inner = t.right.cos_inner;
-    nodes[i].right.inv_range = t.right.inv_range;
-    nodes[i].right.range = t.right.range;
-    nodes[i].right._pad2 = 0.0;
+    uvec4 w[NODE_TEXELS] = encode_node(t);
+    int at = int(i * NODE_TEXELS);
+    for (uint k = 0u; k < NODE_TEXELS; ++k) {
+        imageStore(nodes, at + int(k), w[k]);
+    }
 }
 
 void main() {

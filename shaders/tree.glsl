@@ -81,6 +81,26 @@ TreeNode decode_node(uvec4 w[NODE_TEXELS], bool ranges, bool spot) {
     return t;
 }
 
+// A node as its texels (decode_node's inverse; tree.comp writes them).
+uvec4[NODE_TEXELS] encode_node(TreeNode t) {
+    uvec4 w[NODE_TEXELS];
+    w[0] = uvec4(floatBitsToUint(t.lo), floatBitsToUint(t.intensity_r));
+    w[1] = uvec4(floatBitsToUint(t.hi), floatBitsToUint(t.intensity_g));
+    w[2] = floatBitsToUint(t.att_min);
+    w[3] = floatBitsToUint(t.att_max);
+    w[4] = uvec4(floatBitsToUint(vec3(t.inv_range_min, t.inv_range_max, t.intensity_b)), t.exact);
+    w[5] = floatBitsToUint(t.ranges);
+    w[6] = floatBitsToUint(t.axis);
+    w[7] = floatBitsToUint(t.spot);
+    uvec4 l[LIGHT_TEXELS] = encode_light(t.left);
+    uvec4 r[LIGHT_TEXELS] = encode_light(t.right);
+    for (uint k = 0u; k < LIGHT_TEXELS; ++k) {
+        w[NODE_HEAD_TEXELS + k] = l[k];
+        w[NODE_HEAD_TEXELS + LIGHT_TEXELS + k] = r[k];
+    }
+    return w;
+}
+
 // Node i (every field; the texels a kind does not need are loaded but not read).
 TreeNode fetch_node(utextureBuffer texels, uint i, bool ranges, bool spot) {
     int at = int(i * NODE_TEXELS);
@@ -89,6 +109,26 @@ TreeNode fetch_node(utextureBuffer texels, uint i, bool ranges, bool spot) {
         w[k] = texelFetch(texels, at + int(k));
     }
     return decode_node(w, ranges, spot);
+}
+
+// What a walk needs to decide whether to descend into node i before loading the rest:
+// the box, whether the children are lights, and the culling ranges (smallest,
+// largest; zero unless `ranges`).
+struct NodeHead {
+    vec3 lo;
+    vec3 hi;
+    bool exact;
+    vec2 ranges;
+};
+
+NodeHead fetch_head(utextureBuffer texels, uint i, bool ranges) {
+    int at = int(i * NODE_TEXELS);
+    NodeHead h;
+    h.lo = uintBitsToFloat(texelFetch(texels, at).xyz);
+    h.hi = uintBitsToFloat(texelFetch(texels, at + 1).xyz);
+    h.exact = texelFetch(texels, at + 4).w != 0u;
+    h.ranges = ranges ? uintBitsToFloat(texelFetch(texels, at + 5).xy) : vec2(0.0);
+    return h;
 }
 
 #endif

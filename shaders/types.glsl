@@ -92,6 +92,17 @@ Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 u3, uvec4 u4) {
     return l;
 }
 
+// A light as its texels (decode_light's inverse).
+uvec4[LIGHT_TEXELS] encode_light(Light l) {
+    uvec4 w[LIGHT_TEXELS];
+    w[0] = uvec4(floatBitsToUint(l.position), l.kind);
+    w[1] = uvec4(floatBitsToUint(l.direction), floatBitsToUint(l.r_min));
+    w[2] = uvec4(floatBitsToUint(l.intensity), floatBitsToUint(l.spot_exponent));
+    w[3] = floatBitsToUint(vec4(l.cos_cutoff, l.a1, l.a2, l.a3));
+    w[4] = floatBitsToUint(vec4(l.cos_inner, l.inv_range, l.range, l._pad2));
+    return w;
+}
+
 Light fetch_light(utextureBuffer texels, uint i) {
     int at = int(i * LIGHT_TEXELS);
     return decode_light(texelFetch(texels, at), texelFetch(texels, at + 1), texelFetch(texels, at + 2),

@@ -420,6 +420,26 @@ fn degenerate_trees() {
     });
 }
 
+/// A million lights (2²⁰ point lights and 2¹⁹ spots): their trees' nodes, ~450 MB,
+/// are written and read through texel buffers, far beyond a storage buffer's range
+/// (lavapipe binds 128 MiB), and the bound holds there as everywhere.
+#[test]
+fn a_million_lights_fit_in_the_trees() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let place = in_box(Vec3::new(-30.0, 0.2, -30.0), Vec3::new(30.0, 8.0, 30.0));
+        let mut lights = point_lights(1 << 20, 11, &place, 2e-4, inverse);
+        let mut rng = SplitMix64::new(12);
+        lights.extend((0..1 << 19).map(|_| {
+            let down = Vec3::new(rng.range(-0.5, 0.5), -1.0, rng.range(-0.5, 0.5));
+            Light::spot(place(&mut rng), down, 40.0, 2.0, Vec3::splat(4e-4), inverse)
+        }));
+        let scene = with_lights(matte_stage(), lights);
+        let m = assert_certified(r, "a million lights", &scene, CullMode::Lightcuts, 16, 12);
+        assert!(!m.errors.is_empty(), "nothing was compared");
+    });
+}
+
 #[test]
 fn the_trees_follow_lights_updated_every_frame() {
     with_renderer(|r| {

@@ -49,6 +49,8 @@ pub enum Resource<'a> {
     Sampled(Sampled<'a>),
     /// A uniform texel buffer.
     Texels(Texels<'a>),
+    /// A storage texel buffer.
+    StorageTexels(Texels<'a>),
     /// A storage buffer.
     Buffer(&'a Buffer),
 }
@@ -62,6 +64,7 @@ impl Resource<'_> {
             Resource::Texture(i) => [i.view.as_raw(), 1],
             Resource::Sampled(s) => [s.image.view.as_raw(), s.sampler.as_raw()],
             Resource::Texels(t) => [t.view.as_raw(), 0],
+            Resource::StorageTexels(t) => [t.view.as_raw(), 1],
             Resource::Buffer(b) => [b.raw.as_raw(), 0],
         }
     }
@@ -76,8 +79,10 @@ pub enum FieldKind {
     Texture,
     /// [`Sampled`].
     Sampled,
-    /// [`Texels`].
+    /// [`Texels`], read through a uniform texel view.
     Texels,
+    /// [`Texels`], read or written through a storage texel view.
+    StorageTexels,
     /// `&Buffer`, a storage buffer.
     Buffer,
     /// Another [`bindings!`] struct's fields, in its order: resources that several
@@ -93,6 +98,7 @@ impl FieldKind {
             FieldKind::Texture => BindingKind::SampledImage,
             FieldKind::Sampled => BindingKind::CombinedImageSampler,
             FieldKind::Texels => BindingKind::UniformTexelBuffer,
+            FieldKind::StorageTexels => BindingKind::StorageTexelBuffer,
             FieldKind::Buffer => BindingKind::StorageBuffer,
             FieldKind::Group(_) => unreachable!("groups are flattened before matching"),
         }
@@ -134,8 +140,8 @@ pub trait Bindings<'a> {
 /// ```
 ///
 /// Kinds: `image` (`&Image`, storage), `texture` (`&Image`, sampled without a
-/// sampler), `sampled` ([`Sampled`]), `texels` ([`Texels`]), `buffer` (`&Buffer`,
-/// storage), and `group T` (a field of the [`bindings!`] struct `T`, in scope,
+/// sampler), `sampled` ([`Sampled`]), `texels` ([`Texels`], uniform), `storage_texels`
+/// ([`Texels`], storage), `buffer` (`&Buffer`, storage), and `group T` (a field of the [`bindings!`] struct `T`, in scope,
 /// whose fields bind as if written out here: `gbuffer: group GbufferReads`).
 macro_rules! bindings {
     ($(#[$meta:meta])* $vis:vis struct $name:ident { $($(#[$fmeta:meta])* $field:ident : $kind:ident $($group:ident)?),* $(,)? }) => {
@@ -158,12 +164,14 @@ macro_rules! bindings {
     (@type texture) => { &'a $crate::gpu::Image };
     (@type sampled) => { $crate::gpu::bind::Sampled<'a> };
     (@type texels) => { $crate::gpu::bind::Texels<'a> };
+    (@type storage_texels) => { $crate::gpu::bind::Texels<'a> };
     (@type buffer) => { &'a $crate::gpu::Buffer };
     (@type group $g:ident) => { $g<'a> };
     (@kind image) => { $crate::gpu::bind::FieldKind::Image };
     (@kind texture) => { $crate::gpu::bind::FieldKind::Texture };
     (@kind sampled) => { $crate::gpu::bind::FieldKind::Sampled };
     (@kind texels) => { $crate::gpu::bind::FieldKind::Texels };
+    (@kind storage_texels) => { $crate::gpu::bind::FieldKind::StorageTexels };
     (@kind buffer) => { $crate::gpu::bind::FieldKind::Buffer };
     (@kind group $g:ident) => {
         $crate::gpu::bind::FieldKind::Group(<$g<'static> as $crate::gpu::bind::Bindings<'static>>::FIELDS)
@@ -172,6 +180,7 @@ macro_rules! bindings {
     (@push $out:ident, texture, $e:expr) => { $out.push($crate::gpu::bind::Resource::Texture($e)) };
     (@push $out:ident, sampled, $e:expr) => { $out.push($crate::gpu::bind::Resource::Sampled($e)) };
     (@push $out:ident, texels, $e:expr) => { $out.push($crate::gpu::bind::Resource::Texels($e)) };
+    (@push $out:ident, storage_texels, $e:expr) => { $out.push($crate::gpu::bind::Resource::StorageTexels($e)) };
     (@push $out:ident, buffer, $e:expr) => { $out.push($crate::gpu::bind::Resource::Buffer($e)) };
     (@push $out:ident, group, $e:expr) => {
         $out.extend($crate::gpu::bind::Bindings::resources(&$e))
@@ -311,6 +320,7 @@ fn kind_name(kind: BindingKind) -> &'static str {
         BindingKind::SampledImage => "sampled image",
         BindingKind::CombinedImageSampler => "sampled image with its sampler",
         BindingKind::UniformTexelBuffer => "texel buffer",
+        BindingKind::StorageTexelBuffer => "storage texel buffer",
         BindingKind::StorageBuffer => "storage buffer",
         BindingKind::UniformBuffer => "uniform buffer",
     }
@@ -382,7 +392,7 @@ impl BoundSet {
             match resources[slot.field] {
                 Resource::StorageImage(i) | Resource::Texture(i) => rec.use_image(i, u),
                 Resource::Sampled(s) => rec.use_image(s.image, u),
-                Resource::Texels(t) => rec.use_buffer(t.buffer, u),
+                Resource::Texels(t) | Resource::StorageTexels(t) => rec.use_buffer(t.buffer, u),
                 Resource::Buffer(b) => rec.use_buffer(b, u),
             }
         }

@@ -159,7 +159,7 @@ impl Context {
                     .image_view(t.image.view)
                     .sampler(t.sampler)
                     .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]),
-                Resource::Texels(t) => views.push([t.view]),
+                Resource::Texels(t) | Resource::StorageTexels(t) => views.push([t.view]),
                 Resource::Buffer(b) => buffers.push([vk::DescriptorBufferInfo::default()
                     .buffer(b.raw)
                     .range(vk::WHOLE_SIZE)]),
@@ -178,7 +178,7 @@ impl Context {
                         image += 1;
                         w.image_info(&images[image - 1])
                     }
-                    Resource::Texels(_) => {
+                    Resource::Texels(_) | Resource::StorageTexels(_) => {
                         view += 1;
                         w.texel_buffer_view(&views[view - 1])
                     }

@@ -16,6 +16,8 @@ pub enum BindingKind {
     CombinedImageSampler,
     /// `textureBuffer`, `utextureBuffer`: a buffer read through a format.
     UniformTexelBuffer,
+    /// `imageBuffer`, `uimageBuffer`: a buffer read or written through a format.
+    StorageTexelBuffer,
     /// `buffer` blocks.
     StorageBuffer,
     /// `uniform` blocks.
@@ -31,6 +33,7 @@ impl BindingKind {
             BindingKind::SampledImage => T::SAMPLED_IMAGE,
             BindingKind::CombinedImageSampler => T::COMBINED_IMAGE_SAMPLER,
             BindingKind::UniformTexelBuffer => T::UNIFORM_TEXEL_BUFFER,
+            BindingKind::StorageTexelBuffer => T::STORAGE_TEXEL_BUFFER,
             BindingKind::StorageBuffer => T::STORAGE_BUFFER,
             BindingKind::UniformBuffer => T::UNIFORM_BUFFER,
         }

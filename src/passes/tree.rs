@@ -4,7 +4,8 @@
 //! together. One dispatch per level, from the deepest to the root: O(lights) work, in
 //! log2(lights) dispatches. Rebuilt whenever the lights are written.
 //!
-//! Reads: the light buffer, the tree layout ([`GpuTreeInfo`]). Writes: the nodes.
+//! Reads: the light buffer, the tree layout ([`GpuTreeInfo`]). Writes: the nodes, as
+//! RGBA32UI texels of a storage texel buffer (read back as a uniform texel buffer).
 
 use super::compute::ComputePass;
 use crate::error::{Error, Result};
@@ -18,7 +19,7 @@ bindings! {
     /// What the build reads and writes.
     pub struct TreeBindings {
         light_texels: texels,
-        nodes: buffer,
+        nodes: storage_texels,
         tree: buffer,
     }
 }
@@ -107,15 +108,20 @@ pub struct TreeBuffers {
 impl TreeBuffers {
     /// Buffers for `nodes` nodes.
     pub fn new(ctx: &Context, nodes: u64) -> Result<Self> {
-        let storage =
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
+        // Written and read as texels: a texel view may be far larger than a storage
+        // buffer's range (lavapipe: 128 M texels, 2 GiB, against 128 MiB).
+        let texels =
+            vk::BufferUsageFlags::STORAGE_TEXEL_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let bytes = nodes.max(1) * NODE_BYTES;
         check_limits(ctx, nodes)?;
         let [nodes, info] = ctx.create_buffers([
-            ("tree.nodes", BufferDesc::gpu_only(bytes, storage)),
+            ("tree.nodes", BufferDesc::gpu_only(bytes, texels)),
             (
                 "tree.info",
-                BufferDesc::upload(std::mem::size_of::<GpuTreeInfo>() as u64, storage),
+                BufferDesc::upload(
+                    std::mem::size_of::<GpuTreeInfo>() as u64,
+                    vk::BufferUsageFlags::STORAGE_BUFFER,
+                ),
             ),
         ])?;
         match ctx.create_texel_view(&nodes, "tree.nodes.view") {
@@ -156,17 +162,13 @@ impl TreeBuffers {
     }
 }
 
-/// The node buffer must fit the device's storage-buffer range and texel-buffer size.
+/// The node buffer must fit the device's texel-buffer size.
 fn check_limits(ctx: &Context, nodes: u64) -> Result<()> {
-    let info = ctx.info();
-    let bytes = nodes * NODE_BYTES;
+    let max = ctx.info().max_texel_buffer_elements;
     let texels = nodes * u64::from(NODE_TEXELS);
-    if bytes > u64::from(info.max_storage_buffer_range)
-        || texels > u64::from(info.max_texel_buffer_elements)
-    {
+    if texels > u64::from(max) {
         return Err(Error::Unsupported(format!(
-            "the light trees need {nodes} nodes ({bytes} bytes); this device binds at most {} bytes and {} texels",
-            info.max_storage_buffer_range, info.max_texel_buffer_elements
+            "the light trees need {nodes} nodes ({texels} texels of 16 bytes); this device's texel buffers hold at most {max}",
         )));
     }
     Ok(())

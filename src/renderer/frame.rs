@@ -181,7 +181,7 @@ pub(super) fn draw(
             let tree = r.tree();
             let bindings = TreeBindings {
                 light_texels: r.light_texels(),
-                nodes: &tree.nodes,
+                nodes: tree.node_texels(),
                 tree: &tree.info,
             };
             p.tree.record(rec, &bindings, &r.tree_info())?;
