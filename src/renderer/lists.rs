@@ -139,34 +139,7 @@ pub(super) fn read(
             4
         },
     ];
-    let copies = ctx.create_buffers([
-        ("lists.counts", BufferDesc::readback(bytes[0])),
-        ("lists.offsets", BufferDesc::readback(bytes[1])),
-        ("lists.list", BufferDesc::readback(bytes[2])),
-        ("lists.refined", BufferDesc::readback(bytes[3])),
-        ("lists.refined_counts", BufferDesc::readback(bytes[4])),
-    ])?;
-    let sources = [
-        &cb.counts,
-        &cb.offsets,
-        &cb.list,
-        &cb.refined,
-        &cb.refined_counts,
-    ];
-    let done = ctx.record_and_wait("lists.readback", |rec| {
-        for ((src, dst), &n) in sources.iter().zip(&copies).zip(&bytes) {
-            rec.copy_buffer(src, dst, n);
-        }
-        rec.host_reads(&copies.iter().collect::<Vec<_>>());
-    });
-    let words: Vec<Vec<u32>> = copies
-        .iter()
-        .map(|b| bytemuck::pod_collect_to_vec(b.mapped().expect("readback memory is mapped")))
-        .collect();
-    for b in copies {
-        ctx.destroy_buffer(b);
-    }
-    done?;
+    let words = copy_back(ctx, cb, &bytes)?;
     let [counts, offsets, list, refined, refined_counts] = [0, 1, 2, 3, 4].map(|i| &words[i]);
     let order = r.scene.gpu_lights(true, epsilon).order;
     let scene_index = |i: u32| order[i as usize];
@@ -181,39 +154,18 @@ pub(super) fn read(
                 .collect()
         })
         .collect();
-    let mut block_lists = Vec::new();
-    if tiled {
-        let per_side = TILE_SIZE / BLOCK_SIZE;
-        let across = f.tiles_x * per_side;
-        for block in 0..blocks as u32 {
-            let (bx, by) = (block % across, block / across);
-            let tile = (by / per_side) * f.tiles_x + bx / per_side;
-            let within = (by % per_side) * per_side + bx % per_side;
-            let mut l = Vec::new();
-            for k in 0..CULLED_KINDS {
-                let slot = (tile * CULLED_KINDS + k) as usize;
-                for c in 0..chunks {
-                    // refined_begin and refined_count_index of cull.glsl.
-                    let at = offsets[slot] * BLOCKS_PER_TILE
-                        + within * counts[slot]
-                        + c * crate::passes::shade::LIGHTS_PER_DISPATCH;
-                    let n =
-                        refined_counts[((c * CULLED_KINDS + k) * blocks as u32 + block) as usize];
-                    if n == 0 {
-                        continue;
-                    }
-                    let chunk = refined.get(at as usize..(at + n) as usize).ok_or_else(|| {
-                        Error::invalid(
-                            "lists",
-                            format!("block {block}'s list ends past the buffer"),
-                        )
-                    })?;
-                    l.extend(chunk.iter().map(|&i| scene_index(i)));
-                }
-            }
-            block_lists.push(l);
-        }
-    }
+    let block_lists = if tiled {
+        let lists = RefinedLists {
+            counts,
+            offsets,
+            refined,
+            refined_counts,
+            chunks,
+        };
+        block_lists(&lists, f.tiles_x, blocks as u32, scene_index)?
+    } else {
+        Vec::new()
+    };
     Ok(LightLists {
         mode,
         width: t.width,
@@ -230,4 +182,99 @@ pub(super) fn read(
         cells,
         blocks: block_lists,
     })
+}
+
+/// Copies the culling buffers' first `bytes` (counts, offsets, list, refined lists,
+/// refined counts) back to the host, as words.
+fn copy_back(
+    ctx: &Context,
+    cb: &crate::passes::cull::CullBuffers,
+    bytes: &[u64; 5],
+) -> Result<Vec<Vec<u32>>> {
+    let copies = ctx.create_buffers([
+        ("lists.counts", BufferDesc::readback(bytes[0])),
+        ("lists.offsets", BufferDesc::readback(bytes[1])),
+        ("lists.list", BufferDesc::readback(bytes[2])),
+        ("lists.refined", BufferDesc::readback(bytes[3])),
+        ("lists.refined_counts", BufferDesc::readback(bytes[4])),
+    ])?;
+    let sources = [
+        &cb.counts,
+        &cb.offsets,
+        &cb.list,
+        &cb.refined,
+        &cb.refined_counts,
+    ];
+    let done = ctx.record_and_wait("lists.readback", |rec| {
+        for ((src, dst), &n) in sources.iter().zip(&copies).zip(bytes) {
+            rec.copy_buffer(src, dst, n);
+        }
+        rec.host_reads(&copies.iter().collect::<Vec<_>>());
+    });
+    let words = copies
+        .iter()
+        .map(|b| bytemuck::pod_collect_to_vec(b.mapped().expect("readback memory is mapped")))
+        .collect();
+    for b in copies {
+        ctx.destroy_buffer(b);
+    }
+    done?;
+    Ok(words)
+}
+
+/// A tiled frame's per-tile lists and its blocks' refined lists, as read back.
+struct RefinedLists<'a> {
+    counts: &'a [u32],
+    offsets: &'a [u32],
+    refined: &'a [u32],
+    refined_counts: &'a [u32],
+    /// Shade dispatches: a block's list is refined per chunk of lights.
+    chunks: u32,
+}
+
+/// Each 8×8 block's refined list, chunk after chunk, as scene light indices.
+fn block_lists(
+    lists: &RefinedLists,
+    tiles_x: u32,
+    blocks: u32,
+    scene_index: impl Fn(u32) -> u32,
+) -> Result<Vec<Vec<u32>>> {
+    let RefinedLists {
+        counts,
+        offsets,
+        refined,
+        refined_counts,
+        chunks,
+    } = *lists;
+    let per_side = TILE_SIZE / BLOCK_SIZE;
+    let across = tiles_x * per_side;
+    let mut out = Vec::with_capacity(blocks as usize);
+    for block in 0..blocks {
+        let (bx, by) = (block % across, block / across);
+        let tile = (by / per_side) * tiles_x + bx / per_side;
+        let within = (by % per_side) * per_side + bx % per_side;
+        let mut l = Vec::new();
+        for k in 0..CULLED_KINDS {
+            let slot = (tile * CULLED_KINDS + k) as usize;
+            for c in 0..chunks {
+                // refined_begin and refined_count_index of cull.glsl.
+                let at = offsets[slot] * BLOCKS_PER_TILE
+                    + within * counts[slot]
+                    + c * crate::passes::shade::LIGHTS_PER_DISPATCH;
+                let n = refined_counts[((c * CULLED_KINDS + k) * blocks + block) as usize];
+                if n == 0 {
+                    continue;
+                }
+                let chunk = refined.get(at as usize..(at + n) as usize).ok_or_else(|| {
+                    Error::invalid(
+                        "lists",
+                        format!("block {block}'s list ends past the buffer"),
+                    )
+                })?;
+                l.extend(chunk.iter().map(|&i| scene_index(i)));
+            }
+        }
+        out.push(l);
+    }
+    Ok(out)
 }
