@@ -24,24 +24,48 @@ fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     println!("cargo:rerun-if-changed={}", shader_dir.display());
 
-    let compiler = shaderc::Compiler::new().expect("shaderc: cannot create a compiler");
     let mut failures = Vec::new();
     let mut reflected = String::new();
-    let mut sources: Vec<PathBuf> = fs::read_dir(&shader_dir)
+    let mut sources: Vec<(PathBuf, shaderc::ShaderKind)> = fs::read_dir(&shader_dir)
         .expect("shaders/ is missing")
         .map(|e| e.expect("read shaders/").path())
+        .filter_map(|path| {
+            println!("cargo:rerun-if-changed={}", path.display());
+            let kind = match path.extension().and_then(|e| e.to_str()) {
+                Some("vert") => shaderc::ShaderKind::Vertex,
+                Some("frag") => shaderc::ShaderKind::Fragment,
+                Some("comp") => shaderc::ShaderKind::Compute,
+                _ => return None, // headers are compiled through the files that include them
+            };
+            Some((path, kind))
+        })
         .collect();
-    sources.sort();
+    sources.sort_by(|a, b| a.0.cmp(&b.0));
 
-    for path in &sources {
-        println!("cargo:rerun-if-changed={}", path.display());
-        let kind = match path.extension().and_then(|e| e.to_str()) {
-            Some("vert") => shaderc::ShaderKind::Vertex,
-            Some("frag") => shaderc::ShaderKind::Fragment,
-            Some("comp") => shaderc::ShaderKind::Compute,
-            _ => continue, // headers are compiled through the files that include them
-        };
-        match compile(&compiler, &shader_dir, path, kind) {
+    // glslang and the optimiser take most of the build script's time: the shaders are
+    // compiled on every core (a compiler each), and their results taken in file order.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Compiled>>> = Mutex::new(vec![None; sources.len()]);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(sources.len()) {
+            scope.spawn(|| {
+                let compiler = shaderc::Compiler::new().expect("shaderc: cannot create a compiler");
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some((path, kind)) = sources.get(i) else {
+                        break;
+                    };
+                    let result = compile(&compiler, &shader_dir, path, *kind);
+                    results.lock().unwrap()[i] = Some(result);
+                }
+            });
+        }
+    });
+
+    let results = results.into_inner().unwrap();
+    for ((path, _), result) in sources.iter().zip(results) {
+        match result.expect("every shader was compiled") {
             Ok((spirv, included)) => {
                 for file in included {
                     println!("cargo:rerun-if-changed={}", file.display());
@@ -67,12 +91,15 @@ fn main() {
     }
 }
 
+/// A shader's SPIR-V and the files it included, or glslang's message.
+type Compiled = Result<(Vec<u8>, BTreeSet<PathBuf>), String>;
+
 fn compile(
     compiler: &shaderc::Compiler,
     shader_dir: &Path,
     path: &Path,
     kind: shaderc::ShaderKind,
-) -> Result<(Vec<u8>, BTreeSet<PathBuf>), String> {
+) -> Compiled {
     let source = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let included = Arc::new(Mutex::new(BTreeSet::new()));
 
