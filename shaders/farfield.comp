@@ -196,7 +196,11 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
     bool mine = shaded && m.model == model;
     uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
     // The estimate first, over every tree: the criterion compares with the whole.
-    if (!BOUND_ONLY) {
+    // NEAR_FIELD: the lists' exact sum stands for the whole where it is not zero (the
+    // lights within range dominate; a smaller T only refines further), and the
+    // estimate runs only for subgroups with a pixel that has none.
+    bool estimate = !BOUND_ONLY && (!NEAR_FIELD || subgroupAny(mine && max3(cut.estimate) <= 0.0));
+    if (estimate) {
         for (uint k = 0u; k < 3u; ++k) {
             if (HAS(TREE_KINDS, k)) {
                 vec3 e = estimate_pass(tree.kinds[k], kinds[k], model, mine, m, p, n, x, y, v);
