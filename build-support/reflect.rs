@@ -14,6 +14,8 @@ struct Binding {
     binding: u32,
     kind: &'static str,
     access: &'static str,
+    /// Descriptors in the binding (an array's length; 1 otherwise).
+    count: u32,
 }
 
 /// The Rust source of the `Shader` constant for the SPIR-V of `file`.
@@ -44,8 +46,8 @@ pub fn shader_constant(file: &str, spirv: &[u8]) -> Result<String, String> {
     for b in &bindings {
         let _ = writeln!(
             out,
-            "        ShaderBinding {{ name: {:?}, set: {}, binding: {}, kind: BindingKind::{}, access: ShaderAccess::{} }},",
-            b.name, b.set, b.binding, b.kind, b.access
+            "        ShaderBinding {{ name: {:?}, set: {}, binding: {}, kind: BindingKind::{}, access: ShaderAccess::{}, count: {} }},",
+            b.name, b.set, b.binding, b.kind, b.access, b.count
         );
     }
     let _ = writeln!(out, "    ],\n}};\n");
@@ -79,6 +81,31 @@ fn without_source(spirv: &[u8]) -> Result<Vec<u8>, String> {
         at += count;
     }
     Ok(out.iter().flat_map(|w| w.to_le_bytes()).collect())
+}
+
+/// An array of descriptors (`sampler2D textures[N]`): its element type and length;
+/// any other type, itself and 1.
+fn array_element<'m>(
+    by_id: &HashMap<u32, &'m Instruction>,
+    ty: &'m Instruction,
+) -> Result<(&'m Instruction, u32), String> {
+    if ty.class.opcode != Op::TypeArray {
+        return Ok((ty, 1));
+    }
+    let (Some(Operand::IdRef(element)), Some(Operand::IdRef(length))) =
+        (ty.operands.first(), ty.operands.get(1))
+    else {
+        return Err("an array type without element or length".into());
+    };
+    let count = match by_id
+        .get(length)
+        .map(|c| (c.class.opcode, c.operands.first()))
+    {
+        Some((Op::Constant, Some(Operand::LiteralBit32(n)))) => *n,
+        _ => return Err("a descriptor array whose length is not a constant".into()),
+    };
+    let element = by_id.get(element).ok_or("an unknown array element type")?;
+    Ok((element, count))
 }
 
 fn bindings(module: &Module) -> Result<Vec<Binding>, String> {
@@ -151,7 +178,8 @@ fn bindings(module: &Module) -> Result<Vec<Binding>, String> {
             Some(Operand::IdRef(t)) => *t,
             _ => return Err("a variable whose type is not a pointer".into()),
         };
-        let pointee = by_id.get(&pointee_id).ok_or("an unknown pointee type")?;
+        let pointee = *by_id.get(&pointee_id).ok_or("an unknown pointee type")?;
+        let (pointee, count) = array_element(&by_id, pointee)?;
         let var_name = name_of(id).unwrap_or_default();
         let read_only = decorated(id, Decoration::NonWritable).is_some();
         let write_only = decorated(id, Decoration::NonReadable).is_some();
@@ -175,6 +203,7 @@ fn bindings(module: &Module) -> Result<Vec<Binding>, String> {
                 }
             }
             Op::TypeSampledImage => ("CombinedImageSampler", var_name, true, false),
+            Op::TypeSampler => ("Sampler", var_name, true, false),
             Op::TypeStruct => {
                 let members = pointee.operands.len();
                 let name = if var_name.is_empty() {
@@ -213,6 +242,7 @@ fn bindings(module: &Module) -> Result<Vec<Binding>, String> {
             binding,
             kind,
             access,
+            count,
         });
     }
     Ok(out)

@@ -32,13 +32,15 @@
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
 
 // Bit m of USED_MODELS: model m is in use; bit k of TREE_KINDS: culled kind k (point,
-// spot, smooth spot) has lights. constant_id 4 is lighting.glsl's EARLY_OUT; LEAN as
-// in shade.comp.
+// spot, smooth spot) has lights. constant_id 4 is lighting.glsl's EARLY_OUT; LEAN and PBR
+// as in shade.comp (the far field adds no emission: surface.glsl without
+// SURFACE_EMISSIVE).
 layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
 layout(constant_id = 1) const uint TREE_KINDS = 0x7u;
 layout(constant_id = 2) const bool NEAR_FIELD = false;
 layout(constant_id = 3) const bool BOUND_ONLY = false;
 layout(constant_id = 5) const bool LEAN = false;
+layout(constant_id = 6) const bool PBR = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.

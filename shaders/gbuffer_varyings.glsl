@@ -8,5 +8,5 @@ layout(location = 2) flat VARYING uint material;
 layout(location = 3) VARYING vec4 world_tangent;
 layout(location = 4) VARYING vec2 uv;
 layout(location = 5) VARYING vec4 color;
-layout(location = 6) flat VARYING uint texture_layer;
+layout(location = 6) VARYING vec2 uv1;
 #endif

@@ -1,6 +1,6 @@
 // The G-buffer vertex shader, included by gbuffer.vert and, with LEAN defined, by
 // gbuffer_lean.vert, which feeds gbuffer_lean.frag: position, normal and material
-// only (so neither reads nor passes on the tangent, uv, colour and texture).
+// only (so neither reads nor passes on the tangent, texture coordinates and colour).
 #ifndef LIGHTSUM_GBUFFER_VERT_GLSL
 #define LIGHTSUM_GBUFFER_VERT_GLSL
 #include "types.glsl"
@@ -11,6 +11,7 @@ layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_tangent;
 layout(location = 3) in vec2 in_uv;
 layout(location = 4) in vec4 in_color;
+layout(location = 5) in vec2 in_uv1;
 #endif
 
 layout(std430, set = 0, binding = 0) readonly buffer Objects { Object objects[]; };
@@ -28,8 +29,8 @@ void main() {
     material = o.material;
 #ifndef LEAN
     uv = in_uv;
+    uv1 = in_uv1;
     color = in_color;
-    texture_layer = o.texture;
     // Tangents lie in the surface: they transform with the model matrix itself.
     world_tangent = vec4(mat3(o.model) * in_tangent.xyz, in_tangent.w);
 #endif

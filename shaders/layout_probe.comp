@@ -11,6 +11,7 @@ layout(std430, set = 0, binding = 1) readonly buffer Materials { Material materi
 layout(std430, set = 0, binding = 2) readonly buffer Objects { Object objects[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Pushes { GbufferPush gbuffer_push; TonemapPush tonemap_push; CullFrame cull; };
 layout(std430, set = 0, binding = 4) writeonly buffer Out { uint words[]; };
+layout(std430, set = 0, binding = 5) readonly buffer SurfaceMaterials { SurfaceMaterial surface_materials[]; };
 layout(push_constant) uniform Push { ShadePush pc; };
 
 uint cursor = 0u;
@@ -18,6 +19,7 @@ void put(uint x) { words[cursor++] = x; }
 void put(float x) { put(floatBitsToUint(x)); }
 void put(vec3 x) { put(x.x); put(x.y); put(x.z); }
 void put(mat4 m) { for (int c = 0; c < 4; ++c) for (int r = 0; r < 4; ++r) put(m[c][r]); }
+void put(MapRef r) { put(r.row0); put(r.slot); put(r.row1); put(r.tex_coord); }
 
 void main() {
     for (int i = 0; i < 2; ++i) {
@@ -50,4 +52,12 @@ void main() {
     put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD); put(TONEMAP_NONE);
     put(NO_MATERIAL); put(NO_TEXTURE);
     put(CULL_NONE); put(CULL_TILED); put(CULL_CLUSTERED); put(TILE_SIZE); put(BLOCK_SIZE);
+    for (int i = 0; i < 2; ++i) {
+        SurfaceMaterial s = surface_materials[i];
+        for (int k = 0; k < 5; ++k) put(s.maps[k]);
+        put(s.roughness); put(s.metallic); put(s.normal_scale); put(s.occlusion_strength);
+        put(s.opacity); put(s.alpha_cutoff); put(s.alpha_mode);
+    }
+    put(MAX_TEXTURES); put(MAP_BASE_COLOR); put(MAP_METALLIC_ROUGHNESS); put(MAP_NORMAL);
+    put(MAP_OCCLUSION); put(MAP_EMISSIVE); put(ALPHA_OPAQUE); put(ALPHA_MASK); put(ALPHA_BLEND);
 }

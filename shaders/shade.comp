@@ -46,15 +46,19 @@ layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) i
 // (the frame's mode). The defaults (everything, clustered) render any frame.
 // constant_id 4 is lighting.glsl's EARLY_OUT. LEAN: the G-buffer was drawn lean
 // (gbuffer.rs): its tangent and albedo attachments are undefined, and every surface
-// has no tangent (no model in use reads the frame) and a white albedo.
+// has no tangent (no model in use reads the frame) and a white albedo. PBR,
+// EMISSIVE: the G-buffer has the optional pbr, emissive attachment (else neither is
+// read: the material's own roughness, metallic and emission hold).
 layout(constant_id = 0) const uint USED_MODELS = 0x7fu;
 layout(constant_id = 1) const uint GLOBAL_KINDS = 0xfu;
 layout(constant_id = 2) const uint LIST_KINDS = 0x7u;
 layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
 layout(constant_id = 5) const bool LEAN = false;
+layout(constant_id = 6) const bool PBR = false;
+layout(constant_id = 7) const bool EMISSIVE = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
-// Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
+// Bindings 0-4 and 16 of set 0: the G-buffer, declared by surface.glsl.
 layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
 layout(set = 0, binding = 6) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 7) uniform utextureBuffer light_texels;    // fetch_light
@@ -69,6 +73,7 @@ layout(set = 0, binding = 15, rgba8) uniform writeonly image2D ldr; // pc.tonema
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
+#define SURFACE_EMISSIVE
 #include "surface.glsl"
 
 // Invocation `lane`'s light, in every invocation of the subgroup.

@@ -125,9 +125,42 @@ struct Object {
     mat4 model;
     mat4 normal_matrix; // inverse-transpose of model's upper 3x3, in a mat4 for std430
     uint material;
-    uint texture;       // layer of the base-colour texture array, or NO_TEXTURE
+    uint texture;       // the base-colour texture's index, or NO_TEXTURE (unread: maps are in SurfaceMaterial)
     uint _pad0;
     uint _pad1;
+};
+
+// The G-buffer pass's array of sampled images with their samplers.
+const uint MAX_TEXTURES = 32u;
+// A material's maps, indices into SurfaceMaterial::maps.
+const uint MAP_BASE_COLOR = 0u;
+const uint MAP_METALLIC_ROUGHNESS = 1u;
+const uint MAP_NORMAL = 2u;
+const uint MAP_OCCLUSION = 3u;
+const uint MAP_EMISSIVE = 4u;
+const uint ALPHA_OPAQUE = 0u;
+const uint ALPHA_MASK = 1u;
+const uint ALPHA_BLEND = 2u;
+
+// One of a material's textures: uv' = (dot(row0, (uv, 1)), dot(row1, (uv, 1))).
+struct MapRef {
+    vec3 row0;
+    uint slot;      // index into the texture array, or NO_TEXTURE
+    vec3 row1;
+    uint tex_coord; // 0: TEXCOORD_0, 1: TEXCOORD_1
+};
+
+// What the G-buffer fragment shader reads of a material.
+struct SurfaceMaterial {
+    MapRef maps[5];           // indexed by MAP_*
+    float roughness;          // glTF factors (the texture multiplies them)
+    float metallic;
+    float normal_scale;
+    float occlusion_strength;
+    float opacity;            // base colour alpha
+    float alpha_cutoff;
+    uint alpha_mode;          // ALPHA_*
+    uint _pad0;
 };
 
 struct GbufferPush {

@@ -87,9 +87,64 @@ pub struct GpuObject {
     pub model: [[f32; 4]; 4],
     pub normal_matrix: [[f32; 4]; 4],
     pub material: u32,
-    /// Layer of the base-colour texture array, or `NO_TEXTURE`.
+    /// The base-colour texture's index in the scene, or `NO_TEXTURE` (no shader
+    /// reads it: the G-buffer pass finds every map through the material's
+    /// [`GpuSurfaceMaterial`]).
     pub texture: u32,
     pub _pad: [u32; 2],
+}
+
+/// `MAX_TEXTURES` in `types.glsl`: the G-buffer pass's array of sampled images with
+/// their samplers (one per texture, encoding and sampler a scene's materials use):
+/// lavapipe's `maxPerStageDescriptorSamplers`. (Separate arrays of images and of
+/// samplers would allow more images, but llvmpipe ignores a dynamic sampler index.)
+pub const MAX_TEXTURES: usize = 32;
+/// `MAP_*` in `types.glsl`: a material's maps, in [`GpuSurfaceMaterial::maps`].
+pub const MAP_BASE_COLOR: usize = 0;
+/// Metallic-roughness.
+pub const MAP_METALLIC_ROUGHNESS: usize = 1;
+/// Normal.
+pub const MAP_NORMAL: usize = 2;
+/// Occlusion.
+pub const MAP_OCCLUSION: usize = 3;
+/// Emissive.
+pub const MAP_EMISSIVE: usize = 4;
+/// `ALPHA_*` in `types.glsl`.
+pub const ALPHA_OPAQUE: u32 = 0;
+/// Cut out below the cutoff.
+pub const ALPHA_MASK: u32 = 1;
+/// Screen-door (ordered dither) transparency.
+pub const ALPHA_BLEND: u32 = 2;
+
+/// `struct MapRef` (std430, 32 bytes): where one of a material's textures is and
+/// how its coordinates are made: uv' = (row0 · (u, v, 1), row1 · (u, v, 1)).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMapRef {
+    pub row0: [f32; 3],
+    /// Index into the texture array, or `NO_TEXTURE`.
+    pub slot: u32,
+    pub row1: [f32; 3],
+    /// The texture coordinate set (0: `TEXCOORD_0`, 1: `TEXCOORD_1`).
+    pub tex_coord: u32,
+}
+
+/// `struct SurfaceMaterial` (std430, 192 bytes): what the G-buffer fragment shader
+/// reads of a material to make the surface it writes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSurfaceMaterial {
+    /// Indexed by `MAP_*`.
+    pub maps: [GpuMapRef; 5],
+    pub roughness: f32,
+    pub metallic: f32,
+    pub normal_scale: f32,
+    pub occlusion_strength: f32,
+    pub opacity: f32,
+    pub alpha_cutoff: f32,
+    /// `ALPHA_*`.
+    pub alpha_mode: u32,
+    pub _pad: u32,
 }
 
 /// `struct GbufferPush` (push constants of the G-buffer pass, 80 bytes).
@@ -219,7 +274,8 @@ pub struct TonemapPush {
 }
 
 /// Vertex layout of every mesh: position, normal, tangent (xyz, w = handedness;
-/// all zero where a mesh has none), texture coordinates, linear RGBA colour; 64 bytes,
+/// all zero where a mesh has none), texture coordinates, linear RGBA colour, the
+/// second texture coordinates; 72 bytes,
 /// tightly packed.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -229,6 +285,7 @@ pub struct GpuVertex {
     pub tangent: [f32; 4],
     pub uv: [f32; 2],
     pub color: [f32; 4],
+    pub uv1: [f32; 2],
 }
 
 const _: () = {
@@ -292,7 +349,17 @@ const _: () = {
     assert!(size_of::<GpuTreeInfo>() == 48);
     assert!(offset_of!(GpuCullStats, survivors) == 16);
     assert!(offset_of!(GpuLight, range) == 72);
-    assert!(size_of::<GpuVertex>() == 64);
+    assert!(size_of::<GpuMapRef>() == 32);
+    assert!(offset_of!(GpuMapRef, slot) == 12);
+    assert!(offset_of!(GpuMapRef, row1) == 16);
+    assert!(offset_of!(GpuMapRef, tex_coord) == 28);
+    assert!(size_of::<GpuSurfaceMaterial>() == 192);
+    assert!(offset_of!(GpuSurfaceMaterial, roughness) == 160);
+    assert!(offset_of!(GpuSurfaceMaterial, occlusion_strength) == 172);
+    assert!(offset_of!(GpuSurfaceMaterial, opacity) == 176);
+    assert!(offset_of!(GpuSurfaceMaterial, alpha_mode) == 184);
+    assert!(size_of::<GpuVertex>() == 72);
+    assert!(offset_of!(GpuVertex, uv1) == 64);
     assert!(offset_of!(GpuVertex, uv) == 40);
     assert!(offset_of!(GpuVertex, color) == 48);
     assert!(offset_of!(GpuVertex, normal) == 12);
@@ -319,6 +386,7 @@ mod layout_probe {
             objects: buffer,
             pushes: buffer,
             out: buffer,
+            surface_materials: buffer,
         }
     }
 
@@ -357,6 +425,7 @@ mod layout_probe {
         tonemap_push: TonemapPush,
         shade_push: ShadePush,
         cull: GpuCullFrame,
+        surface_materials: Vec<GpuSurfaceMaterial>,
     }
 
     impl ProbeInputs {
@@ -379,6 +448,7 @@ mod layout_probe {
             };
             let shade_push = probe_shade_push(&mut seq);
             let cull = probe_cull_frame(&mut seq);
+            let surface_materials = (0..2).map(|_| probe_surface_material(&mut seq)).collect();
             Self {
                 lights,
                 materials,
@@ -387,6 +457,7 @@ mod layout_probe {
                 tonemap_push,
                 shade_push,
                 cull,
+                surface_materials,
             }
         }
     }
@@ -432,6 +503,27 @@ mod layout_probe {
             material: seq.u(),
             texture: seq.u(),
             _pad: [u32::MAX; 2],
+        }
+    }
+
+    fn probe_surface_material(seq: &mut Seq) -> GpuSurfaceMaterial {
+        let mut map = || GpuMapRef {
+            row0: seq.v3(),
+            slot: seq.u(),
+            row1: seq.v3(),
+            tex_coord: seq.u(),
+        };
+        let maps = [map(), map(), map(), map(), map()];
+        GpuSurfaceMaterial {
+            maps,
+            roughness: seq.f(),
+            metallic: seq.f(),
+            normal_scale: seq.f(),
+            occlusion_strength: seq.f(),
+            opacity: seq.f(),
+            alpha_cutoff: seq.f(),
+            alpha_mode: seq.u(),
+            _pad: u32::MAX,
         }
     }
 
@@ -514,6 +606,31 @@ mod layout_probe {
         put_pushes(&mut expected, inputs);
         put_cull_frame(&mut expected, &inputs.cull);
         expected.extend(SHARED_CONSTANTS);
+        for s in &inputs.surface_materials {
+            for m in &s.maps {
+                put_f(&mut expected, &m.row0);
+                expected.push(m.slot);
+                put_f(&mut expected, &m.row1);
+                expected.push(m.tex_coord);
+            }
+            let factors = [
+                s.roughness,
+                s.metallic,
+                s.normal_scale,
+                s.occlusion_strength,
+                s.opacity,
+                s.alpha_cutoff,
+            ];
+            put_f(&mut expected, &factors);
+            expected.push(s.alpha_mode);
+        }
+        expected.extend([
+            MAX_TEXTURES as u32,
+            MAP_BASE_COLOR as u32,
+            MAP_METALLIC_ROUGHNESS as u32,
+        ]);
+        expected.extend([MAP_NORMAL as u32, MAP_OCCLUSION as u32, MAP_EMISSIVE as u32]);
+        expected.extend([ALPHA_OPAQUE, ALPHA_MASK, ALPHA_BLEND]);
         expected
     }
 
@@ -636,6 +753,12 @@ mod layout_probe {
             .unwrap(),
             ctx.create_buffer_with_data(&pushes, storage, "probe.pushes")
                 .unwrap(),
+            ctx.create_buffer_with_data(
+                bytemuck::cast_slice(&inputs.surface_materials),
+                storage,
+                "probe.surface_materials",
+            )
+            .unwrap(),
         ];
         let out_size = (words * 4) as u64;
         let out = ctx
@@ -655,6 +778,7 @@ mod layout_probe {
             objects: &buffers[2],
             pushes: &buffers[3],
             out: &out,
+            surface_materials: &buffers[4],
         };
         ctx.record_and_wait("layout probe", |rec| {
             let push = bytemuck::bytes_of(&inputs.shade_push);

@@ -540,6 +540,12 @@ fn render(cli: &Cli, args: &RenderArgs) -> Result<ExitCode, Error> {
     progress.finish();
     if !cli.quiet {
         report_frame(&frame);
+        if let Some(bytes) = renderer.texture_bytes().filter(|&b| b > 0) {
+            eprintln!(
+                "lightsum: textures: {bytes} bytes of device memory ({:.1} MiB, mip chains included)",
+                bytes as f64 / (1u64 << 20) as f64
+            );
+        }
     }
     println!("{}", args.output.display());
     Ok(if interrupt::requested() {
@@ -782,6 +788,10 @@ fn report_frame(frame: &lightsum::Frame) {
     } else {
         eprintln!("lightsum: {}", frame.culling.name());
     }
+    eprintln!(
+        "lightsum: G-buffer {} bytes per pixel",
+        frame.gbuffer_bytes_per_pixel
+    );
     if let Some(t) = frame.timings {
         eprintln!(
             "lightsum: GPU time {:.2} ms: tree {:.2}, gbuffer {:.2}, cull {:.2}, shade {:.2}, far field {:.2}, tonemap {:.2}, readback {:.2}",

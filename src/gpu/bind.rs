@@ -46,11 +46,14 @@ pub enum Resource<'a> {
     /// `SHADER_READ_ONLY_OPTIMAL` layout).
     Texture(&'a Image),
     /// A sampled image and its sampler.
+    #[allow(dead_code)] // no pass binds a single sampled image today
     Sampled(Sampled<'a>),
     /// A uniform texel buffer.
     Texels(Texels<'a>),
     /// A storage buffer.
     Buffer(&'a Buffer),
+    /// An array of sampled images with their samplers, as long as the binding.
+    SampledArray(&'a [Sampled<'a>]),
 }
 
 impl Resource<'_> {
@@ -63,8 +66,22 @@ impl Resource<'_> {
             Resource::Sampled(s) => [s.image.view.as_raw(), s.sampler.as_raw()],
             Resource::Texels(t) => [t.view.as_raw(), 0],
             Resource::Buffer(b) => [b.raw.as_raw(), 0],
+            Resource::SampledArray(a) => hash_key(
+                a.iter()
+                    .map(|s| s.image.view.as_raw() ^ s.sampler.as_raw().rotate_left(32)),
+            ),
         }
     }
+}
+
+/// FNV-1a over an array's handles, and its length: a different array is a
+/// different key.
+fn hash_key(handles: impl ExactSizeIterator<Item = u64>) -> [u64; 2] {
+    let len = handles.len() as u64;
+    let hash = handles.fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+        (h ^ x).wrapping_mul(0x100_0000_01b3)
+    });
+    [hash, len]
 }
 
 /// What a field of a [`bindings!`] struct holds.
@@ -75,6 +92,7 @@ pub enum FieldKind {
     /// `&Image`, a sampled image without a sampler.
     Texture,
     /// [`Sampled`].
+    #[allow(dead_code)] // no pass binds a single sampled image today
     Sampled,
     /// [`Texels`].
     Texels,
@@ -83,6 +101,9 @@ pub enum FieldKind {
     /// Another [`bindings!`] struct's fields, in its order: resources that several
     /// passes bind together (the G-buffer), declared once.
     Group(&'static [(&'static str, FieldKind)]),
+    /// `&[Sampled]`, an array of sampled images with their samplers (one per
+    /// descriptor of the binding).
+    SampledArray,
 }
 
 impl FieldKind {
@@ -95,6 +116,7 @@ impl FieldKind {
             FieldKind::Texels => BindingKind::UniformTexelBuffer,
             FieldKind::Buffer => BindingKind::StorageBuffer,
             FieldKind::Group(_) => unreachable!("groups are flattened before matching"),
+            FieldKind::SampledArray => BindingKind::CombinedImageSampler,
         }
     }
 }
@@ -136,7 +158,8 @@ pub trait Bindings<'a> {
 /// Kinds: `image` (`&Image`, storage), `texture` (`&Image`, sampled without a
 /// sampler), `sampled` ([`Sampled`]), `texels` ([`Texels`]), `buffer` (`&Buffer`,
 /// storage), and `group T` (a field of the [`bindings!`] struct `T`, in scope,
-/// whose fields bind as if written out here: `gbuffer: group GbufferReads`).
+/// whose fields bind as if written out here: `gbuffer: group GbufferReads`), and
+/// `sampled_array` (`&[Sampled]`, an array binding, filled whole).
 macro_rules! bindings {
     ($(#[$meta:meta])* $vis:vis struct $name:ident { $($(#[$fmeta:meta])* $field:ident : $kind:ident $($group:ident)?),* $(,)? }) => {
         $(#[$meta])*
@@ -160,11 +183,13 @@ macro_rules! bindings {
     (@type texels) => { $crate::gpu::bind::Texels<'a> };
     (@type buffer) => { &'a $crate::gpu::Buffer };
     (@type group $g:ident) => { $g<'a> };
+    (@type sampled_array) => { &'a [$crate::gpu::bind::Sampled<'a>] };
     (@kind image) => { $crate::gpu::bind::FieldKind::Image };
     (@kind texture) => { $crate::gpu::bind::FieldKind::Texture };
     (@kind sampled) => { $crate::gpu::bind::FieldKind::Sampled };
     (@kind texels) => { $crate::gpu::bind::FieldKind::Texels };
     (@kind buffer) => { $crate::gpu::bind::FieldKind::Buffer };
+    (@kind sampled_array) => { $crate::gpu::bind::FieldKind::SampledArray };
     (@kind group $g:ident) => {
         $crate::gpu::bind::FieldKind::Group(<$g<'static> as $crate::gpu::bind::Bindings<'static>>::FIELDS)
     };
@@ -176,6 +201,7 @@ macro_rules! bindings {
     (@push $out:ident, group, $e:expr) => {
         $out.extend($crate::gpu::bind::Bindings::resources(&$e))
     };
+    (@push $out:ident, sampled_array, $e:expr) => { $out.push($crate::gpu::bind::Resource::SampledArray($e)) };
 }
 pub(crate) use bindings;
 
@@ -239,18 +265,7 @@ pub fn check(
                         ),
                     )
                 })?;
-            let (fname, fkind) = fields[field];
-            if fkind.expects() != b.kind {
-                return Err(fail(
-                    b.name,
-                    format!(
-                        "{} expects {} but field {fname} holds {}",
-                        shader.file,
-                        kind_name(b.kind),
-                        kind_name(fkind.expects())
-                    ),
-                ));
-            }
+            check_kind(shader, b, fields[field]).map_err(|reason| fail(b.name, reason))?;
             match slots.iter_mut().find(|s| s.binding.binding == b.binding) {
                 Some(s) if s.field != field => {
                     return Err(fail(
@@ -293,6 +308,33 @@ pub fn check(
     Ok(slots)
 }
 
+/// Whether `field` (name, kind) fills binding `b` of `shader`: the same kind, and
+/// an array field exactly for an array binding.
+fn check_kind(
+    shader: &Shader,
+    b: &ShaderBinding,
+    (fname, fkind): (&str, FieldKind),
+) -> std::result::Result<(), String> {
+    let array = fkind == FieldKind::SampledArray;
+    if array != (b.count != 1) {
+        return Err(format!(
+            "{} declares {} descriptor(s) but field {fname} is {}an array",
+            shader.file,
+            b.count,
+            if array { "" } else { "not " }
+        ));
+    }
+    if fkind.expects() != b.kind {
+        return Err(format!(
+            "{} expects {} but field {fname} holds {}",
+            shader.file,
+            kind_name(b.kind),
+            kind_name(fkind.expects())
+        ));
+    }
+    Ok(())
+}
+
 fn merge(
     a: super::shaders::ShaderAccess,
     b: super::shaders::ShaderAccess,
@@ -310,6 +352,7 @@ fn kind_name(kind: BindingKind) -> &'static str {
         BindingKind::StorageImage => "storage image",
         BindingKind::SampledImage => "sampled image",
         BindingKind::CombinedImageSampler => "sampled image with its sampler",
+        BindingKind::Sampler => "sampler",
         BindingKind::UniformTexelBuffer => "texel buffer",
         BindingKind::StorageBuffer => "storage buffer",
         BindingKind::UniformBuffer => "uniform buffer",
@@ -384,6 +427,14 @@ impl BoundSet {
                 Resource::Sampled(s) => rec.use_image(s.image, u),
                 Resource::Texels(t) => rec.use_buffer(t.buffer, u),
                 Resource::Buffer(b) => rec.use_buffer(b, u),
+                Resource::SampledArray(a) => {
+                    if a.len() != slot.binding.count as usize {
+                        return Err(fail("an array of the wrong length"));
+                    }
+                    for s in a {
+                        rec.use_image(s.image, u);
+                    }
+                }
             }
         }
         Ok(())

@@ -8,7 +8,7 @@ use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 use std::sync::atomic::{AtomicI32, Ordering};
 
-/// A 2D, single-mip, single-layer image.
+/// A 2D image: one layer, or an array of layers; one mip level, or a chain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ImageDesc {
     /// Width in pixels.
@@ -23,6 +23,8 @@ pub struct ImageDesc {
     pub layers: u32,
     /// Viewed as a 2D array (sampler2DArray) rather than a 2D image.
     pub array: bool,
+    /// Mip levels (1: level 0 only).
+    pub mip_levels: u32,
 }
 
 impl ImageDesc {
@@ -35,7 +37,23 @@ impl ImageDesc {
             usage: vk::ImageUsageFlags::empty(),
             layers: 1,
             array: false,
+            mip_levels: 1,
         }
+    }
+
+    /// The same image with a full mip chain, down to 1×1.
+    pub fn with_mips(mut self) -> Self {
+        self.mip_levels = 32 - self.width.max(self.height).max(1).leading_zeros();
+        self
+    }
+
+    /// Bytes of all its levels and layers, where each texel is `texel_bytes`.
+    pub fn bytes(&self, texel_bytes: u64) -> u64 {
+        (0..self.mip_levels)
+            .map(|l| u64::from((self.width >> l).max(1)) * u64::from((self.height >> l).max(1)))
+            .sum::<u64>()
+            * u64::from(self.layers)
+            * texel_bytes
     }
 
     /// Adds usage flags.
@@ -91,7 +109,7 @@ impl Context {
                 height: desc.height,
                 depth: 1,
             })
-            .mip_levels(1)
+            .mip_levels(desc.mip_levels)
             .array_layers(desc.layers)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
@@ -143,7 +161,11 @@ impl Context {
                 vk::ImageViewType::TYPE_2D
             })
             .format(desc.format)
-            .subresource_range(subresource_range(desc.aspect()).layer_count(desc.layers));
+            .subresource_range(
+                subresource_range(desc.aspect())
+                    .layer_count(desc.layers)
+                    .level_count(desc.mip_levels),
+            );
         match unsafe { self.device.create_image_view(&view_info, None) }.vk("vkCreateImageView") {
             Ok(v) => image.view = v,
             Err(e) => {
@@ -193,33 +215,30 @@ impl Context {
 }
 
 impl Context {
-    /// A sampled 2D array image holding `layers` (tightly packed texels of
-    /// `desc.format`, one slice per layer), left in `SHADER_READ_ONLY_OPTIMAL` for
-    /// fragment shaders.
-    pub fn create_sampled_array(
-        &self,
-        desc: ImageDesc,
-        layers: &[&[u8]],
-        name: &str,
-    ) -> Result<Image> {
-        let layer_bytes = layers.first().map_or(0, |l| l.len());
-        if layers.is_empty() || layers.iter().any(|l| l.len() != layer_bytes) || layer_bytes == 0 {
+    /// A sampled 2D image of `desc.format` (4 bytes a texel) whose level 0 is `rgba`
+    /// and whose other levels (`desc.mip_levels`) the device makes from it, each from
+    /// the one above by a linear-filtered blit (for sRGB formats, filtered in linear
+    /// and encoded again), left in `SHADER_READ_ONLY_OPTIMAL` for fragment shaders.
+    pub fn create_texture(&self, desc: ImageDesc, rgba: &[u8], name: &str) -> Result<Image> {
+        let bytes = desc.width as usize * desc.height as usize * 4;
+        if rgba.len() != bytes {
             return Err(Error::invalid(
                 name,
-                "every layer must hold the same, non-zero number of bytes",
+                format!(
+                    "{} bytes for {}x{} texels of 4 bytes",
+                    rgba.len(),
+                    desc.width,
+                    desc.height
+                ),
             ));
         }
-        let desc = ImageDesc {
-            layers: layers.len() as u32,
-            array: true,
-            ..desc.usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
-        };
-        let image = self.create_image(desc, name)?;
+        let mut usage = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+        if desc.mip_levels > 1 {
+            usage |= vk::ImageUsageFlags::TRANSFER_SRC;
+        }
+        let image = self.create_image(desc.usage(usage), name)?;
         let mut staging = match self.create_buffer(
-            BufferDesc::upload(
-                (layer_bytes * layers.len()) as u64,
-                vk::BufferUsageFlags::TRANSFER_SRC,
-            ),
+            BufferDesc::upload(bytes as u64, vk::BufferUsageFlags::TRANSFER_SRC),
             &format!("{name}.staging"),
         ) {
             Ok(b) => b,
@@ -228,36 +247,29 @@ impl Context {
                 return Err(e);
             }
         };
-        let mapped = staging.mapped_mut().expect("upload memory is mapped");
-        for (dst, src) in mapped.chunks_exact_mut(layer_bytes).zip(layers) {
-            dst.copy_from_slice(src);
-        }
-        let regions: Vec<vk::BufferImageCopy> = (0..desc.layers)
-            .map(|layer| {
-                vk::BufferImageCopy::default()
-                    .buffer_offset(layer as u64 * layer_bytes as u64)
-                    .image_subresource(
-                        vk::ImageSubresourceLayers::default()
-                            .aspect_mask(vk::ImageAspectFlags::COLOR)
-                            .base_array_layer(layer)
-                            .layer_count(1),
-                    )
-                    .image_extent(vk::Extent3D {
-                        width: desc.width,
-                        height: desc.height,
-                        depth: 1,
-                    })
-            })
-            .collect();
+        staging
+            .mapped_mut()
+            .expect("upload memory is mapped")
+            .copy_from_slice(rgba);
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .layer_count(1),
+            )
+            .image_extent(vk::Extent3D {
+                width: desc.width,
+                height: desc.height,
+                depth: 1,
+            });
+        let sampled = Use::new(
+            vk::PipelineStageFlags::FRAGMENT_SHADER,
+            vk::AccessFlags::SHADER_READ,
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        );
         let copied = self.record_and_wait("texture upload", |rec| {
-            rec.copy_buffer_to_image(&staging, &image, &regions);
-            // Left ready for the fragment shaders that sample it.
-            let sampled = Use::new(
-                vk::PipelineStageFlags::FRAGMENT_SHADER,
-                vk::AccessFlags::SHADER_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            );
-            rec.prepare(&image, sampled);
+            rec.copy_buffer_to_image(&staging, &image, &[region]);
+            rec.generate_mips(&image, sampled);
         });
         self.destroy_buffer(staging);
         if let Err(e) = copied {
@@ -267,16 +279,34 @@ impl Context {
         Ok(image)
     }
 
-    /// A linear-filtering, repeating sampler.
-    pub fn create_linear_repeat_sampler(&self, name: &str) -> Result<vk::Sampler> {
+    /// A sampler that filters and wraps as `s` says. Without mipmaps, level 0 only
+    /// with the minification filter still chosen where λ > 0 (max LOD 0.25, the
+    /// Vulkan specification's recipe for GL's non-mipmapped filters).
+    pub fn create_sampler(&self, s: &crate::scene::Sampler, name: &str) -> Result<vk::Sampler> {
+        use crate::scene::{Filter, Wrap};
+        let filter = |f: Filter| match f {
+            Filter::Nearest => vk::Filter::NEAREST,
+            Filter::Linear => vk::Filter::LINEAR,
+        };
+        let wrap = |w: Wrap| match w {
+            Wrap::Repeat => vk::SamplerAddressMode::REPEAT,
+            Wrap::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+            Wrap::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        };
+        let (mipmap_mode, max_lod) = match s.mipmap {
+            None => (vk::SamplerMipmapMode::NEAREST, 0.25),
+            Some(Filter::Nearest) => (vk::SamplerMipmapMode::NEAREST, vk::LOD_CLAMP_NONE),
+            Some(Filter::Linear) => (vk::SamplerMipmapMode::LINEAR, vk::LOD_CLAMP_NONE),
+        };
         let info = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::LINEAR)
-            .min_filter(vk::Filter::LINEAR)
-            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::REPEAT)
-            .address_mode_v(vk::SamplerAddressMode::REPEAT)
+            .mag_filter(filter(s.mag))
+            .min_filter(filter(s.min))
+            .mipmap_mode(mipmap_mode)
+            .address_mode_u(wrap(s.wrap_u))
+            .address_mode_v(wrap(s.wrap_v))
             .address_mode_w(vk::SamplerAddressMode::REPEAT)
-            .max_lod(0.0);
+            .min_lod(0.0)
+            .max_lod(max_lod);
         let sampler = unsafe { self.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
         self.set_name(sampler, name);
         Ok(sampler)

@@ -56,7 +56,7 @@ impl Context {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(s.binding.binding)
                     .descriptor_type(s.binding.kind.descriptor_type())
-                    .descriptor_count(1)
+                    .descriptor_count(s.binding.count)
                     .stage_flags(s.stages)
             })
             .collect();
@@ -112,10 +112,10 @@ impl Context {
         for s in slots {
             let ty = s.binding.kind.descriptor_type();
             match sizes.iter_mut().find(|p| p.ty == ty) {
-                Some(p) => p.descriptor_count += 1,
+                Some(p) => p.descriptor_count += s.binding.count,
                 None => sizes.push(vk::DescriptorPoolSize {
                     ty,
-                    descriptor_count: 1,
+                    descriptor_count: s.binding.count,
                 }),
             }
         }
@@ -147,6 +147,7 @@ impl Context {
         let mut images = Vec::new();
         let mut buffers = Vec::new();
         let mut views = Vec::new();
+        let mut arrays = Vec::new();
         for s in slots {
             match resources[s.field] {
                 Resource::StorageImage(i) => images.push([vk::DescriptorImageInfo::default()
@@ -163,9 +164,19 @@ impl Context {
                 Resource::Buffer(b) => buffers.push([vk::DescriptorBufferInfo::default()
                     .buffer(b.raw)
                     .range(vk::WHOLE_SIZE)]),
+                Resource::SampledArray(a) => arrays.push(
+                    a.iter()
+                        .map(|t| {
+                            vk::DescriptorImageInfo::default()
+                                .image_view(t.image.view)
+                                .sampler(t.sampler)
+                                .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
+                        })
+                        .collect::<Vec<_>>(),
+                ),
             }
         }
-        let (mut image, mut buffer, mut view) = (0, 0, 0);
+        let (mut image, mut buffer, mut view, mut array) = (0, 0, 0, 0);
         let writes: Vec<_> = slots
             .iter()
             .map(|s| {
@@ -185,6 +196,10 @@ impl Context {
                     Resource::Buffer(_) => {
                         buffer += 1;
                         w.buffer_info(&buffers[buffer - 1])
+                    }
+                    Resource::SampledArray(_) => {
+                        array += 1;
+                        w.image_info(&arrays[array - 1])
                     }
                 }
             })

@@ -255,7 +255,9 @@ impl<'a> Recorder<'a> {
                     .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
                     .image(image.raw)
                     .subresource_range(
-                        subresource_range(image.desc.aspect()).layer_count(image.desc.layers),
+                        subresource_range(image.desc.aspect())
+                            .layer_count(image.desc.layers)
+                            .level_count(image.desc.mip_levels),
                     ),
             );
             // A transition with nothing before it still needs a source stage.
@@ -401,6 +403,69 @@ impl<'a> Recorder<'a> {
         };
     }
 
+    /// Fills mip levels 1.. of `image`, whose level 0 was written (in
+    /// `TRANSFER_DST_OPTIMAL`, by the previous command), each from the one above by
+    /// a linear-filtered blit, and leaves every level ready for `u`. The levels
+    /// change layout one by one here (the recorder tracks whole images), so the
+    /// barriers between them are made here, by [`mip_barrier`].
+    pub fn generate_mips(&mut self, image: &'a Image, u: Use) {
+        let levels = image.desc.mip_levels;
+        if levels <= 1 {
+            self.prepare(image, u);
+            return;
+        }
+        self.use_image(image, Use::TRANSFER_WRITE);
+        self.flush();
+        let d = &self.ctx.device;
+        let transfer = vk::PipelineStageFlags::TRANSFER;
+        let (src, dst) = (
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        );
+        for level in 1..levels {
+            // Level − 1, just written, becomes the blit's source.
+            let written = (vk::AccessFlags::TRANSFER_WRITE, dst);
+            let to_src = mip_barrier(
+                image,
+                level - 1,
+                written,
+                (vk::AccessFlags::TRANSFER_READ, src),
+            );
+            let blit = mip_blit(image, level);
+            unsafe {
+                let flags = vk::DependencyFlags::empty();
+                d.cmd_pipeline_barrier(self.cmd, transfer, transfer, flags, &[], &[], &[to_src]);
+                let raw = image.raw;
+                d.cmd_blit_image(self.cmd, raw, src, raw, dst, &[blit], vk::Filter::LINEAR);
+            }
+        }
+        // Every level to `u`'s layout: the sources from TRANSFER_SRC, the last from
+        // TRANSFER_DST.
+        let done: Vec<_> = (0..levels)
+            .map(|level| {
+                let before = if level == levels - 1 {
+                    (vk::AccessFlags::TRANSFER_WRITE, dst)
+                } else {
+                    (vk::AccessFlags::TRANSFER_READ, src)
+                };
+                mip_barrier(image, level, before, (u.access, u.layout))
+            })
+            .collect();
+        unsafe {
+            let flags = vk::DependencyFlags::empty();
+            d.cmd_pipeline_barrier(self.cmd, transfer, u.stage, flags, &[], &[], &done)
+        };
+        let state = self
+            .states
+            .get_mut(&Key::Image(image.raw))
+            .expect("used above");
+        // As if `u` had been declared after the blits' write and made it visible.
+        state.layout = u.layout;
+        state.write = Some((transfer, vk::AccessFlags::TRANSFER_WRITE));
+        state.visible = (u.stage, u.access);
+        state.readers = vk::PipelineStageFlags::empty();
+    }
+
     /// Makes what the commands wrote to `buffers` visible to the host once the
     /// submission has finished.
     pub fn host_reads(&mut self, buffers: &[&Buffer]) {
@@ -470,6 +535,46 @@ fn update(state: &mut State, u: &Use) {
         state.readers |= u.stage;
     }
     state.layout = u.layout;
+}
+
+/// The barrier that moves mip `level` of `image` (every layer) from `before`'s
+/// access and layout to `after`'s.
+fn mip_barrier(
+    image: &Image,
+    level: u32,
+    before: (vk::AccessFlags, vk::ImageLayout),
+    after: (vk::AccessFlags, vk::ImageLayout),
+) -> vk::ImageMemoryBarrier<'static> {
+    vk::ImageMemoryBarrier::default()
+        .src_access_mask(before.0)
+        .dst_access_mask(after.0)
+        .old_layout(before.1)
+        .new_layout(after.1)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .image(image.raw)
+        .subresource_range(
+            subresource_range(image.desc.aspect())
+                .base_mip_level(level)
+                .layer_count(image.desc.layers),
+        )
+}
+
+/// The blit of mip `level − 1` of `image` onto the whole of mip `level`.
+fn mip_blit(image: &Image, level: u32) -> vk::ImageBlit {
+    let size = |level: u32| vk::Offset3D {
+        x: (image.desc.width >> level).max(1) as i32,
+        y: (image.desc.height >> level).max(1) as i32,
+        z: 1,
+    };
+    let layers = vk::ImageSubresourceLayers::default()
+        .aspect_mask(image.desc.aspect())
+        .layer_count(image.desc.layers);
+    vk::ImageBlit::default()
+        .src_subresource(layers.mip_level(level - 1))
+        .src_offsets([vk::Offset3D::default(), size(level - 1)])
+        .dst_subresource(layers.mip_level(level))
+        .dst_offsets([vk::Offset3D::default(), size(level)])
 }
 
 #[cfg(test)]

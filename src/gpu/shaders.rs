@@ -14,6 +14,8 @@ pub enum BindingKind {
     SampledImage,
     /// `sampler2D`, `sampler2DArray`: an image and its sampler.
     CombinedImageSampler,
+    /// `sampler`: a sampler alone.
+    Sampler,
     /// `textureBuffer`, `utextureBuffer`: a buffer read through a format.
     UniformTexelBuffer,
     /// `buffer` blocks.
@@ -30,6 +32,7 @@ impl BindingKind {
             BindingKind::StorageImage => T::STORAGE_IMAGE,
             BindingKind::SampledImage => T::SAMPLED_IMAGE,
             BindingKind::CombinedImageSampler => T::COMBINED_IMAGE_SAMPLER,
+            BindingKind::Sampler => T::SAMPLER,
             BindingKind::UniformTexelBuffer => T::UNIFORM_TEXEL_BUFFER,
             BindingKind::StorageBuffer => T::STORAGE_BUFFER,
             BindingKind::UniformBuffer => T::UNIFORM_BUFFER,
@@ -74,6 +77,8 @@ pub struct ShaderBinding {
     pub kind: BindingKind,
     /// How the shader uses it.
     pub access: ShaderAccess,
+    /// Descriptors in it: an array's length, else 1.
+    pub count: u32,
 }
 
 /// A compiled shader module and what `build.rs` read back from it.

@@ -56,10 +56,12 @@ pub struct FarfieldVariant {
     pub early_out: bool,
     /// The G-buffer was drawn lean.
     pub lean: bool,
+    /// The G-buffer has the optional pbr attachment.
+    pub pbr: bool,
 }
 
 impl FarfieldVariant {
-    fn constants(&self) -> [u32; 6] {
+    fn constants(&self) -> [u32; 7] {
         [
             self.models,
             self.kinds,
@@ -67,6 +69,7 @@ impl FarfieldVariant {
             u32::from(self.bound_only),
             u32::from(self.early_out),
             u32::from(self.lean),
+            u32::from(self.pbr),
         ]
     }
 }

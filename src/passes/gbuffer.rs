@@ -1,11 +1,16 @@
 //! G-buffer pass: rasterises every object into the packed G-buffer of
 //! `docs/gbuffer.md`: world-space position with the material index, octahedral
-//! normal and tangent frame, sRGB albedo, plus depth (32 bytes a pixel; 24 lean).
+//! normal and tangent frame, sRGB albedo with the ambient occlusion, and where the
+//! scene's materials need them the optional pbr (roughness, metallic) and emissive
+//! attachments, plus depth (32 bytes a pixel; 24 lean; 36 or 40 with the optional
+//! ones).
 //!
-//! Reads: vertex/index buffers, the object storage buffer, the base-colour textures.
+//! Reads: vertex/index buffers, the object storage buffer, the materials' maps and
+//! their textures (one descriptor array, each texture with its own sampler).
 //! Writes: the G-buffer images and depth.
 //!
-//! Surfaces are two-sided (the fragment shader flips the normal of back faces), but
+//! Single-sided materials (glTF's default) have their back faces culled. Other
+//! surfaces are two-sided (the fragment shader flips the normal of back faces), but
 //! an object whose mesh is closed and wound outward is drawn with back faces culled
 //! while its bounding box lies wholly beyond the near plane: every view ray then
 //! starts outside the mesh and meets a front face before any back face, so culling
@@ -18,7 +23,10 @@
 //! tangent and albedo attachments (neither cleared nor written), and the shade pass
 //! uses the values they would hold (no tangent, white). On llvmpipe the pass is
 //! bound by the bytes it writes as well as by triangle setup, so this saves about a
-//! quarter of it.
+//! quarter of it. The optional attachments follow the same rule the other way: a
+//! frame has them only where an object's material has a metallic-roughness
+//! (emissive) map, each layout with a render pass and pipelines of its own, made on
+//! the first frame that uses it ([`GbufferPass::prepare`]).
 
 use crate::error::{Result, VkResultExt};
 use crate::gpu::bind::{bindings, BoundSet};
@@ -42,10 +50,107 @@ pub const TANGENT_FORMAT: vk::Format = vk::Format::R32_UINT;
 /// decoded exactly by `srgb_table.glsl` as the host decodes them) and ambient
 /// occlusion (a, linear).
 pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
-/// Base-colour texture array: sRGB, so sampling returns linear values.
-pub const TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// Optional: glTF perceptual roughness (r) and metallic (g) where the material has a
+/// metallic-roughness map (a = 1; 0 elsewhere: the material's own values hold).
+pub const PBR_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+/// Optional: the emissive map's sample (rgb, sRGB-encoded bytes in UNORM, as the
+/// albedo) where the material has one (a = 1; 0 elsewhere).
+pub const EMISSIVE_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+/// Base-colour and emissive textures: sRGB, so sampling returns linear values.
+pub const SRGB_TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// Metallic-roughness, normal and occlusion textures: linear.
+pub const LINEAR_TEXTURE_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
 /// Depth.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// The colour attachments' formats, in location order: position, normal, tangent,
+/// albedo, pbr, emissive.
+pub const COLOR_FORMATS: [vk::Format; 6] = [
+    POSITION_FORMAT,
+    NORMAL_FORMAT,
+    TANGENT_FORMAT,
+    ALBEDO_FORMAT,
+    PBR_FORMAT,
+    EMISSIVE_FORMAT,
+];
+
+/// Which attachments a frame's G-buffer has (`docs/gbuffer.md`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct GbufferLayout {
+    /// Position, normal and depth only (then neither optional attachment).
+    pub lean: bool,
+    /// The optional pbr attachment (roughness, metallic).
+    pub pbr: bool,
+    /// The optional emissive attachment.
+    pub emissive: bool,
+}
+
+impl GbufferLayout {
+    /// Position, normal, depth.
+    pub const LEAN: Self = Self {
+        lean: true,
+        pbr: false,
+        emissive: false,
+    };
+    /// Position, normal, tangent, albedo, depth.
+    pub const FULL: Self = Self {
+        lean: false,
+        pbr: false,
+        emissive: false,
+    };
+    /// The layouts there are, indexed by [`GbufferLayout::index`].
+    pub const COUNT: usize = 5;
+
+    /// Its place among the [`GbufferLayout::COUNT`]: lean 0, full 1 + pbr + 2·emissive.
+    pub fn index(self) -> usize {
+        if self.lean {
+            0
+        } else {
+            1 + usize::from(self.pbr) + 2 * usize::from(self.emissive)
+        }
+    }
+
+    /// Whether it has colour attachment `location` (position, normal, tangent,
+    /// albedo, pbr, emissive).
+    pub fn has(self, location: usize) -> bool {
+        match location {
+            0 | 1 => true,
+            2 | 3 => !self.lean,
+            4 => !self.lean && self.pbr,
+            5 => !self.lean && self.emissive,
+            _ => false,
+        }
+    }
+
+    /// The colour locations the render pass's subpass lists: up to the last
+    /// attachment it has (an absent one before it is `VK_ATTACHMENT_UNUSED`).
+    pub fn locations(self) -> usize {
+        (0..COLOR_FORMATS.len())
+            .rev()
+            .find(|&l| self.has(l))
+            .map_or(0, |l| l + 1)
+    }
+
+    /// Bytes per pixel, depth included: 24 lean, 32 full, 4 more per optional
+    /// attachment.
+    pub fn bytes_per_pixel(self) -> u32 {
+        let colors: u32 = (0..COLOR_FORMATS.len())
+            .filter(|&l| self.has(l))
+            .map(|l| if l == 0 { 16 } else { 4 })
+            .sum();
+        colors + 4
+    }
+
+    fn name(self) -> &'static str {
+        [
+            "lean",
+            "full",
+            "full.pbr",
+            "full.emissive",
+            "full.pbr.emissive",
+        ][self.index()]
+    }
+}
 
 /// One draw: an object's index range in the shared index buffer.
 #[derive(Clone, Copy, Debug)]
@@ -58,8 +163,11 @@ pub struct Draw {
     pub vertex_offset: i32,
     /// Index into the object buffer.
     pub object: u32,
-    /// Whether the object samples a base-colour texture.
+    /// Whether the object's material samples a texture or reads its alpha.
     pub textured: bool,
+    /// Whether its material is single-sided (back faces culled) and its transform
+    /// keeps the winding (mirrored single-sided objects are drawn two-sided).
+    pub single_sided: bool,
     /// The object's world-space bounding box where its back faces may be culled: the
     /// mesh is closed and wound outward ([`crate::scene::Mesh::is_closed_outward`]) and
     /// the transform is affine and keeps orientation. `None`: always two-sided.
@@ -67,10 +175,14 @@ pub struct Draw {
 }
 
 impl Draw {
-    /// Whether this draw culls back faces seen from `camera`: its mesh is closed and
-    /// its box lies wholly beyond the near plane (with a margin for rounding), so no
-    /// view ray starts inside it and the near plane cuts nothing open.
+    /// Whether this draw culls back faces seen from `camera`: its material is
+    /// single-sided, or its mesh is closed and its box lies wholly beyond the near
+    /// plane (with a margin for rounding), so no view ray starts inside it and the
+    /// near plane cuts nothing open.
     pub fn culls_back_faces(&self, camera: &Camera) -> bool {
+        if self.single_sided {
+            return true;
+        }
         let Some((lo, hi)) = self.closed_bounds else {
             return false;
         };
@@ -85,46 +197,30 @@ impl Draw {
     }
 }
 
-/// Bytes per pixel of the G-buffer, depth included: every attachment, and a lean
-/// frame's (position, normal, depth).
+/// Bytes per pixel of the G-buffer, depth included: a full frame's and a lean
+/// frame's ([`GbufferLayout::bytes_per_pixel`] with the optional attachments).
 pub const BYTES_PER_PIXEL: [u32; 2] = [16 + 4 + 4 + 4 + 4, 16 + 4 + 4];
 
-/// The pass's framebuffers over one set of attachments.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Framebuffers {
-    /// Every attachment.
-    pub full: vk::Framebuffer,
-    /// Position, normal and depth: a lean frame's.
-    pub lean: vk::Framebuffer,
-}
-
-impl Framebuffers {
-    /// Destroys both (either may be null).
-    pub fn destroy(self, ctx: &Context) {
-        for fb in [self.full, self.lean] {
-            if fb != vk::Framebuffer::null() {
-                unsafe { ctx.device.destroy_framebuffer(fb, None) };
-            }
-        }
-    }
-}
-
 bindings! {
-    /// What the G-buffer shaders read: the object buffer (vertex stage) and the
-    /// base-colour texture array (fragment stage).
+    /// What the G-buffer shaders read: the object buffer (vertex and fragment
+    /// stages), the textures and the materials' maps (fragment stage).
     pub struct GbufferBindings {
         objects: buffer,
-        textures: sampled,
+        textures: sampled_array,
+        surface_materials: buffer,
     }
 }
 
 bindings! {
     /// The G-buffer as the shade-side passes read it (`shaders/surface.glsl`), a
     /// group of their bindings: storage images but the sRGB albedo (sampled, read
-    /// with `texelFetch`).
+    /// with `texelFetch`). Where the frame has no pbr attachment, a placeholder is
+    /// bound that the shaders do not read. (The emissive attachment, which only the
+    /// shade pass reads, is a binding of its own: `ShadeBindings::g_emissive`.)
     pub struct GbufferReads {
         g_position: image,
         g_normal: image,
+        g_pbr: image,
         g_tangent: image,
         g_albedo: texture,
     }
@@ -133,12 +229,14 @@ bindings! {
 /// The images the pass draws into.
 #[derive(Clone, Copy)]
 pub struct GbufferTargets<'a> {
-    /// Position, normal, tangent, albedo.
-    pub colors: [&'a Image; 4],
+    /// The frame's layout.
+    pub layout: GbufferLayout,
+    /// Position, normal, tangent, albedo, pbr, emissive: those the layout has.
+    pub colors: [Option<&'a Image>; 6],
     /// Depth.
     pub depth: &'a Image,
-    /// Framebuffers over them.
-    pub framebuffers: Framebuffers,
+    /// The framebuffer over them ([`GbufferPass::create_framebuffer`]).
+    pub framebuffer: vk::Framebuffer,
 }
 
 /// The scene the pass draws.
@@ -155,17 +253,23 @@ pub struct GbufferScene<'a> {
     pub camera: &'a Camera,
 }
 
+/// One layout's render pass and pipelines.
+#[derive(Clone, Copy)]
+struct Variant {
+    render_pass: vk::RenderPass,
+    /// Indexed by `textured | cull << 1`: without and with the maps (`TEXTURED`:
+    /// llvmpipe runs both sides of a branch, so untextured objects would pay for the
+    /// samples otherwise), two-sided and culling back faces. The lean layout has no
+    /// textured pipelines (null).
+    pipelines: [vk::Pipeline; 4],
+}
+
 /// The pass's pipelines and render passes.
 pub struct GbufferPass {
-    render_pass: vk::RenderPass,
-    /// Position, normal and depth only.
-    lean_render_pass: vk::RenderPass,
     set: BoundSet,
-    /// Indexed by [`pipeline_index`]: without and with the base-colour texture lookup
-    /// (`gbuffer.frag`'s `TEXTURED`: llvmpipe runs both sides of a branch, so untextured
-    /// objects would pay for the sample otherwise), two-sided and culling back faces,
-    /// writing every attachment or (lean, untextured only) not the tangent and albedo.
-    pipelines: [vk::Pipeline; 8],
+    /// Per [`GbufferLayout::index`]; the lean and full ones made with the pass, the
+    /// others by [`GbufferPass::prepare`].
+    variants: [Option<Variant>; GbufferLayout::COUNT],
 }
 
 /// Colour attachments are written in this layout, in which the render pass begins
@@ -173,103 +277,103 @@ pub struct GbufferPass {
 const COLOR_LAYOUT: vk::ImageLayout = vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL;
 const DEPTH_LAYOUT: vk::ImageLayout = vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
 
+/// The stages that read the push constants (the fragment stage for the object).
+const PUSH_STAGES: vk::ShaderStageFlags = vk::ShaderStageFlags::from_raw(
+    vk::ShaderStageFlags::VERTEX.as_raw() | vk::ShaderStageFlags::FRAGMENT.as_raw(),
+);
+
 impl GbufferPass {
-    /// Creates the render passes and graphics pipelines.
+    /// Creates the descriptor set and the lean and full layouts' render passes and
+    /// pipelines.
     pub fn new(ctx: &Context) -> Result<Self> {
-        let render_pass = create_render_pass(ctx, false)?;
-        let lean_render_pass = match create_render_pass(ctx, true) {
-            Ok(r) => r,
-            Err(e) => {
-                unsafe { ctx.device.destroy_render_pass(render_pass, None) };
-                return Err(e);
-            }
-        };
         let shaders = [
             &shaders::GBUFFER_VERT,
             &shaders::GBUFFER_FRAG,
+            &shaders::GBUFFER_PBR_FRAG,
+            &shaders::GBUFFER_EMISSIVE_FRAG,
+            &shaders::GBUFFER_PBR_EMISSIVE_FRAG,
             &shaders::GBUFFER_LEAN_VERT,
             &shaders::GBUFFER_LEAN_FRAG,
         ];
-        let set = match BoundSet::new::<GbufferBindings>(
-            ctx,
-            "gbuffer",
-            &shaders,
-            vk::ShaderStageFlags::VERTEX,
-        ) {
-            Ok(l) => l,
-            Err(e) => {
-                unsafe {
-                    ctx.device.destroy_render_pass(render_pass, None);
-                    ctx.device.destroy_render_pass(lean_render_pass, None);
-                }
-                return Err(e);
-            }
-        };
+        let set = BoundSet::new::<GbufferBindings>(ctx, "gbuffer", &shaders, PUSH_STAGES)?;
         let mut pass = Self {
-            render_pass,
-            lean_render_pass,
             set,
-            pipelines: [vk::Pipeline::null(); 8],
+            variants: [None; GbufferLayout::COUNT],
         };
-        for i in 0..8 {
-            let (textured, cull, lean) = (i & 1 != 0, i & 2 != 0, i & 4 != 0);
-            if textured && lean {
-                continue; // a textured object needs the albedo attachment
-            }
-            let rp = if lean { lean_render_pass } else { render_pass };
-            match create_pipeline(ctx, rp, pass.set.layout.layout, textured, cull, lean) {
-                Ok(p) => pass.pipelines[pipeline_index(textured, cull, lean)] = p,
-                Err(e) => {
-                    pass.destroy(ctx);
-                    return Err(e);
-                }
+        for layout in [GbufferLayout::LEAN, GbufferLayout::FULL] {
+            if let Err(e) = pass.prepare(ctx, layout) {
+                pass.destroy(ctx);
+                return Err(e);
             }
         }
         Ok(pass)
     }
 
-    /// The framebuffers over the attachments, in the order position, normal,
-    /// tangent, albedo, depth.
-    pub fn create_framebuffers(
-        &self,
-        ctx: &Context,
-        attachments: [&Image; 5],
-    ) -> Result<Framebuffers> {
-        let create = |render_pass, views: &[vk::ImageView], name| {
-            let info = vk::FramebufferCreateInfo::default()
-                .render_pass(render_pass)
-                .attachments(views)
-                .width(attachments[0].desc.width)
-                .height(attachments[0].desc.height)
-                .layers(1);
-            let fb =
-                unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
-            ctx.set_name(fb, name);
-            Ok(fb)
+    /// Makes `layout`'s render pass and pipelines, once.
+    pub fn prepare(&mut self, ctx: &Context, layout: GbufferLayout) -> Result<()> {
+        if self.variants[layout.index()].is_some() {
+            return Ok(());
+        }
+        let render_pass = create_render_pass(ctx, layout)?;
+        let mut variant = Variant {
+            render_pass,
+            pipelines: [vk::Pipeline::null(); 4],
         };
-        let views = attachments.map(|i| i.view);
-        let full = create(self.render_pass, &views, "gbuffer.framebuffer")?;
-        let lean = [views[0], views[1], views[4]];
-        match create(self.lean_render_pass, &lean, "gbuffer.framebuffer.lean") {
-            Ok(lean) => Ok(Framebuffers { full, lean }),
-            Err(e) => {
-                unsafe { ctx.device.destroy_framebuffer(full, None) };
-                Err(e)
+        for (i, pipeline) in variant.pipelines.iter_mut().enumerate() {
+            let (textured, cull) = (i & 1 != 0, i & 2 != 0);
+            if textured && layout.lean {
+                continue; // a textured object needs the albedo attachment
+            }
+            let config = (textured, cull, layout);
+            match create_pipeline(ctx, render_pass, self.set.layout.layout, config) {
+                Ok(p) => *pipeline = p,
+                Err(e) => {
+                    destroy_variant(ctx, variant);
+                    return Err(e);
+                }
             }
         }
+        self.variants[layout.index()] = Some(variant);
+        Ok(())
     }
 
-    /// Records the pass; `lean`: without the tangent and albedo attachments, which
-    /// are then left as they were (no draw may be textured).
+    /// The framebuffer of `layout` (prepared) over `colors` (position, normal,
+    /// tangent, albedo, pbr, emissive: those it has) and `depth`.
+    pub fn create_framebuffer(
+        &self,
+        ctx: &Context,
+        layout: GbufferLayout,
+        colors: [Option<&Image>; 6],
+        depth: &Image,
+    ) -> Result<vk::Framebuffer> {
+        let variant = self.variants[layout.index()].expect("prepared");
+        let views: Vec<vk::ImageView> = (0..colors.len())
+            .filter(|&l| layout.has(l))
+            .map(|l| colors[l].expect("the layout's attachment").view)
+            .chain([depth.view])
+            .collect();
+        let info = vk::FramebufferCreateInfo::default()
+            .render_pass(variant.render_pass)
+            .attachments(&views)
+            .width(depth.desc.width)
+            .height(depth.desc.height)
+            .layers(1);
+        let fb = unsafe { ctx.device.create_framebuffer(&info, None) }.vk("vkCreateFramebuffer")?;
+        ctx.set_name(fb, &format!("gbuffer.framebuffer.{}", layout.name()));
+        Ok(fb)
+    }
+
+    /// Records the pass into `targets` (whose layout is prepared; a lean one has no
+    /// textured draw), leaving the attachments it lacks as they were.
     pub fn record<'a>(
         &self,
         rec: &mut Recorder<'a>,
         targets: &GbufferTargets<'a>,
         scene: &GbufferScene<'a>,
         aspect: f32,
-        lean: bool,
     ) -> Result<()> {
-        debug_assert!(!lean || scene.draws.iter().all(|d| !d.textured));
+        let layout = targets.layout;
+        debug_assert!(!layout.lean || scene.draws.iter().all(|d| !d.textured));
         self.set.bind(rec, &scene.bindings)?;
         let input = vk::PipelineStageFlags::VERTEX_INPUT;
         rec.use_buffer(
@@ -288,8 +392,7 @@ impl GbufferPass {
                 vk::ImageLayout::UNDEFINED,
             ),
         );
-        let colors = if lean { 2 } else { 4 };
-        for image in &targets.colors[..colors] {
+        for image in targets.colors.iter().flatten() {
             let u = Use::new(
                 vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
                 vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
@@ -306,7 +409,8 @@ impl GbufferPass {
             Use::new(tests, depth_access, DEPTH_LAYOUT).discarding(),
         );
         rec.flush();
-        self.draw(rec, targets, scene, aspect, lean);
+        let variant = self.variants[layout.index()].expect("prepared");
+        self.draw(rec, targets, scene, aspect, variant);
         Ok(())
     }
 
@@ -317,26 +421,21 @@ impl GbufferPass {
         targets: &GbufferTargets<'_>,
         scene: &GbufferScene<'_>,
         aspect: f32,
-        lean: bool,
+        variant: Variant,
     ) {
         let (d, cmd) = (&rec.ctx().device, rec.cmd());
         let extent = vk::Extent2D {
             width: targets.depth.desc.width,
             height: targets.depth.desc.height,
         };
-        let (render_pass, framebuffer) = if lean {
-            (self.lean_render_pass, targets.framebuffers.lean)
-        } else {
-            (self.render_pass, targets.framebuffers.full)
-        };
-        let clear = clear_values(lean);
+        let clear = clear_values(targets.layout);
         let area = vk::Rect2D {
             offset: vk::Offset2D { x: 0, y: 0 },
             extent,
         };
         let begin = vk::RenderPassBeginInfo::default()
-            .render_pass(render_pass)
-            .framebuffer(framebuffer)
+            .render_pass(variant.render_pass)
+            .framebuffer(targets.framebuffer)
             .render_area(area)
             .clear_values(&clear);
         let view_proj = scene.camera.view_proj(aspect);
@@ -365,14 +464,11 @@ impl GbufferPass {
             d.cmd_bind_index_buffer(cmd, scene.indices.raw, 0, vk::IndexType::UINT32);
             let mut bound = None;
             for draw in scene.draws {
-                let index =
-                    pipeline_index(draw.textured, draw.culls_back_faces(scene.camera), lean);
+                let cull = draw.culls_back_faces(scene.camera);
+                let index = usize::from(draw.textured) | usize::from(cull) << 1;
                 if bound != Some(index) {
-                    d.cmd_bind_pipeline(
-                        cmd,
-                        vk::PipelineBindPoint::GRAPHICS,
-                        self.pipelines[index],
-                    );
+                    let pipeline = variant.pipelines[index];
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
                     bound = Some(index);
                 }
                 let push = GbufferPush {
@@ -380,8 +476,7 @@ impl GbufferPass {
                     object: draw.object,
                     _pad: [0; 3],
                 };
-                let stages = vk::ShaderStageFlags::VERTEX;
-                d.cmd_push_constants(cmd, layout, stages, 0, bytemuck::bytes_of(&push));
+                d.cmd_push_constants(cmd, layout, PUSH_STAGES, 0, bytemuck::bytes_of(&push));
                 let (count, first) = (draw.index_count, draw.first_index);
                 d.cmd_draw_indexed(cmd, count, 1, first, draw.vertex_offset, 0);
             }
@@ -389,24 +484,38 @@ impl GbufferPass {
         }
     }
 
-    /// Destroys the pipelines, layout and render pass.
+    /// Destroys the pipelines, layout and render passes.
     pub fn destroy(self, ctx: &Context) {
-        for pipeline in self.pipelines {
-            if pipeline != vk::Pipeline::null() {
-                ctx.destroy_pipeline(pipeline);
-            }
+        for v in self.variants.into_iter().flatten() {
+            destroy_variant(ctx, v);
         }
         self.set.destroy(ctx);
-        unsafe {
-            ctx.device.destroy_render_pass(self.render_pass, None);
-            ctx.device.destroy_render_pass(self.lean_render_pass, None);
+    }
+}
+
+/// Destroys the framebuffers of [`GbufferPass::create_framebuffer`] (null ones
+/// skipped).
+pub fn destroy_framebuffers(ctx: &Context, framebuffers: &[vk::Framebuffer]) {
+    for &fb in framebuffers {
+        if fb != vk::Framebuffer::null() {
+            unsafe { ctx.device.destroy_framebuffer(fb, None) };
         }
     }
 }
 
-/// Clear values in attachment order (lean: position, normal, depth): zero, which
-/// in position.w means that nothing is drawn.
-fn clear_values(lean: bool) -> Vec<vk::ClearValue> {
+fn destroy_variant(ctx: &Context, v: Variant) {
+    for pipeline in v.pipelines {
+        if pipeline != vk::Pipeline::null() {
+            ctx.destroy_pipeline(pipeline);
+        }
+    }
+    unsafe { ctx.device.destroy_render_pass(v.render_pass, None) };
+}
+
+/// Clear values in attachment order (the layout's colour attachments, then depth):
+/// zero, which in position.w means that nothing is drawn and in the optional
+/// attachments' alpha that the material's own values hold.
+fn clear_values(layout: GbufferLayout) -> Vec<vk::ClearValue> {
     let zero = vk::ClearValue {
         color: vk::ClearColorValue { uint32: [0; 4] },
     };
@@ -416,17 +525,19 @@ fn clear_values(lean: bool) -> Vec<vk::ClearValue> {
             stencil: 0,
         },
     };
-    if lean {
-        vec![zero, zero, depth]
-    } else {
-        vec![zero, zero, zero, zero, depth]
-    }
+    (0..COLOR_FORMATS.len())
+        .filter(|&l| layout.has(l))
+        .map(|_| zero)
+        .chain([depth])
+        .collect()
 }
 
-/// `lean`: without the tangent and albedo attachments. Attachments begin and end in
-/// their attachment layouts, so the render pass needs no dependency of its own: the
-/// recorder orders it after earlier uses and before later ones.
-fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
+/// `layout`'s render pass: its colour attachments at their locations (an absent
+/// optional one before a present one is `VK_ATTACHMENT_UNUSED`), then depth.
+/// Attachments begin and end in their attachment layouts, so the render pass needs
+/// no dependency of its own: the recorder orders it after earlier uses and before
+/// later ones.
+fn create_render_pass(ctx: &Context, layout: GbufferLayout) -> Result<vk::RenderPass> {
     let color = |format| {
         vk::AttachmentDescription::default()
             .format(format)
@@ -438,11 +549,24 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
             .initial_layout(COLOR_LAYOUT)
             .final_layout(COLOR_LAYOUT)
     };
-    let mut attachments = vec![color(POSITION_FORMAT), color(NORMAL_FORMAT)];
-    if !lean {
-        attachments.extend([color(TANGENT_FORMAT), color(ALBEDO_FORMAT)]);
+    let mut attachments = Vec::new();
+    let mut color_refs = Vec::new();
+    for (location, &format) in COLOR_FORMATS.iter().enumerate().take(layout.locations()) {
+        let index = if layout.has(location) {
+            attachments.push(color(format));
+            attachments.len() as u32 - 1
+        } else {
+            vk::ATTACHMENT_UNUSED
+        };
+        color_refs.push(
+            vk::AttachmentReference::default()
+                .attachment(index)
+                .layout(COLOR_LAYOUT),
+        );
     }
-    let colors = attachments.len() as u32;
+    let depth_ref = vk::AttachmentReference::default()
+        .attachment(attachments.len() as u32)
+        .layout(DEPTH_LAYOUT);
     attachments.push(
         vk::AttachmentDescription::default()
             .format(DEPTH_FORMAT)
@@ -454,16 +578,6 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
             .initial_layout(DEPTH_LAYOUT)
             .final_layout(DEPTH_LAYOUT),
     );
-    let color_refs: Vec<_> = (0..colors)
-        .map(|i| {
-            vk::AttachmentReference::default()
-                .attachment(i)
-                .layout(COLOR_LAYOUT)
-        })
-        .collect();
-    let depth_ref = vk::AttachmentReference::default()
-        .attachment(colors)
-        .layout(DEPTH_LAYOUT);
     let subpasses = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
         .color_attachments(&color_refs)
@@ -472,14 +586,7 @@ fn create_render_pass(ctx: &Context, lean: bool) -> Result<vk::RenderPass> {
         .attachments(&attachments)
         .subpasses(&subpasses);
     let rp = unsafe { ctx.device.create_render_pass(&info, None) }.vk("vkCreateRenderPass")?;
-    ctx.set_name(
-        rp,
-        if lean {
-            "gbuffer.render_pass.lean"
-        } else {
-            "gbuffer.render_pass"
-        },
-    );
+    ctx.set_name(rp, &format!("gbuffer.render_pass.{}", layout.name()));
     Ok(rp)
 }
 
@@ -508,25 +615,30 @@ fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
     })
 }
 
-/// Where the pipeline for a draw that is (or is not) textured, culls (or does not
-/// cull) back faces and is lean (or not) sits in [`GbufferPass::pipelines`].
-fn pipeline_index(textured: bool, cull: bool, lean: bool) -> usize {
-    usize::from(textured) | usize::from(cull) << 1 | usize::from(lean) << 2
+/// The shaders of `layout`: the lean pair, or the full vertex shader and the
+/// fragment shader with the layout's optional outputs.
+fn shaders_of(layout: GbufferLayout) -> (&'static shaders::Shader, &'static shaders::Shader) {
+    if layout.lean {
+        return (&shaders::GBUFFER_LEAN_VERT, &shaders::GBUFFER_LEAN_FRAG);
+    }
+    let frag = match (layout.pbr, layout.emissive) {
+        (false, false) => &shaders::GBUFFER_FRAG,
+        (true, false) => &shaders::GBUFFER_PBR_FRAG,
+        (false, true) => &shaders::GBUFFER_EMISSIVE_FRAG,
+        (true, true) => &shaders::GBUFFER_PBR_EMISSIVE_FRAG,
+    };
+    (&shaders::GBUFFER_VERT, frag)
 }
 
+/// The pipeline of `layout` for draws that are (or not) textured and cull (or not)
+/// back faces.
 fn create_pipeline(
     ctx: &Context,
     render_pass: vk::RenderPass,
     layout: vk::PipelineLayout,
-    textured: bool,
-    cull: bool,
-    lean: bool,
+    (textured, cull, gbuffer): (bool, bool, GbufferLayout),
 ) -> Result<vk::Pipeline> {
-    let (vert, frag) = if lean {
-        (&shaders::GBUFFER_LEAN_VERT, &shaders::GBUFFER_LEAN_FRAG)
-    } else {
-        (&shaders::GBUFFER_VERT, &shaders::GBUFFER_FRAG)
-    };
+    let (vert, frag) = shaders_of(gbuffer);
     let vert = ctx.create_shader_module(vert)?;
     let frag = match ctx.create_shader_module(frag) {
         Ok(f) => f,
@@ -556,24 +668,24 @@ fn create_pipeline(
             .name(c"main")
             .specialization_info(&specialization),
     ];
-    let result = create_graphics_pipeline(ctx, &stages, render_pass, layout, cull, lean);
+    let result = create_graphics_pipeline(ctx, &stages, render_pass, layout, cull, gbuffer);
     unsafe {
         ctx.device.destroy_shader_module(vert, None);
         ctx.device.destroy_shader_module(frag, None);
     }
     let pipeline = result?;
     let name = format!(
-        "gbuffer.pipeline{}{}{}",
+        "gbuffer.pipeline.{}{}{}",
+        gbuffer.name(),
         if textured != 0 { ".textured" } else { "" },
         if cull { ".cull" } else { "" },
-        if lean { ".lean" } else { "" }
     );
     ctx.set_name(pipeline, &name);
     Ok(pipeline)
 }
 
-/// The vertex attributes of [`GpuVertex`]: position, normal, tangent, uv, colour.
-fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
+/// The vertex attributes of [`GpuVertex`]: position, normal, tangent, uv, colour, uv1.
+fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
     let attribute = |location, format, offset: usize| {
         vk::VertexInputAttributeDescription::default()
             .location(location)
@@ -603,6 +715,7 @@ fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
             vk::Format::R32G32B32A32_SFLOAT,
             offset_of!(GpuVertex, color),
         ),
+        attribute(5, vk::Format::R32G32_SFLOAT, offset_of!(GpuVertex, uv1)),
     ]
 }
 
@@ -613,8 +726,9 @@ fn create_graphics_pipeline(
     render_pass: vk::RenderPass,
     layout: vk::PipelineLayout,
     cull: bool,
-    lean: bool,
+    gbuffer: GbufferLayout,
 ) -> Result<vk::Pipeline> {
+    let lean = gbuffer.lean;
     let bindings = [vk::VertexInputBindingDescription::default()
         .binding(0)
         .stride(size_of::<GpuVertex>() as u32)
@@ -623,7 +737,7 @@ fn create_graphics_pipeline(
     // Lean: position and normal only.
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
-        .vertex_attribute_descriptions(&attributes[..if lean { 2 } else { 5 }]);
+        .vertex_attribute_descriptions(&attributes[..if lean { 2 } else { 6 }]);
     let input_assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
         .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
     let viewport = vk::PipelineViewportStateCreateInfo::default()
@@ -646,10 +760,11 @@ fn create_graphics_pipeline(
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
-    // Lean: no tangent and albedo attachments.
+    // One per location of the subpass (lean: position and normal only).
     let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA); 4];
-    let colors = if lean { 2 } else { 4 };
+        .color_write_mask(vk::ColorComponentFlags::RGBA);
+        COLOR_FORMATS.len()];
+    let colors = gbuffer.locations();
     let blend =
         vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments[..colors]);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
@@ -686,8 +801,37 @@ mod tests {
             vertex_offset: 0,
             object: 0,
             textured: false,
+            single_sided: false,
             closed_bounds,
         }
+    }
+
+    #[test]
+    fn layouts_have_their_attachments_and_bytes_per_pixel() {
+        let layout = |lean, pbr, emissive| GbufferLayout {
+            lean,
+            pbr,
+            emissive,
+        };
+        let cases = [
+            (GbufferLayout::LEAN, 24, 2, 0),
+            (GbufferLayout::FULL, 32, 4, 1),
+            (layout(false, true, false), 36, 5, 2),
+            (layout(false, false, true), 36, 6, 3),
+            (layout(false, true, true), 40, 6, 4),
+        ];
+        for (l, bytes, locations, index) in cases {
+            assert_eq!(l.bytes_per_pixel(), bytes, "{l:?}");
+            assert_eq!(l.locations(), locations, "{l:?}");
+            assert_eq!(l.index(), index, "{l:?}");
+        }
+        // Emissive without pbr: location 4 is unused, 5 is there.
+        let e = layout(false, false, true);
+        assert!(!e.has(4) && e.has(5));
+        assert_eq!(clear_values(e).len(), 5 + 1);
+        assert_eq!(BYTES_PER_PIXEL, [32, 24]);
+        // A lean layout never has the optional attachments.
+        assert_eq!(layout(true, true, true).bytes_per_pixel(), 24);
     }
 
     #[test]

@@ -30,6 +30,9 @@ bindings! {
     /// What the shade pass reads and writes.
     pub struct ShadeBindings {
         gbuffer: group GbufferReads,
+        /// The optional emissive attachment (`surface.glsl`'s SURFACE_EMISSIVE), or
+        /// the placeholder.
+        g_emissive: image,
         hdr: image,
         material_texels: texels,
         light_texels: texels,

@@ -39,6 +39,8 @@ use glam::DVec3;
 pub mod brdf;
 #[cfg(test)]
 mod properties;
+pub mod surface;
+pub mod texture;
 
 pub use brdf::Frame;
 
@@ -351,6 +353,8 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
         ("material", gbuffer.material.len()),
         ("tangent", gbuffer.tangent.len()),
         ("albedo", gbuffer.albedo.len()),
+        ("pbr", gbuffer.pbr.len()),
+        ("emissive", gbuffer.emissive.len()),
     ] {
         assert_eq!(
             len, count,
@@ -378,20 +382,11 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
             &scene.camera,
         );
         // The G-buffer's albedo (vertex colour × texture) multiplies ρ_a and ρ_d, its
-        // ambient occlusion (alpha) ρ_a only.
+        // alpha (the occlusion) ρ_a; where written, the pbr attachment holds the
+        // roughness and metallic, the emissive one what multiplies I_e.
         let m = &scene.materials[mat as usize];
-        let albedo = gbuffer.albedo[i];
-        let t = if albedo == [1.0; 4] {
-            shade_point(scene, m, &s)
-        } else {
-            let a = glam::Vec3::new(albedo[0], albedo[1], albedo[2]);
-            let tinted = Material {
-                diffuse: m.diffuse * a,
-                ambient: m.ambient * a * albedo[3],
-                ..m.clone()
-            };
-            shade_point(scene, &tinted, &s)
-        };
+        let m = surface_material(m, gbuffer, i);
+        let t = shade_point(scene, &m, &s);
         value.push(t.value.as_vec3().to_array());
         // The final f32 rounding of the stored value is one more ulp.
         tolerance.push((t.bound + t.value.abs() * EPS32).as_vec3().to_array());
@@ -402,6 +397,28 @@ pub fn shade_gbuffer(scene: &Scene, gbuffer: &GBuffer, width: u32, height: u32) 
         value,
         tolerance,
     }
+}
+
+/// Pixel `i`'s material: `m` with what the G-buffer holds of the surface there.
+fn surface_material(m: &Material, gbuffer: &GBuffer, i: usize) -> Material {
+    let albedo = gbuffer.albedo[i];
+    let a = glam::Vec3::new(albedo[0], albedo[1], albedo[2]);
+    let mut out = Material {
+        diffuse: m.diffuse * a,
+        ambient: m.ambient * a * albedo[3],
+        ..m.clone()
+    };
+    let pbr = gbuffer.pbr[i];
+    if pbr[3] > 0.5 {
+        out.roughness = pbr[0];
+        out.roughness_y = out.roughness;
+        out.metallic = pbr[1];
+    }
+    let e = gbuffer.emissive[i];
+    if e[3] > 0.5 {
+        out.emission *= glam::Vec3::new(e[0], e[1], e[2]);
+    }
+    out
 }
 
 /// sRGB encoding (IEC 61966-2-1) of a linear value in [0, 1].

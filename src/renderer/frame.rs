@@ -7,8 +7,9 @@ use super::gbuffer_codec as codec;
 use super::resident::Resident;
 use super::settings::Outputs;
 use super::settings::{CullMode, RenderSettings, ToneOperator};
-use super::targets::{Targets, ALBEDO, NORMAL, POSITION, TANGENT};
+use super::targets::{Targets, ALBEDO, EMISSIVE, NORMAL, PBR, POSITION, TANGENT};
 use crate::error::{Error, Result};
+use crate::gpu::bind::Sampled;
 use crate::gpu::recorder::Recorder;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Buffer, Context};
@@ -18,7 +19,7 @@ use crate::gpu_types::{
 };
 use crate::passes::cull::{self, CullBuffers, CullFrame, CullPasses};
 use crate::passes::farfield::{self, FarfieldBindings, FarfieldPass};
-use crate::passes::gbuffer::{GbufferPass, GbufferReads};
+use crate::passes::gbuffer::{GbufferLayout, GbufferPass, GbufferReads};
 use crate::passes::shade::{self, ShadeBindings, ShadePass};
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::tree::{TreeBindings, TreePass};
@@ -43,6 +44,15 @@ pub struct GBuffer {
     /// Linear multiplier of ρ_a and ρ_d (rgb: vertex colour × base-colour texture,
     /// stored as 8-bit sRGB) and the ambient occlusion, which multiplies ρ_a only (a).
     pub albedo: Vec<[f32; 4]>,
+    /// Where the material has a metallic-roughness map: glTF perceptual roughness
+    /// (r) and metallic (g), factors × texture, from 8-bit unorm, and a = 1; zero
+    /// elsewhere and where the frame had no pbr attachment (the material's own
+    /// values hold).
+    pub pbr: Vec<[f32; 4]>,
+    /// Where the material has an emissive map: its sample (linear rgb, stored as
+    /// 8-bit sRGB), which multiplies I_e, and a = 1; zero elsewhere and where the
+    /// frame had no emissive attachment (I_e as it is).
+    pub emissive: Vec<[f32; 4]>,
 }
 
 /// GPU time of each pass, in milliseconds, from timestamp queries.
@@ -108,6 +118,10 @@ pub struct Frame {
     pub timings: Option<PassTimings>,
     /// Entries in all the cells' light lists (0 when naive).
     pub list_entries: u64,
+    /// Bytes per pixel of the G-buffer the frame drew, depth included
+    /// (`docs/gbuffer.md`): 24 lean, 32 full, 4 more for each of the optional pbr
+    /// and emissive attachments.
+    pub gbuffer_bytes_per_pixel: u32,
 }
 
 impl Frame {
@@ -134,15 +148,15 @@ pub(super) struct FramePasses<'a> {
     pub farfield: &'a FarfieldPass,
     pub tonemap: &'a TonemapPass,
     pub timestamps: Option<&'a Timestamps>,
-    pub sampler: vk::Sampler,
 }
 
 /// What this frame does, decided by the renderer.
 pub(super) struct FramePlan {
     /// The mode (never `Auto`).
     pub mode: CullMode,
-    /// The G-buffer is drawn lean.
-    pub lean: bool,
+    /// The G-buffer's attachments (lean, or full with the optional ones the scene
+    /// needs).
+    pub layout: GbufferLayout,
     /// The shade pipeline's variant.
     pub shade: vk::Pipeline,
     /// The light trees must be built first.
@@ -173,29 +187,9 @@ pub(super) fn draw(
     if lists {
         t.cull.ensure_survivors(ctx, culled)?;
     }
-    let aspect = t.width as f32 / t.height as f32;
+    let textures = r.texture_array();
     ctx.record_and_wait("frame.gbuffer_and_count", |rec| {
-        rec.time_with(p.timestamps);
-        rec.stamp(TOP, 0);
-        if plan.build_tree {
-            let tree = r.tree();
-            let bindings = TreeBindings {
-                light_texels: r.light_texels(),
-                nodes: &tree.nodes,
-                tree: &tree.info,
-            };
-            p.tree.record(rec, &bindings, &r.tree_info())?;
-        }
-        rec.stamp(BOTTOM, 1);
-        let scene = r.gbuffer_scene(p.sampler);
-        p.gbuffer
-            .record(rec, &t.gbuffer_targets(), &scene, aspect, plan.lean)?;
-        rec.stamp(BOTTOM, 2);
-        if lists {
-            p.cull.count(rec, &cull_inputs(t, r, plan.mode, culled))?;
-        }
-        rec.stamp(BOTTOM, 3);
-        Ok::<(), Error>(())
+        gbuffer_and_count(rec, p, t, r, plan, &textures)
     })??;
 
     let stats = if lists {
@@ -232,8 +226,9 @@ pub(super) fn draw(
             },
             ..shade_push(r, t.width, t.height, k)
         };
+        let bindings = shade_bindings(t, r, plan.layout);
         p.shade
-            .record(rec, plan.shade, &shade_bindings(t, r), dispatches, push)?;
+            .record(rec, plan.shade, &bindings, dispatches, push)?;
         rec.stamp(BOTTOM, 6);
         far_field(rec, p, t, r, plan, if fold { tonemap } else { none })?;
         rec.stamp(BOTTOM, 7);
@@ -245,7 +240,7 @@ pub(super) fn draw(
             }
         }
         rec.stamp(BOTTOM, 8);
-        read_back(rec, t, outputs);
+        read_back(rec, t, outputs, plan.layout);
         rec.stamp(BOTTOM, 9);
         Ok::<(), Error>(())
     })??;
@@ -253,7 +248,43 @@ pub(super) fn draw(
         Some(s) => Some(timings(&s.read_intervals_ms(ctx)?)),
         None => None,
     };
-    Ok(frame(t, outputs, plan.mode, timings, stats.total))
+    Ok(frame(t, outputs, plan, timings, stats.total))
+}
+
+/// The first submission: (the light trees,) the G-buffer in `plan`'s layout with the
+/// texture array `textures` ([`Resident::texture_array`]), and (tiled, clustered)
+/// the count pass.
+fn gbuffer_and_count<'a>(
+    rec: &mut Recorder<'a>,
+    p: &FramePasses<'a>,
+    t: &'a Targets,
+    r: &'a Resident,
+    plan: &FramePlan,
+    textures: &'a [Sampled<'a>],
+) -> Result<()> {
+    rec.time_with(p.timestamps);
+    rec.stamp(TOP, 0);
+    if plan.build_tree {
+        let tree = r.tree();
+        let bindings = TreeBindings {
+            light_texels: r.light_texels(),
+            nodes: &tree.nodes,
+            tree: &tree.info,
+        };
+        p.tree.record(rec, &bindings, &r.tree_info())?;
+    }
+    rec.stamp(BOTTOM, 1);
+    let aspect = t.width as f32 / t.height as f32;
+    let scene = r.gbuffer_scene(textures);
+    p.gbuffer
+        .record(rec, &t.gbuffer_targets(plan.layout), &scene, aspect)?;
+    rec.stamp(BOTTOM, 2);
+    if plan.mode.lists() {
+        let culled = r.culled_end[2] - r.kind_end[3];
+        p.cull.count(rec, &cull_inputs(t, r, plan.mode, culled))?;
+    }
+    rec.stamp(BOTTOM, 3);
+    Ok(())
 }
 
 /// The cut of the light trees, or (a mode whose far field is zero) a cleared bound.
@@ -274,7 +305,7 @@ fn far_field<'a>(
     };
     let tree = r.tree();
     let bindings = FarfieldBindings {
-        gbuffer: gbuffer_reads(t),
+        gbuffer: gbuffer_reads(t, plan.layout),
         hdr: &t.hdr,
         bound,
         material_texels: r.material_texels(),
@@ -371,10 +402,11 @@ fn size_lists(
     Ok(())
 }
 
-fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident) -> ShadeBindings<'a> {
+fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident, layout: GbufferLayout) -> ShadeBindings<'a> {
     let cb = &t.cull;
     ShadeBindings {
-        gbuffer: gbuffer_reads(t),
+        gbuffer: gbuffer_reads(t, layout),
+        g_emissive: t.optional_or_placeholder(layout, EMISSIVE),
         hdr: &t.hdr,
         material_texels: r.material_texels(),
         light_texels: r.light_texels(),
@@ -389,10 +421,13 @@ fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident) -> ShadeBindings<'a> {
     }
 }
 
-fn gbuffer_reads(t: &Targets) -> GbufferReads<'_> {
+/// The G-buffer as the shade passes read it: a placeholder where `layout` lacks the
+/// pbr attachment (the shaders' PBR keeps them from reading it).
+fn gbuffer_reads(t: &Targets, layout: GbufferLayout) -> GbufferReads<'_> {
     GbufferReads {
         g_position: &t.gbuffer[POSITION],
         g_normal: &t.gbuffer[NORMAL],
+        g_pbr: t.optional_or_placeholder(layout, PBR),
         g_tangent: &t.gbuffer[TANGENT],
         g_albedo: &t.gbuffer[ALBEDO],
     }
@@ -434,9 +469,9 @@ fn tonemap_push(settings: &RenderSettings, width: u32, height: u32) -> TonemapPu
     }
 }
 
-/// Copies what was asked for of the HDR and LDR images, the G-buffer and the error
-/// bound (where there is one) to the host.
-fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs) {
+/// Copies what was asked for of the HDR and LDR images, the G-buffer (the
+/// attachments `layout` has) and the error bound (where there is one) to the host.
+fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs, layout: GbufferLayout) {
     let rb = &t.readback;
     let mut copies = Vec::new();
     if let Some(b) = rb.hdr.as_ref().filter(|_| read.hdr) {
@@ -450,6 +485,13 @@ fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs) {
     }
     if let Some(buffers) = rb.gbuffer.as_ref().filter(|_| read.gbuffer) {
         copies.extend(t.gbuffer.iter().zip(buffers));
+        for k in [PBR, EMISSIVE] {
+            if let (Some(image), Some(buffer)) = (&t.optional[k], &rb.optional[k]) {
+                if layout.has(4 + k) {
+                    copies.push((image, buffer));
+                }
+            }
+        }
     }
     rec.copy_images_to_buffers(&copies);
     let buffers: Vec<&Buffer> = copies.iter().map(|c| c.1).collect();
@@ -473,16 +515,20 @@ fn timings(ms: &[f64]) -> PassTimings {
 fn frame(
     t: &Targets,
     read: Outputs,
-    mode: CullMode,
+    plan: &FramePlan,
     timings: Option<PassTimings>,
     entries: u32,
 ) -> Frame {
-    let rb = &t.readback;
-    let gbuffer = rb
-        .gbuffer
-        .as_ref()
-        .filter(|_| read.gbuffer)
-        .map(decode_gbuffer);
+    let (rb, mode) = (&t.readback, plan.mode);
+    let gbuffer = rb.gbuffer.as_ref().filter(|_| read.gbuffer).map(|b| {
+        let optional = [PBR, EMISSIVE].map(|k| {
+            rb.optional[k]
+                .as_ref()
+                .filter(|_| plan.layout.has(4 + k))
+                .map(mapped)
+        });
+        decode_gbuffer(b, optional)
+    });
     let error_bound = t
         .bound
         .as_ref()
@@ -506,6 +552,7 @@ fn frame(
         culling: mode,
         timings,
         list_entries: u64::from(entries),
+        gbuffer_bytes_per_pixel: plan.layout.bytes_per_pixel(),
     }
 }
 
@@ -513,9 +560,11 @@ fn mapped(b: &Buffer) -> &[u8] {
     b.mapped().expect("readback memory is mapped")
 }
 
-/// The packed G-buffer's readback, decoded (`gbuffer_codec`).
-fn decode_gbuffer(b: &[Buffer; 4]) -> GBuffer {
+/// The packed G-buffer's readback, decoded (`gbuffer_codec`), with the optional
+/// attachments' bytes (pbr, emissive) where the frame had them (zero otherwise).
+fn decode_gbuffer(b: &[Buffer; 4], optional: [Option<&[u8]>; 2]) -> GBuffer {
     let position: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(mapped(&b[POSITION]));
+    let position_len = position.len();
     let (position, material) = position.into_iter().map(codec::decode_position).unzip();
     let words = |i: usize| -> Vec<u32> { bytemuck::pod_collect_to_vec(mapped(&b[i])) };
     let albedo: Vec<[u8; 4]> = bytemuck::pod_collect_to_vec(mapped(&b[ALBEDO]));
@@ -531,5 +580,22 @@ fn decode_gbuffer(b: &[Buffer; 4]) -> GBuffer {
             .map(codec::decode_tangent)
             .collect(),
         albedo: albedo.into_iter().map(codec::decode_albedo).collect(),
+        pbr: decode_optional(optional[PBR], position_len, codec::decode_pbr),
+        emissive: decode_optional(optional[EMISSIVE], position_len, codec::decode_emissive),
+    }
+}
+
+/// An optional attachment's texels decoded by `decode`, or `pixels` zeros.
+fn decode_optional(
+    bytes: Option<&[u8]>,
+    pixels: usize,
+    decode: fn([u8; 4]) -> [f32; 4],
+) -> Vec<[f32; 4]> {
+    match bytes {
+        Some(b) => bytemuck::pod_collect_to_vec::<u8, [u8; 4]>(b)
+            .into_iter()
+            .map(decode)
+            .collect(),
+        None => vec![[0.0; 4]; pixels],
     }
 }

@@ -91,6 +91,18 @@ pub fn decode_albedo(texel: [u8; 4]) -> [f32; 4] {
     ]
 }
 
+/// The optional pbr attachment (RGBA8 UNORM): roughness, metallic, 0, and 1 where
+/// the material wrote them.
+pub fn decode_pbr(texel: [u8; 4]) -> [f32; 4] {
+    texel.map(|b| f32::from(b) / 255.0)
+}
+
+/// The optional emissive attachment (RGBA8 holding sRGB bytes, as the albedo): the
+/// emissive map's sample, linear, and 1 where the material wrote it.
+pub fn decode_emissive(texel: [u8; 4]) -> [f32; 4] {
+    decode_albedo(texel)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -37,7 +37,6 @@ use crate::passes::shade::ShadePass;
 use crate::passes::tonemap::TonemapPass;
 use crate::passes::tree::TreePass;
 use crate::scene::{Camera, Light, Material, Scene};
-use ash::vk;
 use resident::Resident;
 use settings::check_size;
 use std::sync::Arc;
@@ -87,7 +86,6 @@ pub struct Renderer {
     tonemap: Option<TonemapPass>,
     cull: Option<CullPasses>,
     timestamps: Option<Timestamps>,
-    sampler: vk::Sampler,
     targets: Option<Targets>,
     resident: Option<Resident>,
     ctx: Context,
@@ -123,7 +121,6 @@ impl Renderer {
             tonemap: None,
             cull: None,
             timestamps: None,
-            sampler: vk::Sampler::null(),
             targets: None,
             resident: None,
             ctx,
@@ -136,7 +133,6 @@ impl Renderer {
         r.tree = Some(TreePass::new(&r.ctx)?);
         r.farfield = Some(FarfieldPass::new(&r.ctx)?);
         r.timestamps = Timestamps::new(&r.ctx, frame::STAMPS, "frame.timestamps")?;
-        r.sampler = r.ctx.create_linear_repeat_sampler("textures.sampler")?;
         Ok(r)
     }
 
@@ -190,6 +186,13 @@ impl Renderer {
             old.destroy(&self.ctx);
         }
         Ok(())
+    }
+
+    /// Bytes of device memory the resident scene's material textures take (each
+    /// at its own size, with its mip chain, once per encoding it is sampled in), if
+    /// a scene was set.
+    pub fn texture_bytes(&self) -> Option<u64> {
+        self.resident.as_ref().map(Resident::texture_bytes)
     }
 
     /// The scene as uploaded and updated, if one was set.
@@ -249,7 +252,9 @@ impl Renderer {
     /// Where no surface needs the tangent or albedo attachment
     /// ([`Scene::needs_tangent_or_albedo`]) and `settings.read_gbuffer` is false, the
     /// frame leaves both out of the G-buffer pass (about a quarter of that pass on
-    /// llvmpipe, which is memory bound); the image is the same.
+    /// llvmpipe, which is memory bound); the image is the same. The optional pbr
+    /// and emissive attachments are in the G-buffer only where an object's material
+    /// has a metallic-roughness or emissive map (`docs/gbuffer.md`).
     pub fn draw(&mut self, settings: &RenderSettings) -> Result<Frame> {
         settings.validate_for(self.ctx.info())?;
         self.resident_mut()?;
@@ -257,7 +262,13 @@ impl Renderer {
         let t = self.targets.as_mut().expect("ensured");
         t.ensure_readback(&self.ctx, settings.outputs())?;
         let plan = self.plan(settings)?;
+        let gbuffer = self.gbuffer.as_mut().expect("built");
+        gbuffer.prepare(&self.ctx, plan.layout)?;
         let t = self.targets.as_mut().expect("ensured");
+        t.ensure_layout(&self.ctx, gbuffer, plan.layout)?;
+        if settings.read_gbuffer {
+            t.ensure_optional_readback(&self.ctx, plan.layout)?;
+        }
         if plan.mode != CullMode::Naive {
             t.ensure_bound(&self.ctx)?;
         }
@@ -269,7 +280,6 @@ impl Renderer {
             farfield: self.farfield.as_ref().expect("built"),
             tonemap: self.tonemap.as_ref().expect("built"),
             timestamps: self.timestamps.as_ref(),
-            sampler: self.sampler,
         };
         let r = self.resident.as_mut().expect("checked");
         let frame = frame::draw(&self.ctx, &passes, t, r, settings, &plan)?;
@@ -297,7 +307,7 @@ impl Renderer {
     }
 
     /// Decides the frame: the mode ([`CullMode::Auto`] resolved), the light buffer's
-    /// layout written for it, lean or not, the shade and far-field variants, and
+    /// layout written for it, the G-buffer's layout, the shade and far-field variants, and
     /// whether the light trees must be (re)built.
     fn plan(&mut self, settings: &RenderSettings) -> Result<frame::FramePlan> {
         let culling = &settings.culling;
@@ -310,9 +320,9 @@ impl Renderer {
         let cull = culling.mode.resolve(lights, pixels, true) != CullMode::Naive;
         r.write_updates(&self.ctx, cull, culling.epsilon)?;
         let mode = culling.mode.resolve(lights, pixels, r.far_field_zero);
-        let lean = !settings.read_gbuffer && r.lean();
+        let layout = r.gbuffer_layout(settings.read_gbuffer);
         let early_out = !self.ctx.info().is_cpu();
-        let constants = r.shade_constants(mode, lean, early_out);
+        let constants = r.shade_constants(mode, layout, early_out);
         let shade = self
             .shade
             .as_mut()
@@ -331,7 +341,8 @@ impl Renderer {
                 near_field: mode.lists(),
                 bound_only: mode.lists() && culling.far_field == FarField::Drop,
                 early_out,
-                lean,
+                lean: layout.lean,
+                pbr: layout.pbr,
             };
             let pass = self.farfield.as_mut().expect("built");
             (Some(pass.variant(&self.ctx, &variant)?), build)
@@ -340,7 +351,7 @@ impl Renderer {
         };
         Ok(frame::FramePlan {
             mode,
-            lean,
+            layout,
             shade,
             build_tree,
             farfield,
@@ -394,9 +405,6 @@ impl Drop for Renderer {
         }
         if let Some(t) = self.timestamps.take() {
             t.destroy(&self.ctx);
-        }
-        if self.sampler != vk::Sampler::null() {
-            self.ctx.destroy_sampler(self.sampler);
         }
         if let Some(p) = self.tonemap.take() {
             p.destroy(&self.ctx);

@@ -6,10 +6,10 @@ use crate::error::{Error, Result};
 use crate::gpu::bind::{Sampled, Texels};
 use crate::gpu::buffer::DynamicBuffer;
 use crate::gpu::{Buffer, Context, Image, ImageDesc};
-use crate::gpu_types::{GpuLight, GpuTreeInfo, GpuVertex, NO_TEXTURE};
-use crate::passes::gbuffer::{self, Draw, GbufferBindings, GbufferScene};
+use crate::gpu_types::{GpuLight, GpuTreeInfo, GpuVertex, MAX_TEXTURES};
+use crate::passes::gbuffer::{self, Draw, GbufferBindings, GbufferLayout, GbufferScene};
 use crate::passes::tree::{self, TreeBuffers};
-use crate::scene::{Material, Scene};
+use crate::scene::{Material, Scene, TextureSlots};
 use ash::vk;
 
 /// The scene on the device, and the host copy it was made from.
@@ -20,8 +20,15 @@ pub struct Resident {
     objects: Buffer,
     materials: DynamicBuffer,
     lights: DynamicBuffer,
-    /// Base-colour textures, one layer each (a white texel when the scene has none).
-    textures: Image,
+    /// The materials' textures (`slots.images`), a white texel first (what unused
+    /// entries of the image array hold).
+    textures: Vec<Image>,
+    /// The samplers of `slots.samplers`, one for the white texel first.
+    samplers: Vec<vk::Sampler>,
+    /// Which textures and samplers the arrays' entries hold.
+    slots: TextureSlots,
+    /// The materials' maps as the G-buffer fragment shader reads them.
+    surface_materials: Buffer,
     draws: Vec<Draw>,
     /// `scene.materials` changed since they were written.
     materials_stale: bool,
@@ -74,22 +81,24 @@ impl Geometry {
                 tangent: v.tangent.to_array(),
                 uv: v.uv.to_array(),
                 color: v.color.to_array(),
+                uv1: v.uv1.to_array(),
             }));
             indices.extend_from_slice(&mesh.indices);
         }
-        let objects = scene.gpu_objects();
         let draws = scene
             .objects
             .iter()
             .enumerate()
             .map(|(i, o)| {
                 let ((first_index, index_count, vertex_offset), closed, _) = meshes[o.mesh];
+                let material = &scene.materials[o.material];
                 Draw {
                     first_index,
                     index_count,
                     vertex_offset,
                     object: i as u32,
-                    textured: objects[i].texture != NO_TEXTURE,
+                    textured: material.samples_textures(),
+                    single_sided: single_sided(material, o.transform),
                     closed_bounds: closed.and_then(|b| gbuffer::world_box(b, o.transform)),
                 }
             })
@@ -129,16 +138,21 @@ impl Resident {
             ),
         ])?;
         let rest = Self::upload_dynamic(ctx, &scene).and_then(|(lights, materials)| {
-            match Self::upload_textures(ctx, &scene) {
-                Ok(t) => Ok((lights, materials, t)),
+            let mut t = Textures::default();
+            match t
+                .white(ctx)
+                .and_then(|()| t.add(ctx, &scene, &scene.materials))
+            {
+                Ok(surface_materials) => Ok((lights, materials, t, surface_materials)),
                 Err(e) => {
+                    t.destroy(ctx);
                     ctx.destroy_dynamic_buffer(lights);
                     ctx.destroy_dynamic_buffer(materials);
                     Err(e)
                 }
             }
         });
-        let (lights, materials, textures) = match rest {
+        let (lights, materials, textures, surface_materials) = match rest {
             Ok(r) => r,
             Err(e) => {
                 for b in [vertices, indices, objects] {
@@ -154,7 +168,10 @@ impl Resident {
             objects,
             materials,
             lights,
-            textures,
+            textures: textures.images,
+            samplers: textures.samplers,
+            slots: textures.slots,
+            surface_materials,
             draws: geometry.draws,
             materials_stale: false,
             lights_written: None,
@@ -185,14 +202,29 @@ impl Resident {
         }
     }
 
-    fn upload_textures(ctx: &Context, scene: &Scene) -> Result<Image> {
-        let (width, height, layers) = scene.texture_layers();
-        let layer_refs: Vec<&[u8]> = layers.iter().map(Vec::as_slice).collect();
-        ctx.create_sampled_array(
-            ImageDesc::new_2d(width, height, gbuffer::TEXTURE_FORMAT),
-            &layer_refs,
-            "scene.textures",
-        )
+    /// The texture array as the G-buffer pass binds it: every slot's image and
+    /// sampler, the rest of the [`MAX_TEXTURES`] entries the white texel.
+    pub fn texture_array(&self) -> Vec<Sampled<'_>> {
+        let mut out: Vec<Sampled<'_>> = self
+            .slots
+            .slots
+            .iter()
+            .map(|&(image, sampler)| Sampled {
+                image: &self.textures[image + 1],
+                sampler: self.samplers[sampler + 1],
+            })
+            .collect();
+        let white = Sampled {
+            image: &self.textures[0],
+            sampler: self.samplers[0],
+        };
+        out.resize(MAX_TEXTURES, white);
+        out
+    }
+
+    /// Bytes of device memory the materials' textures take, mip chains included.
+    pub fn texture_bytes(&self) -> u64 {
+        self.textures[1..].iter().map(|t| t.desc.bytes(4)).sum()
     }
 
     /// Whether a frame that does not read the G-buffer back may draw it lean
@@ -200,6 +232,25 @@ impl Resident {
     /// colours checked once, at upload).
     pub fn lean(&self) -> bool {
         self.white_vertices && !self.scene.materials_need_tangent_or_albedo()
+    }
+
+    /// The G-buffer layout of a frame (`docs/gbuffer.md`): lean where it may be
+    /// ([`Resident::lean`]) and `read_gbuffer` is false; else full, with the pbr
+    /// (emissive) attachment where an object's material has a metallic-roughness
+    /// (emissive) map.
+    pub fn gbuffer_layout(&self, read_gbuffer: bool) -> GbufferLayout {
+        if !read_gbuffer && self.lean() {
+            return GbufferLayout::LEAN;
+        }
+        let any = |f: fn(&Material) -> bool| {
+            let s = &self.scene;
+            s.objects.iter().any(|o| f(&s.materials[o.material]))
+        };
+        GbufferLayout {
+            lean: false,
+            pbr: any(|m| m.metallic_roughness_map.is_some()),
+            emissive: any(|m| m.emissive_map.is_some()),
+        }
     }
 
     /// The lights, as texels.
@@ -212,17 +263,16 @@ impl Resident {
         texels(&self.materials)
     }
 
-    /// What the G-buffer pass draws, with `sampler` for the textures.
-    pub fn gbuffer_scene(&self, sampler: vk::Sampler) -> GbufferScene<'_> {
+    /// What the G-buffer pass draws, with the texture array `textures`
+    /// ([`Resident::texture_array`]).
+    pub fn gbuffer_scene<'a>(&'a self, textures: &'a [Sampled<'a>]) -> GbufferScene<'a> {
         GbufferScene {
             vertices: &self.vertices,
             indices: &self.indices,
             bindings: GbufferBindings {
                 objects: &self.objects,
-                textures: Sampled {
-                    image: &self.textures,
-                    sampler,
-                },
+                textures,
+                surface_materials: &self.surface_materials,
             },
             draws: &self.draws,
             camera: &self.scene.camera,
@@ -259,8 +309,13 @@ impl Resident {
     /// materials use, the kinds of global lights and of culled lists it has, whether
     /// it culls (see `shade.comp`), whether a light's term returns early where it is
     /// zero (`early_out`: on GPUs, not on CPU devices, `lighting.glsl`'s `EARLY_OUT`),
-    /// and whether the G-buffer is drawn lean.
-    pub fn shade_constants(&self, mode: CullMode, lean: bool, early_out: bool) -> [u32; 6] {
+    /// and the G-buffer's layout (lean; the pbr and emissive attachments).
+    pub fn shade_constants(
+        &self,
+        mode: CullMode,
+        layout: GbufferLayout,
+        early_out: bool,
+    ) -> [u32; 8] {
         let (e, c) = (self.kind_end, self.culled_end);
         let bits = |counts: &[u32]| {
             counts
@@ -280,7 +335,9 @@ impl Resident {
             lists,
             mode.constant(),
             u32::from(early_out),
-            u32::from(lean),
+            u32::from(layout.lean),
+            u32::from(layout.pbr),
+            u32::from(layout.emissive),
         ]
     }
 
@@ -320,18 +377,44 @@ impl Resident {
                 bytemuck::cast_slice(&objects),
                 vk::BufferUsageFlags::STORAGE_BUFFER,
             )])?;
-            Some((buffer, objects))
+            Some(buffer)
         } else {
             None
         };
+        // The maps: images and samplers not yet on the device, then the buffer.
+        let mut t = Textures {
+            images: Vec::new(),
+            samplers: Vec::new(),
+            slots: self.slots.clone(),
+        };
+        let surface_materials = match t.add(ctx, &self.scene, materials) {
+            Ok(b) => b,
+            Err(e) => {
+                t.destroy(ctx);
+                if let Some(b) = rewritten {
+                    ctx.destroy_buffer(b);
+                }
+                return Err(e);
+            }
+        };
+        self.textures.append(&mut t.images);
+        self.samplers.append(&mut t.samplers);
+        self.slots = t.slots;
+        ctx.destroy_buffer(std::mem::replace(
+            &mut self.surface_materials,
+            surface_materials,
+        ));
         self.scene.materials.clear();
         self.scene.materials.extend_from_slice(materials);
         self.materials_stale = true;
-        if let Some((buffer, objects)) = rewritten {
+        if let Some(buffer) = rewritten {
             ctx.destroy_buffer(std::mem::replace(&mut self.objects, buffer));
-            for d in &mut self.draws {
-                d.textured = objects[d.object as usize].texture != NO_TEXTURE;
-            }
+        }
+        for d in &mut self.draws {
+            let o = &self.scene.objects[d.object as usize];
+            let m = &self.scene.materials[o.material];
+            d.textured = m.samples_textures();
+            d.single_sided = single_sided(m, o.transform);
         }
         Ok(())
     }
@@ -387,7 +470,96 @@ impl Resident {
         }
         ctx.destroy_dynamic_buffer(self.materials);
         ctx.destroy_dynamic_buffer(self.lights);
-        ctx.destroy_image(self.textures);
+        ctx.destroy_buffer(self.surface_materials);
+        Textures {
+            images: self.textures,
+            samplers: self.samplers,
+            slots: TextureSlots::default(),
+        }
+        .destroy(ctx);
+    }
+}
+
+/// Whether an object's back faces are culled: its material is single-sided and its
+/// transform keeps the winding (a mirrored one is drawn two-sided, since the
+/// pipelines take counter-clockwise triangles as front faces).
+fn single_sided(m: &Material, transform: glam::Mat4) -> bool {
+    !m.double_sided && glam::Mat3::from_mat4(transform).determinant() > 0.0
+}
+
+/// Images and samplers being added to a resident scene's (the first of each, when
+/// it had none, the white texel and a sampler for it), with the slots they fill.
+#[derive(Default)]
+struct Textures {
+    images: Vec<Image>,
+    samplers: Vec<vk::Sampler>,
+    slots: TextureSlots,
+}
+
+impl Textures {
+    /// Uploads the images and makes the samplers that `materials` need beyond
+    /// `self.slots`' (whose images and samplers are on the device already); returns
+    /// the materials' maps as a buffer. On failure the caller destroys what `self`
+    /// holds.
+    fn add(&mut self, ctx: &Context, scene: &Scene, materials: &[Material]) -> Result<Buffer> {
+        let before = (self.slots.images.len(), self.slots.samplers.len());
+        self.slots.add(materials);
+        if self.slots.slots.len() > MAX_TEXTURES {
+            return Err(Error::Unsupported(format!(
+                "the materials sample {} distinct pairs of texture (counted once per \
+                 encoding, sRGB or linear) and sampler; the G-buffer pass binds at most \
+                 {MAX_TEXTURES}",
+                self.slots.slots.len()
+            )));
+        }
+        for &(texture, srgb) in &self.slots.images[before.0..] {
+            let t = scene.textures.get(texture).ok_or_else(|| {
+                Error::invalid("textures", format!("texture {texture} is out of range"))
+            })?;
+            let format = if srgb {
+                gbuffer::SRGB_TEXTURE_FORMAT
+            } else {
+                gbuffer::LINEAR_TEXTURE_FORMAT
+            };
+            let desc = ImageDesc::new_2d(t.width, t.height, format).with_mips();
+            let name = format!(
+                "textures[{texture}] ({}, {})",
+                t.name,
+                if srgb { "sRGB" } else { "linear" }
+            );
+            self.images.push(ctx.create_texture(desc, &t.rgba, &name)?);
+        }
+        for (i, s) in self.slots.samplers[before.1..].iter().enumerate() {
+            let name = format!("textures.sampler[{}]", before.1 + i);
+            self.samplers.push(ctx.create_sampler(s, &name)?);
+        }
+        let gpu = Scene::gpu_surface_materials(materials, &self.slots);
+        let [buffer] = ctx.create_buffers_with_data([(
+            "scene.surface_materials",
+            bytemuck::cast_slice(&gpu),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )])?;
+        Ok(buffer)
+    }
+
+    /// The white texel and its sampler, which a resident scene's lists start with.
+    fn white(&mut self, ctx: &Context) -> Result<()> {
+        let desc = ImageDesc::new_2d(1, 1, gbuffer::LINEAR_TEXTURE_FORMAT);
+        self.images
+            .push(ctx.create_texture(desc, &[255; 4], "textures.white")?);
+        let sampler = crate::scene::Sampler::default();
+        self.samplers
+            .push(ctx.create_sampler(&sampler, "textures.white.sampler")?);
+        Ok(())
+    }
+
+    fn destroy(self, ctx: &Context) {
+        for i in self.images {
+            ctx.destroy_image(i);
+        }
+        for s in self.samplers {
+            ctx.destroy_sampler(s);
+        }
     }
 }
 

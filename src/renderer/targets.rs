@@ -1,12 +1,14 @@
 //! The render targets of one image size: the G-buffer, depth, HDR and LDR images, the
 //! G-buffer pass's framebuffers, the culling buffers, and the host-visible buffers
-//! the results are read back into (each made on the first frame that reads it).
+//! the results are read back into (each made on the first frame that reads it). The
+//! G-buffer's optional attachments (pbr, emissive) and the framebuffers of the
+//! layouts beyond lean and full are made on the first frame whose layout has them.
 
 use super::settings::Outputs;
 use crate::error::Result;
 use crate::gpu::{Buffer, BufferDesc, Context, Image, ImageDesc};
 use crate::passes::cull::CullBuffers;
-use crate::passes::gbuffer::{self, Framebuffers, GbufferPass, GbufferTargets};
+use crate::passes::gbuffer::{self, GbufferLayout, GbufferPass, GbufferTargets};
 use crate::passes::{farfield, shade, tonemap};
 use ash::vk;
 
@@ -19,8 +21,13 @@ pub const NORMAL: usize = 1;
 pub const TANGENT: usize = 2;
 /// The albedo attachment.
 pub const ALBEDO: usize = 3;
-/// Bytes per pixel of each, in that order.
-pub const GBUFFER_TEXEL_BYTES: [u64; 4] = [16, 4, 4, 4];
+/// The optional attachments' indices in [`Targets::optional`] (locations 4, 5).
+pub const PBR: usize = 0;
+/// The emissive attachment.
+pub const EMISSIVE: usize = 1;
+/// Bytes per pixel of each attachment, in location order (position, normal,
+/// tangent, albedo, pbr, emissive).
+pub const GBUFFER_TEXEL_BYTES: [u64; 6] = [16, 4, 4, 4, 4, 4];
 
 /// Images and buffers for `width`×`height` frames.
 pub struct Targets {
@@ -28,10 +35,16 @@ pub struct Targets {
     pub height: u32,
     /// Position, normal, tangent, albedo: the colour attachments in order.
     pub gbuffer: [Image; 4],
+    /// The optional pbr and emissive attachments, made on the first frame that has
+    /// them.
+    pub optional: [Option<Image>; 2],
+    /// A 1×1 image bound where a frame has no optional attachment (never read).
+    pub placeholder: Image,
     pub depth: Image,
     pub hdr: Image,
     pub ldr: Image,
-    pub framebuffers: Framebuffers,
+    /// Per [`GbufferLayout::index`] (null until made).
+    pub framebuffers: [vk::Framebuffer; GbufferLayout::COUNT],
     pub cull: CullBuffers,
     pub readback: Readback,
     /// The error-bound image and its readback buffer, made on the first frame of a
@@ -45,66 +58,96 @@ pub struct Readback {
     pub hdr: Option<Buffer>,
     pub ldr: Option<Buffer>,
     pub gbuffer: Option<[Buffer; 4]>,
+    /// The optional attachments' (pbr, emissive), made on the first frame that reads
+    /// the G-buffer back and has them.
+    pub optional: [Option<Buffer>; 2],
 }
 
 impl Targets {
-    /// Makes every target; on failure destroys what was made.
+    /// Makes every target and the lean and full framebuffers; on failure destroys
+    /// what was made.
     pub fn new(ctx: &Context, pass: &GbufferPass, width: u32, height: u32) -> Result<Self> {
         use vk::ImageUsageFlags as U;
         let storage = U::STORAGE | U::TRANSFER_SRC;
-        // Read by the shade passes (surface.glsl): the albedo sampled, the rest as
-        // storage images.
-        let attachment = U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC;
-        let st = attachment | U::STORAGE;
         let desc = |format| ImageDesc::new_2d(width, height, format);
-        let [position, normal, tangent, albedo, depth, hdr, ldr] = ctx.create_images([
-            ("gbuffer.position", desc(gbuffer::POSITION_FORMAT).usage(st)),
-            ("gbuffer.normal", desc(gbuffer::NORMAL_FORMAT).usage(st)),
-            ("gbuffer.tangent", desc(gbuffer::TANGENT_FORMAT).usage(st)),
-            (
-                "gbuffer.albedo",
-                desc(gbuffer::ALBEDO_FORMAT).usage(attachment),
-            ),
-            (
-                "gbuffer.depth",
-                desc(gbuffer::DEPTH_FORMAT).usage(U::DEPTH_STENCIL_ATTACHMENT),
-            ),
-            ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
-            ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
-        ])?;
-        let images = [position, normal, tangent, albedo, depth, hdr, ldr];
-        let destroy_images = |images: [Image; 7]| images.map(|i| ctx.destroy_image(i));
-        let framebuffers = match pass.create_framebuffers(
-            ctx,
-            [&images[0], &images[1], &images[2], &images[3], &images[4]],
-        ) {
-            Ok(f) => f,
-            Err(e) => {
-                destroy_images(images);
-                return Err(e);
-            }
-        };
+        let [position, normal, tangent, albedo, depth, hdr, ldr, placeholder] =
+            ctx.create_images([
+                ("gbuffer.position", attachment_desc(width, height, 0)),
+                ("gbuffer.normal", attachment_desc(width, height, 1)),
+                ("gbuffer.tangent", attachment_desc(width, height, 2)),
+                ("gbuffer.albedo", attachment_desc(width, height, 3)),
+                (
+                    "gbuffer.depth",
+                    desc(gbuffer::DEPTH_FORMAT).usage(U::DEPTH_STENCIL_ATTACHMENT),
+                ),
+                ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
+                ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
+                (
+                    "gbuffer.placeholder",
+                    ImageDesc::new_2d(1, 1, gbuffer::PBR_FORMAT).usage(U::STORAGE),
+                ),
+            ])?;
         let cull = match CullBuffers::new(ctx, width, height) {
             Ok(c) => c,
             Err(e) => {
-                framebuffers.destroy(ctx);
-                destroy_images(images);
+                for i in [
+                    position,
+                    normal,
+                    tangent,
+                    albedo,
+                    depth,
+                    hdr,
+                    ldr,
+                    placeholder,
+                ] {
+                    ctx.destroy_image(i);
+                }
                 return Err(e);
             }
         };
-        let [position, normal, tangent, albedo, depth, hdr, ldr] = images;
-        Ok(Self {
+        let mut t = Self {
             width,
             height,
             gbuffer: [position, normal, tangent, albedo],
+            optional: [None, None],
+            placeholder,
             depth,
             hdr,
             ldr,
-            framebuffers,
+            framebuffers: [vk::Framebuffer::null(); GbufferLayout::COUNT],
             cull,
             readback: Readback::default(),
             bound: None,
-        })
+        };
+        for layout in [GbufferLayout::LEAN, GbufferLayout::FULL] {
+            if let Err(e) = t.ensure_layout(ctx, pass, layout) {
+                t.destroy(ctx);
+                return Err(e);
+            }
+        }
+        Ok(t)
+    }
+
+    /// Makes the optional attachments and the framebuffer `layout` (prepared in
+    /// `pass`) needs, once each.
+    pub fn ensure_layout(
+        &mut self,
+        ctx: &Context,
+        pass: &GbufferPass,
+        layout: GbufferLayout,
+    ) -> Result<()> {
+        for (k, name) in [(PBR, "gbuffer.pbr"), (EMISSIVE, "gbuffer.emissive")] {
+            if layout.has(4 + k) && self.optional[k].is_none() {
+                let desc = attachment_desc(self.width, self.height, 4 + k);
+                self.optional[k] = Some(ctx.create_image(desc, name)?);
+            }
+        }
+        if self.framebuffers[layout.index()] == vk::Framebuffer::null() {
+            let t = self.gbuffer_targets(layout);
+            let fb = pass.create_framebuffer(ctx, layout, t.colors, &self.depth)?;
+            self.framebuffers[layout.index()] = fb;
+        }
+        Ok(())
     }
 
     /// Makes the readback buffers `what` needs, once each.
@@ -125,6 +168,18 @@ impl Targets {
                 ("readback.tangent", desc(TANGENT)),
                 ("readback.albedo", desc(ALBEDO)),
             ])?);
+        }
+        Ok(())
+    }
+
+    /// Makes the readback buffers of `layout`'s optional attachments, once each.
+    pub fn ensure_optional_readback(&mut self, ctx: &Context, layout: GbufferLayout) -> Result<()> {
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        for (k, name) in [(PBR, "readback.pbr"), (EMISSIVE, "readback.emissive")] {
+            if layout.has(4 + k) && self.readback.optional[k].is_none() {
+                let desc = BufferDesc::readback(pixels * GBUFFER_TEXEL_BYTES[4 + k]);
+                self.readback.optional[k] = Some(ctx.create_buffer(desc, name)?);
+            }
         }
         Ok(())
     }
@@ -152,27 +207,43 @@ impl Targets {
         }
     }
 
-    /// The G-buffer pass's view of the targets.
-    pub fn gbuffer_targets(&self) -> GbufferTargets<'_> {
+    /// The G-buffer pass's view of the targets in `layout` (ensured).
+    pub fn gbuffer_targets(&self, layout: GbufferLayout) -> GbufferTargets<'_> {
+        let g = &self.gbuffer;
+        let optional = |k: usize| self.optional[k].as_ref().filter(|_| layout.has(4 + k));
+        let full = |i: usize| Some(&g[i]).filter(|_| !layout.lean);
         GbufferTargets {
+            layout,
             colors: [
-                &self.gbuffer[POSITION],
-                &self.gbuffer[NORMAL],
-                &self.gbuffer[TANGENT],
-                &self.gbuffer[ALBEDO],
+                Some(&g[POSITION]),
+                Some(&g[NORMAL]),
+                full(TANGENT),
+                full(ALBEDO),
+                optional(PBR),
+                optional(EMISSIVE),
             ],
             depth: &self.depth,
-            framebuffers: self.framebuffers,
+            framebuffer: self.framebuffers[layout.index()],
+        }
+    }
+
+    /// The optional attachment `k` ([`PBR`], [`EMISSIVE`]) where `layout` has it,
+    /// else the placeholder.
+    pub fn optional_or_placeholder(&self, layout: GbufferLayout, k: usize) -> &Image {
+        match &self.optional[k] {
+            Some(i) if layout.has(4 + k) => i,
+            _ => &self.placeholder,
         }
     }
 
     /// Destroys everything.
     pub fn destroy(self, ctx: &Context) {
-        self.framebuffers.destroy(ctx);
+        gbuffer::destroy_framebuffers(ctx, &self.framebuffers);
         for i in self
             .gbuffer
             .into_iter()
-            .chain([self.depth, self.hdr, self.ldr])
+            .chain(self.optional.into_iter().flatten())
+            .chain([self.placeholder, self.depth, self.hdr, self.ldr])
         {
             ctx.destroy_image(i);
         }
@@ -186,8 +257,21 @@ impl Targets {
             .into_iter()
             .flatten()
             .chain(r.gbuffer.into_iter().flatten())
+            .chain(r.optional.into_iter().flatten())
         {
             ctx.destroy_buffer(b);
         }
     }
+}
+
+/// Colour attachment `location`'s image: read by the shade passes (surface.glsl) as
+/// a storage image, but the albedo, sampled (an sRGB-bytes image read with
+/// `texelFetch`), and read back.
+fn attachment_desc(width: u32, height: u32, location: usize) -> ImageDesc {
+    use vk::ImageUsageFlags as U;
+    let mut usage = U::COLOR_ATTACHMENT | U::SAMPLED | U::TRANSFER_SRC;
+    if location != ALBEDO {
+        usage |= U::STORAGE;
+    }
+    ImageDesc::new_2d(width, height, gbuffer::COLOR_FORMATS[location]).usage(usage)
 }

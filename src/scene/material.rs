@@ -73,8 +73,176 @@ pub struct Material {
     /// glTF: metallic in [0, 1].
     pub metallic: f32,
     /// Index into [`crate::Scene::textures`] of a base-colour texture that multiplies
-    /// ρ_a and ρ_d (the glTF base colour, or an OBJ `map_Kd`).
+    /// ρ_a and ρ_d (the glTF base colour, or an OBJ `map_Kd`); sampled as
+    /// `texture_sampling` says, its texels sRGB-encoded.
     pub texture: Option<usize>,
+    /// How [`Material::texture`] is sampled.
+    pub texture_sampling: Sampling,
+    /// glTF `metallicRoughnessTexture`: G multiplies the roughness, B the metallic
+    /// factor (linear texels).
+    pub metallic_roughness_map: Option<Map>,
+    /// glTF `normalTexture`: a tangent-space normal (linear texels, 2·t − 1), its x and
+    /// y scaled by [`Material::normal_scale`].
+    pub normal_map: Option<Map>,
+    /// glTF `normalTexture.scale`.
+    pub normal_scale: f32,
+    /// glTF `occlusionTexture`: R scales the ambient term ρ_a·I_a (the indirect light)
+    /// by 1 + strength·(R − 1) (linear texels).
+    pub occlusion_map: Option<Map>,
+    /// glTF `occlusionTexture.strength`, in [0, 1].
+    pub occlusion_strength: f32,
+    /// glTF `emissiveTexture`: multiplies I_e (sRGB texels).
+    pub emissive_map: Option<Map>,
+    /// The base colour's alpha (glTF `baseColorFactor[3]`), multiplied by the vertex
+    /// colour's and the base-colour texture's alpha into the coverage that
+    /// [`Material::alpha_mode`] reads.
+    pub opacity: f32,
+    /// What the alpha does.
+    pub alpha_mode: AlphaMode,
+    /// Whether back faces are drawn (lit with the flipped normal); single-sided
+    /// materials' back faces are culled (glTF `doubleSided`, false by default there;
+    /// lightsum's own scenes are double-sided).
+    pub double_sided: bool,
+}
+
+/// How a material's coverage (alpha) is used: glTF `alphaMode`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha is ignored: every fragment is drawn.
+    Opaque,
+    /// Fragments whose alpha is below the cutoff are not drawn (`alphaCutoff`).
+    Mask {
+        /// glTF `alphaCutoff` (0.5 by default), ≥ 0.
+        cutoff: f32,
+    },
+    /// glTF `BLEND`, which a deferred renderer cannot draw exactly (one surface per
+    /// pixel): lightsum draws it as screen-door transparency: a fragment of alpha a is
+    /// drawn where a exceeds the pixel's threshold in a 4×4 ordered-dither (Bayer)
+    /// matrix, (i + 0.5)/16 for i = 0..15, so that each 4×4 block of a surface of
+    /// uniform alpha covers round(16·a) of its pixels and the background (or the
+    /// surface behind it) shows through the rest.
+    Blend,
+}
+
+/// A texture filter (glTF sampler `magFilter`, `minFilter`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Filter {
+    /// The nearest texel (or mip level).
+    Nearest,
+    /// Linear interpolation.
+    Linear,
+}
+
+/// A texture wrap mode (glTF sampler `wrapS`, `wrapT`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Wrap {
+    /// The texture repeats.
+    Repeat,
+    /// It repeats, mirrored every other time.
+    MirroredRepeat,
+    /// Coordinates are clamped to the edge texels.
+    ClampToEdge,
+}
+
+/// How a texture is filtered and wrapped: a glTF sampler, as Vulkan samples it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sampler {
+    /// Magnification filter.
+    pub mag: Filter,
+    /// Minification filter within a mip level.
+    pub min: Filter,
+    /// Between mip levels; `None`: level 0 only (glTF's `NEAREST`/`LINEAR` minFilter).
+    pub mipmap: Option<Filter>,
+    /// Along u (glTF `wrapS`).
+    pub wrap_u: Wrap,
+    /// Along v (glTF `wrapT`).
+    pub wrap_v: Wrap,
+}
+
+impl Default for Sampler {
+    /// What glTF leaves to the implementation where a sampler is undefined: trilinear
+    /// and repeating (as Khronos' Sample Viewer does).
+    fn default() -> Self {
+        Self {
+            mag: Filter::Linear,
+            min: Filter::Linear,
+            mipmap: Some(Filter::Linear),
+            wrap_u: Wrap::Repeat,
+            wrap_v: Wrap::Repeat,
+        }
+    }
+}
+
+/// `KHR_texture_transform`: uv' = offset + R(rotation)·(scale ⊙ uv), with
+/// R = [[cos, sin], [−sin, cos]] (the extension's matrix: counter-clockwise in the
+/// image, whose v points down).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    /// Added last.
+    pub offset: [f32; 2],
+    /// Radians.
+    pub rotation: f32,
+    /// Multiplies first.
+    pub scale: [f32; 2],
+}
+
+impl Default for UvTransform {
+    fn default() -> Self {
+        Self {
+            offset: [0.0; 2],
+            rotation: 0.0,
+            scale: [1.0; 2],
+        }
+    }
+}
+
+impl UvTransform {
+    /// The two rows of the 2×3 matrix that maps (u, v, 1) to uv'.
+    pub fn rows(&self) -> [[f32; 3]; 2] {
+        let (s, c) = self.rotation.sin_cos();
+        let [sx, sy] = self.scale;
+        let [ox, oy] = self.offset;
+        [[c * sx, s * sy, ox], [-s * sx, c * sy, oy]]
+    }
+
+    /// uv'.
+    pub fn apply(&self, uv: glam::Vec2) -> glam::Vec2 {
+        let [r0, r1] = self.rows();
+        glam::Vec2::new(
+            r0[0] * uv.x + r0[1] * uv.y + r0[2],
+            r1[0] * uv.x + r1[1] * uv.y + r1[2],
+        )
+    }
+}
+
+/// Where a texture's coordinates come from and how it is sampled.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sampling {
+    /// The vertex's texture coordinate set: 0 (`TEXCOORD_0`) or 1 (`TEXCOORD_1`).
+    pub tex_coord: u32,
+    /// Applied to the coordinates first.
+    pub transform: UvTransform,
+    /// Filters and wrap modes.
+    pub sampler: Sampler,
+}
+
+/// A material's use of a texture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Map {
+    /// Index into [`crate::Scene::textures`].
+    pub texture: usize,
+    /// How it is sampled.
+    pub sampling: Sampling,
+}
+
+impl Map {
+    /// Texture `texture`, sampled from `TEXCOORD_0` with the default sampler.
+    pub fn new(texture: usize) -> Self {
+        Self {
+            texture,
+            sampling: Sampling::default(),
+        }
+    }
 }
 
 /// Linear-RGB reflectance at normal incidence (F0) of metals, from Real-Time
@@ -121,6 +289,16 @@ impl Material {
             roughness_y: 0.5,
             metallic: 0.0,
             texture: None,
+            texture_sampling: Sampling::default(),
+            metallic_roughness_map: None,
+            normal_map: None,
+            normal_scale: 1.0,
+            occlusion_map: None,
+            occlusion_strength: 1.0,
+            emissive_map: None,
+            opacity: 1.0,
+            alpha_mode: AlphaMode::Opaque,
+            double_sided: true,
         }
     }
 
@@ -217,6 +395,28 @@ impl Material {
     pub fn with_model(mut self, model: ShadingModel) -> Self {
         self.model = model;
         self
+    }
+
+    /// Every texture the material samples, with its sampling and whether its texels
+    /// are sRGB-encoded (base colour, emission) or linear: base colour,
+    /// metallic-roughness, normal, occlusion, emissive, in that order.
+    pub fn maps(&self) -> [Option<(Map, bool)>; 5] {
+        let base = self.texture.map(|texture| Map {
+            texture,
+            sampling: self.texture_sampling,
+        });
+        [
+            base.map(|m| (m, true)),
+            self.metallic_roughness_map.map(|m| (m, false)),
+            self.normal_map.map(|m| (m, false)),
+            self.occlusion_map.map(|m| (m, false)),
+            self.emissive_map.map(|m| (m, true)),
+        ]
+    }
+
+    /// Whether the G-buffer pass samples a texture for it or reads its alpha.
+    pub fn samples_textures(&self) -> bool {
+        self.maps().iter().any(Option::is_some) || self.alpha_mode != AlphaMode::Opaque
     }
 
     /// The same material with emission `e`.

@@ -13,8 +13,10 @@ pub struct Vertex {
     /// Object-space tangent (xyz, w = ±1 handedness of the bitangent n × t), the x
     /// axis of anisotropic materials; zero where the mesh has none.
     pub tangent: Vec4,
-    /// Texture coordinates (glTF convention: v down the image).
+    /// Texture coordinates (glTF convention: v down the image), `TEXCOORD_0`.
     pub uv: Vec2,
+    /// A second set (glTF `TEXCOORD_1`; zero where the mesh has none).
+    pub uv1: Vec2,
     /// Linear RGBA vertex colour, multiplying the base colour (white where none).
     pub color: Vec4,
 }
@@ -27,6 +29,7 @@ impl Vertex {
             normal,
             tangent: Vec4::ZERO,
             uv: Vec2::ZERO,
+            uv1: Vec2::ZERO,
             color: Vec4::ONE,
         }
     }

@@ -8,7 +8,9 @@ mod mesh;
 
 pub use camera::Camera;
 pub use light::{Attenuation, Light, LightKind};
-pub use material::{metal_f0, Material, ShadingModel};
+pub use material::{
+    metal_f0, AlphaMode, Filter, Map, Material, Sampler, Sampling, ShadingModel, UvTransform, Wrap,
+};
 pub use mesh::{Mesh, Vertex};
 
 use crate::error::{Error, Result};
@@ -76,6 +78,54 @@ pub struct Scene {
     pub background: Vec3,
     /// Base-colour textures referenced by materials.
     pub textures: Vec<Texture>,
+}
+
+/// The images, samplers and texture-array slots through which the G-buffer pass
+/// samples a scene's materials: one image per texture and encoding (sRGB for base
+/// colour and emission, linear for the rest) at its own size with a full mip chain,
+/// one sampler per distinct [`Sampler`], one slot per (image, sampler) in use.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct TextureSlots {
+    /// (index into [`Scene::textures`], sRGB) of each image, in first-use order.
+    pub images: Vec<(usize, bool)>,
+    /// The distinct samplers.
+    pub samplers: Vec<Sampler>,
+    /// (image, sampler) of each slot.
+    pub slots: Vec<(usize, usize)>,
+}
+
+impl TextureSlots {
+    /// Adds the images, samplers and slots `materials` need that are not yet there.
+    pub fn add(&mut self, materials: &[Material]) {
+        for m in materials {
+            for (map, srgb) in m.maps().into_iter().flatten() {
+                let image = index_or_push(&mut self.images, (map.texture, srgb));
+                let sampler = index_or_push(&mut self.samplers, map.sampling.sampler);
+                index_or_push(&mut self.slots, (image, sampler));
+            }
+        }
+    }
+
+    /// The slot of `map` sampled as `srgb` (or linear), where there is one.
+    pub fn slot(&self, map: &Map, srgb: bool) -> Option<u32> {
+        let image = self.images.iter().position(|&i| i == (map.texture, srgb))?;
+        let sampler = self
+            .samplers
+            .iter()
+            .position(|&s| s == map.sampling.sampler)?;
+        let slot = self.slots.iter().position(|&s| s == (image, sampler))?;
+        Some(slot as u32)
+    }
+}
+
+fn index_or_push<T: PartialEq>(list: &mut Vec<T>, value: T) -> usize {
+    match list.iter().position(|v| *v == value) {
+        Some(i) => i,
+        None => {
+            list.push(value);
+            list.len() - 1
+        }
+    }
 }
 
 /// Largest texture edge in pixels.
@@ -150,14 +200,7 @@ fn check_direction(field: impl Fn() -> String, v: Vec3) -> Result<()> {
 pub(crate) fn check_materials(materials: &[Material], texture_count: usize) -> Result<()> {
     for (i, m) in materials.iter().enumerate() {
         let f = |name: &str| format!("materials[{i}] ({}).{name}", m.name);
-        if let Some(t) = m.texture {
-            if t >= texture_count {
-                return Err(Error::invalid(
-                    f("texture"),
-                    format!("{t} is out of range for {} textures", texture_count),
-                ));
-            }
-        }
+        check_maps(&f, m, texture_count)?;
         check_range(|| f("ambient"), m.ambient, 0.0, 1.0)?;
         check_range(|| f("diffuse"), m.diffuse, 0.0, 1.0)?;
         check_range(|| f("specular"), m.specular, 0.0, 1.0)?;
@@ -191,6 +234,69 @@ pub(crate) fn check_materials(materials: &[Material], texture_count: usize) -> R
             }
             ShadingModel::Phong | ShadingModel::BlinnPhong | ShadingModel::Lambert => {}
         }
+    }
+    Ok(())
+}
+
+/// Checks a material's maps (texture index, coordinate set, transform) and their
+/// factors (normal scale, occlusion strength, opacity, alpha cutoff); `f` names a
+/// field.
+fn check_maps(f: &dyn Fn(&str) -> String, m: &Material, texture_count: usize) -> Result<()> {
+    let names = [
+        "texture",
+        "metallic_roughness_map",
+        "normal_map",
+        "occlusion_map",
+        "emissive_map",
+    ];
+    for (name, map) in names.into_iter().zip(m.maps()) {
+        let Some((map, _)) = map else { continue };
+        if map.texture >= texture_count {
+            return Err(Error::invalid(
+                f(name),
+                format!(
+                    "{} is out of range for {} textures",
+                    map.texture, texture_count
+                ),
+            ));
+        }
+        if map.sampling.tex_coord > 1 {
+            return Err(Error::invalid(
+                f(name),
+                format!(
+                    "texture coordinate set {} is not 0 or 1",
+                    map.sampling.tex_coord
+                ),
+            ));
+        }
+        let t = map.sampling.transform;
+        let values = [t.offset[0], t.offset[1], t.rotation, t.scale[0], t.scale[1]];
+        check_finite(|| f(&format!("{name}.transform")), &values)?;
+    }
+    let factors = [m.normal_scale, m.occlusion_strength, m.opacity];
+    check_finite(|| f("normal_scale"), &factors)?;
+    check_in(
+        &f,
+        "occlusion_strength",
+        m.occlusion_strength,
+        (0.0..=1.0).contains(&m.occlusion_strength),
+        "[0, 1]",
+    )?;
+    check_in(
+        &f,
+        "opacity",
+        m.opacity,
+        (0.0..=1.0).contains(&m.opacity),
+        "[0, 1]",
+    )?;
+    if let AlphaMode::Mask { cutoff } = m.alpha_mode {
+        check_in(
+            &f,
+            "alpha_mode.cutoff",
+            cutoff,
+            cutoff.is_finite() && cutoff >= 0.0,
+            "[0, ∞)",
+        )?;
     }
     Ok(())
 }
@@ -622,7 +728,7 @@ impl Scene {
     pub(crate) fn materials_need_tangent_or_albedo(&self) -> bool {
         self.objects.iter().any(|o| {
             let m = &self.materials[o.material];
-            m.texture.is_some() || m.model.reads_tangent_frame()
+            m.samples_textures() || m.model.reads_tangent_frame()
         })
     }
 
@@ -652,29 +758,51 @@ impl Scene {
             .collect()
     }
 
-    /// The texture array as the G-buffer pass samples it: every texture resized (in
-    /// its sRGB encoding, with a triangle filter) to the largest width and height
-    /// among them; a single white texel when there are none.
-    pub fn texture_layers(&self) -> (u32, u32, Vec<Vec<u8>>) {
-        if self.textures.is_empty() {
-            return (1, 1, vec![vec![255; 4]]);
-        }
-        let w = self.textures.iter().map(|t| t.width).max().unwrap_or(1);
-        let h = self.textures.iter().map(|t| t.height).max().unwrap_or(1);
-        let layers = self
-            .textures
+    /// Materials' maps as the G-buffer fragment shader reads them, with the slots of
+    /// `slots` (which must hold every map of the materials, [`TextureSlots::add`]).
+    pub(crate) fn gpu_surface_materials(
+        materials: &[Material],
+        slots: &TextureSlots,
+    ) -> Vec<GpuSurfaceMaterial> {
+        materials
             .iter()
-            .map(|t| {
-                if (t.width, t.height) == (w, h) {
-                    return t.rgba.clone();
+            .map(|m| {
+                // In MAP_BASE_COLOR, …, MAP_EMISSIVE order.
+                const _: () = assert!(MAP_BASE_COLOR == 0 && MAP_METALLIC_ROUGHNESS == 1);
+                const _: () = assert!(MAP_NORMAL == 2 && MAP_OCCLUSION == 3 && MAP_EMISSIVE == 4);
+                let maps = m.maps().map(|map| match map {
+                    None => GpuMapRef {
+                        slot: NO_TEXTURE,
+                        ..Default::default()
+                    },
+                    Some((map, srgb)) => {
+                        let [row0, row1] = map.sampling.transform.rows();
+                        GpuMapRef {
+                            row0,
+                            slot: slots.slot(&map, srgb).expect("every map has a slot"),
+                            row1,
+                            tex_coord: map.sampling.tex_coord,
+                        }
+                    }
+                });
+                let (alpha_mode, alpha_cutoff) = match m.alpha_mode {
+                    AlphaMode::Opaque => (ALPHA_OPAQUE, 0.0),
+                    AlphaMode::Mask { cutoff } => (ALPHA_MASK, cutoff),
+                    AlphaMode::Blend => (ALPHA_BLEND, 0.0),
+                };
+                GpuSurfaceMaterial {
+                    maps,
+                    roughness: m.roughness,
+                    metallic: m.metallic,
+                    normal_scale: m.normal_scale,
+                    occlusion_strength: m.occlusion_strength,
+                    opacity: m.opacity,
+                    alpha_cutoff,
+                    alpha_mode,
+                    _pad: 0,
                 }
-                let img = image::RgbaImage::from_raw(t.width, t.height, t.rgba.clone())
-                    .expect("validated texture size");
-                image::imageops::resize(&img, w, h, image::imageops::FilterType::Triangle)
-                    .into_raw()
             })
-            .collect();
-        (w, h, layers)
+            .collect()
     }
 
     /// Objects as the vertex shader reads them.

@@ -2,8 +2,11 @@
 //!
 //! Nodes with their transforms, triangle meshes (positions, normals — flat ones where
 //! a primitive has none —, tangents, texture coordinates, vertex colours, indices),
-//! `pbrMetallicRoughness` factors and base-colour textures mapped onto the glTF BRDF,
-//! emission (with `KHR_materials_emissive_strength`), cameras, and
+//! `pbrMetallicRoughness` mapped onto the glTF BRDF with every core texture (base
+//! colour, metallic-roughness, normal — tangents from the file, else MikkTSpace's —,
+//! occlusion, emissive), their samplers, `TEXCOORD_0`/`TEXCOORD_1` and
+//! `KHR_texture_transform`, `alphaMode` and `doubleSided`, emission (with
+//! `KHR_materials_emissive_strength`), cameras, and
 //! `KHR_lights_punctual` lights (point and spot in candela, directional in lux, with
 //! range and cone angles).
 
@@ -395,7 +398,7 @@ fn check_accessor_types(path: &Path, at: &str, prim: &gltf::Primitive) -> Result
         match semantic {
             S::Positions | S::Normals => check(what, &a, &[D::Vec3], &[T::F32], false)?,
             S::Tangents => check(what, &a, &[D::Vec4], &[T::F32], false)?,
-            S::TexCoords(0) => check(what, &a, &[D::Vec2], &[T::F32, T::U8, T::U16], true)?,
+            S::TexCoords(0 | 1) => check(what, &a, &[D::Vec2], &[T::F32, T::U8, T::U16], true)?,
             S::Colors(0) => check(
                 what,
                 &a,
@@ -416,6 +419,146 @@ fn check_accessor_types(path: &Path, at: &str, prim: &gltf::Primitive) -> Result
         )?;
     }
     Ok(())
+}
+
+/// A glTF sampler as lightsum's; what the file leaves undefined is
+/// [`Sampler::default`]'s.
+fn sampler(s: &gltf::texture::Sampler) -> Sampler {
+    use gltf::texture::{MagFilter, MinFilter, WrappingMode};
+    let d = Sampler::default();
+    let wrap = |w: WrappingMode| match w {
+        WrappingMode::Repeat => Wrap::Repeat,
+        WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+    };
+    let (min, mipmap) = match s.min_filter() {
+        None => (d.min, d.mipmap),
+        Some(MinFilter::Nearest) => (Filter::Nearest, None),
+        Some(MinFilter::Linear) => (Filter::Linear, None),
+        Some(MinFilter::NearestMipmapNearest) => (Filter::Nearest, Some(Filter::Nearest)),
+        Some(MinFilter::LinearMipmapNearest) => (Filter::Linear, Some(Filter::Nearest)),
+        Some(MinFilter::NearestMipmapLinear) => (Filter::Nearest, Some(Filter::Linear)),
+        Some(MinFilter::LinearMipmapLinear) => (Filter::Linear, Some(Filter::Linear)),
+    };
+    Sampler {
+        mag: match s.mag_filter() {
+            None => d.mag,
+            Some(MagFilter::Nearest) => Filter::Nearest,
+            Some(MagFilter::Linear) => Filter::Linear,
+        },
+        min,
+        mipmap,
+        wrap_u: wrap(s.wrap_s()),
+        wrap_v: wrap(s.wrap_t()),
+    }
+}
+
+/// `mesh` with MikkTSpace's tangents from texture coordinate set `set`, one vertex
+/// per triangle corner (MikkTSpace gives each corner its own); `None` where it fails.
+fn mikktspace_tangents(mesh: &Mesh, set: u32) -> Option<Mesh> {
+    struct Corners {
+        vertices: Vec<Vertex>,
+        set: u32,
+    }
+    impl mikktspace::Geometry for Corners {
+        fn num_faces(&self) -> usize {
+            self.vertices.len() / 3
+        }
+        fn num_vertices_of_face(&self, _: usize) -> usize {
+            3
+        }
+        fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.vertices[face * 3 + vert].position.to_array()
+        }
+        fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.vertices[face * 3 + vert].normal.to_array()
+        }
+        fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+            let v = &self.vertices[face * 3 + vert];
+            // MikkTSpace's bitangent follows v up the image (OpenGL's convention);
+            // glTF's v runs down, and its bitangent (w · n × t) points up.
+            let uv = if self.set == 1 { v.uv1 } else { v.uv };
+            [uv.x, 1.0 - uv.y]
+        }
+        fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
+            self.vertices[face * 3 + vert].tangent = Vec4::from(tangent);
+        }
+    }
+    let mut corners = Corners {
+        vertices: mesh
+            .indices
+            .iter()
+            .map(|&i| mesh.vertices[i as usize])
+            .collect(),
+        set,
+    };
+    if corners.vertices.is_empty() {
+        return Some(mesh.clone());
+    }
+    if !mikktspace::generate_tangents(&mut corners) {
+        return None;
+    }
+    // A corner MikkTSpace could give no tangent keeps none (the shade pass then
+    // builds a frame of its own).
+    for v in &mut corners.vertices {
+        if !v.tangent.is_finite() {
+            v.tangent = Vec4::ZERO;
+        }
+    }
+    Some(Mesh {
+        name: mesh.name.clone(),
+        indices: (0..corners.vertices.len() as u32).collect(),
+        vertices: corners.vertices,
+    })
+}
+
+/// The tangents MikkTSpace gives `mesh` from `TEXCOORD_0` (one per corner, in index
+/// order), to compare with a file's own; `None` where it fails.
+pub fn mikktspace_corner_tangents(mesh: &Mesh) -> Option<Vec<Vec4>> {
+    mikktspace_tangents(mesh, 0).map(|m| m.vertices.iter().map(|v| v.tangent).collect())
+}
+
+/// A primitive's indices (`raw`, of `n` vertices) as a triangle list: checked in
+/// range, strips and fans unrolled.
+fn triangle_indices(
+    path: &Path,
+    at: &str,
+    mode: gltf::mesh::Mode,
+    raw: Vec<u32>,
+    n: usize,
+) -> Result<Vec<u32>> {
+    use gltf::mesh::Mode;
+    if let Some((i, &bad_index)) = raw.iter().enumerate().find(|(_, &ix)| ix as usize >= n) {
+        return Err(bad(
+            path,
+            format!("{at}.indices[{i}]"),
+            format!("index {bad_index} is out of range for {n} vertices"),
+        ));
+    }
+    Ok(match mode {
+        Mode::Triangles => {
+            if raw.len() % 3 != 0 {
+                return Err(bad(
+                    path,
+                    format!("{at}.indices"),
+                    format!("{} indices is not a multiple of 3", raw.len()),
+                ));
+            }
+            raw
+        }
+        Mode::TriangleStrip => (2..raw.len())
+            .flat_map(|i| {
+                if i % 2 == 0 {
+                    [raw[i - 2], raw[i - 1], raw[i]]
+                } else {
+                    [raw[i - 1], raw[i - 2], raw[i]]
+                }
+            })
+            .collect(),
+        _ => (2..raw.len())
+            .flat_map(|i| [raw[0], raw[i - 1], raw[i]])
+            .collect(),
+    })
 }
 
 fn describe(e: &gltf::Error) -> String {
@@ -530,6 +673,9 @@ impl Loader<'_> {
         let uvs: Option<Vec<Vec2>> = reader
             .read_tex_coords(0)
             .map(|it| it.into_f32().map(Vec2::from).collect());
+        let uvs1: Option<Vec<Vec2>> = reader
+            .read_tex_coords(1)
+            .map(|it| it.into_f32().map(Vec2::from).collect());
         let colors: Option<Vec<Vec4>> = reader
             .read_colors(0)
             .map(|it| it.into_rgba_f32().map(Vec4::from).collect());
@@ -537,6 +683,7 @@ impl Loader<'_> {
             ("NORMAL", normals.as_ref().map(Vec::len)),
             ("TANGENT", tangents.as_ref().map(Vec::len)),
             ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+            ("TEXCOORD_1", uvs1.as_ref().map(Vec::len)),
             ("COLOR_0", colors.as_ref().map(Vec::len)),
         ] {
             if let Some(len) = len {
@@ -547,37 +694,7 @@ impl Loader<'_> {
             Some(it) => it.into_u32().collect(),
             None => (0..n as u32).collect(),
         };
-        if let Some((i, &bad_index)) = raw.iter().enumerate().find(|(_, &ix)| ix as usize >= n) {
-            return Err(bad(
-                path,
-                format!("{at}.indices[{i}]"),
-                format!("index {bad_index} is out of range for {n} vertices"),
-            ));
-        }
-        let indices = match mode {
-            Mode::Triangles => {
-                if raw.len() % 3 != 0 {
-                    return Err(bad(
-                        path,
-                        format!("{at}.indices"),
-                        format!("{} indices is not a multiple of 3", raw.len()),
-                    ));
-                }
-                raw
-            }
-            Mode::TriangleStrip => (2..raw.len())
-                .flat_map(|i| {
-                    if i % 2 == 0 {
-                        [raw[i - 2], raw[i - 1], raw[i]]
-                    } else {
-                        [raw[i - 1], raw[i - 2], raw[i]]
-                    }
-                })
-                .collect(),
-            _ => (2..raw.len())
-                .flat_map(|i| [raw[0], raw[i - 1], raw[i]])
-                .collect(),
-        };
+        let indices = triangle_indices(path, &at, mode, raw, n)?;
         for (i, p) in positions.iter().enumerate() {
             if !p.is_finite() {
                 return Err(bad(
@@ -593,9 +710,10 @@ impl Loader<'_> {
             normal,
             tangent: tangents.as_ref().map_or(Vec4::ZERO, |t| t[i]),
             uv: uvs.as_ref().map_or(Vec2::ZERO, |t| t[i]),
+            uv1: uvs1.as_ref().map_or(Vec2::ZERO, |t| t[i]),
             color: colors.as_ref().map_or(Vec4::ONE, |t| t[i]),
         };
-        let mesh_out = match &normals {
+        let mut mesh_out = match &normals {
             Some(normals) => {
                 let mut vertices = Vec::with_capacity(n);
                 for (i, nrm) in normals.iter().enumerate() {
@@ -634,6 +752,21 @@ impl Loader<'_> {
             }
         };
         let material = self.material(&prim.material())?;
+        // glTF 2.0 §3.7.2.1: without tangents, a normal-mapped primitive's are
+        // MikkTSpace's (computed per corner over the flat list of triangles).
+        if tangents.is_none() {
+            if let Some(map) = self.scene.materials[material].normal_map {
+                let set = map.sampling.tex_coord;
+                mesh_out = mikktspace_tangents(&mesh_out, set).ok_or_else(|| {
+                    bad(
+                        path,
+                        format!("{at}.attributes"),
+                        "no tangents, and MikkTSpace cannot make them (degenerate \
+                         triangles or texture coordinates?)",
+                    )
+                })?;
+            }
+        }
         self.scene.meshes.push(mesh_out);
         self.scene.objects.push(Object {
             mesh: self.scene.meshes.len() - 1,
@@ -652,7 +785,7 @@ impl Loader<'_> {
             None => "default material".to_string(),
         };
         let pbr = m.pbr_metallic_roughness();
-        let [r, g, b, _] = pbr.base_color_factor();
+        let [r, g, b, a] = pbr.base_color_factor();
         let mut out = Material::gltf(
             m.name().unwrap_or("glTF material"),
             Vec3::new(r, g, b),
@@ -661,12 +794,32 @@ impl Loader<'_> {
         );
         let strength = m.emissive_strength().unwrap_or(1.0);
         out.emission = Vec3::from(m.emissive_factor()) * strength;
-        if let Some(info) = pbr.base_color_texture() {
-            let image = info.texture().source().index();
-            out.texture = Some(self.texture(
-                image,
-                &format!("{at}.pbrMetallicRoughness.baseColorTexture"),
-            )?);
+        out.opacity = a;
+        out.double_sided = m.double_sided();
+        out.alpha_mode = self.alpha_mode(m, &at)?;
+        self.material_maps(m, &pbr, &at, &mut out)?;
+        for (name, v, lo, hi) in [
+            ("normalTexture.scale", out.normal_scale, f32::MIN, f32::MAX),
+            (
+                "occlusionTexture.strength",
+                out.occlusion_strength,
+                0.0,
+                1.0,
+            ),
+            (
+                "pbrMetallicRoughness.baseColorFactor[3]",
+                out.opacity,
+                0.0,
+                1.0,
+            ),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(bad(
+                    self.path,
+                    format!("{at}.{name}"),
+                    format!("{v} is not in [{lo}, {hi}]"),
+                ));
+            }
         }
         for (name, v) in [
             ("baseColorFactor", out.diffuse.to_array().to_vec()),
@@ -684,6 +837,129 @@ impl Loader<'_> {
         let index = self.scene.materials.len() - 1;
         self.materials.insert(m.index(), index);
         Ok(index)
+    }
+
+    /// A material's `alphaMode` and `alphaCutoff`.
+    fn alpha_mode(&self, m: &gltf::Material, at: &str) -> Result<AlphaMode> {
+        Ok(match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => {
+                let cutoff = m.alpha_cutoff().unwrap_or(0.5);
+                if !(cutoff.is_finite() && cutoff >= 0.0) {
+                    return Err(bad(
+                        self.path,
+                        format!("{at}.alphaCutoff"),
+                        format!("{cutoff} is not ≥ 0"),
+                    ));
+                }
+                AlphaMode::Mask { cutoff }
+            }
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        })
+    }
+
+    /// A material's textures (base colour, metallic-roughness, normal with its
+    /// scale, occlusion with its strength, emissive) into `out`.
+    fn material_maps(
+        &mut self,
+        m: &gltf::Material,
+        pbr: &gltf::material::PbrMetallicRoughness,
+        at: &str,
+        out: &mut Material,
+    ) -> Result<()> {
+        if let Some(info) = pbr.base_color_texture() {
+            let field = format!("{at}.pbrMetallicRoughness.baseColorTexture");
+            let map = self.map(&info.texture(), info.tex_coord(), info.extensions(), &field)?;
+            out.texture = Some(map.texture);
+            out.texture_sampling = map.sampling;
+        }
+        if let Some(info) = pbr.metallic_roughness_texture() {
+            let field = format!("{at}.pbrMetallicRoughness.metallicRoughnessTexture");
+            out.metallic_roughness_map =
+                Some(self.map(&info.texture(), info.tex_coord(), info.extensions(), &field)?);
+        }
+        if let Some(info) = m.normal_texture() {
+            let field = format!("{at}.normalTexture");
+            out.normal_map =
+                Some(self.map(&info.texture(), info.tex_coord(), info.extensions(), &field)?);
+            out.normal_scale = info.scale();
+        }
+        if let Some(info) = m.occlusion_texture() {
+            let field = format!("{at}.occlusionTexture");
+            out.occlusion_map =
+                Some(self.map(&info.texture(), info.tex_coord(), info.extensions(), &field)?);
+            out.occlusion_strength = info.strength();
+        }
+        if let Some(info) = m.emissive_texture() {
+            let field = format!("{at}.emissiveTexture");
+            out.emissive_map =
+                Some(self.map(&info.texture(), info.tex_coord(), info.extensions(), &field)?);
+        }
+        Ok(())
+    }
+
+    /// A texture reference of a material (`texture`, its `texCoord`, the reference's
+    /// extensions, named at `at`): the image, its sampler, and `KHR_texture_transform`.
+    fn map(
+        &mut self,
+        texture: &gltf::Texture,
+        tex_coord: u32,
+        extensions: Option<&serde_json::Map<String, serde_json::Value>>,
+        at: &str,
+    ) -> Result<Map> {
+        let image = texture.source().index();
+        let index = self.texture(image, at)?;
+        let mut sampling = Sampling {
+            tex_coord,
+            transform: UvTransform::default(),
+            sampler: sampler(&texture.sampler()),
+        };
+        if let Some(t) = extensions.and_then(|e| e.get("KHR_texture_transform")) {
+            let field = format!("{at}.extensions.KHR_texture_transform");
+            let floats = |name: &str, default: &[f32]| -> Result<Vec<f32>> {
+                let Some(v) = t.get(name) else {
+                    return Ok(default.to_vec());
+                };
+                let values: Option<Vec<f32>> = match v {
+                    serde_json::Value::Array(a) => {
+                        a.iter().map(|x| x.as_f64().map(|x| x as f32)).collect()
+                    }
+                    other => other.as_f64().map(|x| vec![x as f32]),
+                };
+                match values {
+                    Some(v) if v.len() == default.len() && v.iter().all(|x| x.is_finite()) => Ok(v),
+                    _ => Err(bad(
+                        self.path,
+                        format!("{field}.{name}"),
+                        format!("`{v}` is not {} finite number(s)", default.len()),
+                    )),
+                }
+            };
+            let offset = floats("offset", &[0.0, 0.0])?;
+            let scale = floats("scale", &[1.0, 1.0])?;
+            sampling.transform = UvTransform {
+                offset: [offset[0], offset[1]],
+                rotation: floats("rotation", &[0.0])?[0],
+                scale: [scale[0], scale[1]],
+            };
+            if let Some(set) = t.get("texCoord") {
+                sampling.tex_coord = set.as_u64().map_or(u32::MAX, |s| s as u32);
+            }
+        }
+        if sampling.tex_coord > 1 {
+            return Err(bad(
+                self.path,
+                format!("{at}.texCoord"),
+                format!(
+                    "set {}: lightsum reads TEXCOORD_0 and TEXCOORD_1",
+                    sampling.tex_coord
+                ),
+            ));
+        }
+        Ok(Map {
+            texture: index,
+            sampling,
+        })
     }
 
     fn texture(&mut self, image: usize, at: &str) -> Result<usize> {

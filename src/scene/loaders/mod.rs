@@ -10,6 +10,7 @@
 //! [`ReadLimits`].
 
 mod gltf;
+pub use gltf::mikktspace_corner_tangents;
 mod native;
 mod obj;
 mod sandbox;
@@ -197,6 +198,17 @@ impl Scene {
         self.materials
             .extend(other.materials.into_iter().map(|mut m| {
                 m.texture = m.texture.map(|t| t + g0);
+                for map in [
+                    &mut m.metallic_roughness_map,
+                    &mut m.normal_map,
+                    &mut m.occlusion_map,
+                    &mut m.emissive_map,
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    map.texture += g0;
+                }
                 m
             }));
         self.objects

@@ -152,6 +152,7 @@ fn mesh(path: &Path, model: &tobj::Model) -> Result<Option<Mesh>> {
         normal,
         tangent: Vec4::ZERO,
         uv: uvs.get(i).copied().unwrap_or(Vec2::ZERO),
+        uv1: Vec2::ZERO,
         color: colors.get(i).copied().unwrap_or(Vec4::ONE),
     };
     let good_normals =
