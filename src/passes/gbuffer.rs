@@ -200,6 +200,9 @@ impl Draw {
 /// Bytes per pixel of the G-buffer, depth included: a full frame's and a lean
 /// frame's ([`GbufferLayout::bytes_per_pixel`] with the optional attachments).
 pub const BYTES_PER_PIXEL: [u32; 2] = [16 + 4 + 4 + 4 + 4, 16 + 4 + 4];
+/// Bytes per pixel of the largest layout: full, with both optional attachments (pbr,
+/// emissive); what a frame's memory check must allow for.
+pub const MAX_BYTES_PER_PIXEL: u32 = BYTES_PER_PIXEL[0] + 4 + 4;
 
 bindings! {
     /// What the G-buffer shaders read: the object buffer (vertex and fragment
@@ -830,6 +833,10 @@ mod tests {
         assert!(!e.has(4) && e.has(5));
         assert_eq!(clear_values(e).len(), 5 + 1);
         assert_eq!(BYTES_PER_PIXEL, [32, 24]);
+        assert_eq!(
+            layout(false, true, true).bytes_per_pixel(),
+            MAX_BYTES_PER_PIXEL
+        );
         // A lean layout never has the optional attachments.
         assert_eq!(layout(true, true, true).bytes_per_pixel(), 24);
     }

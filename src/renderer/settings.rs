@@ -227,14 +227,16 @@ impl RenderSettings {
     }
 }
 
-/// Bytes of device memory per pixel: the G-buffer (`docs/gbuffer.md`; depth
-/// included), HDR (RGBA32F) and LDR (RGBA8).
-const BYTES_PER_PIXEL: u64 = crate::passes::gbuffer::BYTES_PER_PIXEL[0] as u64 + 16 + 4;
+/// Bytes of device memory per pixel: the largest G-buffer layout (`docs/gbuffer.md`:
+/// full with the optional pbr and emissive attachments, depth included), HDR
+/// (RGBA32F) and LDR (RGBA8).
+const BYTES_PER_PIXEL: u64 = crate::passes::gbuffer::MAX_BYTES_PER_PIXEL as u64 + 16 + 4;
 /// More bytes per pixel for a mode other than naive: the error bound (RGBA32F) and
 /// its readback buffer.
 const BOUND_BYTES_PER_PIXEL: u64 = 16 + 16;
-/// More bytes per pixel for each readback buffer: HDR, LDR, the G-buffer's images.
-const READBACK_BYTES_PER_PIXEL: [u64; 3] = [16, 4, 16 + 4 + 4 + 4];
+/// More bytes per pixel for each readback buffer: HDR, LDR, the G-buffer's images
+/// (every attachment of the largest layout but depth).
+const READBACK_BYTES_PER_PIXEL: [u64; 3] = [16, 4, 16 + 4 + 4 + 4 + 4 + 4];
 
 /// Checks an image size against the device's largest image and its memory.
 pub(crate) fn check_size(
