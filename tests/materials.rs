@@ -684,8 +684,7 @@ fn a_double_sided_quad_seen_from_behind_is_lit_with_the_flipped_normal() {
 }
 
 fn flight_helmet() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/FlightHelmet/FlightHelmet.gltf")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/FlightHelmet/FlightHelmet.gltf")
 }
 
 /// MikkTSpace's tangents against Flight Helmet's own (the file has both normals and
