@@ -181,7 +181,7 @@ pub(super) fn draw(
 ) -> Result<Frame> {
     let lists = plan.mode.lists();
     let outputs = settings.outputs();
-    let culled = r.culled_end[2] - r.kind_end[3];
+    let culled = r.culled_lights();
     t.cull
         .write_frame(&cull_frame(&t.cull, r, plan.mode, t.width, t.height));
     if lists {
@@ -280,8 +280,8 @@ fn gbuffer_and_count<'a>(
         .record(rec, &t.gbuffer_targets(plan.layout), &scene, aspect)?;
     rec.stamp(BOTTOM, 2);
     if plan.mode.lists() {
-        let culled = r.culled_end[2] - r.kind_end[3];
-        p.cull.count(rec, &cull_inputs(t, r, plan.mode, culled))?;
+        p.cull
+            .count(rec, &cull_inputs(t, r, plan.mode, r.culled_lights()))?;
     }
     rec.stamp(BOTTOM, 3);
     Ok(())

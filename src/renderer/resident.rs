@@ -419,6 +419,11 @@ impl Resident {
         Ok(())
     }
 
+    /// Lights that culling lists (points, spots, smooth spots after the global ones).
+    pub fn culled_lights(&self) -> u32 {
+        self.culled_end[2] - self.kind_end[3]
+    }
+
     /// Bit k set where culled kind k (point, spot, smooth spot) has lights.
     pub fn tree_kinds(&self) -> u32 {
         let info = self.tree_info();

@@ -236,7 +236,16 @@ const BYTES_PER_PIXEL: u64 = crate::passes::gbuffer::MAX_BYTES_PER_PIXEL as u64 
 const BOUND_BYTES_PER_PIXEL: u64 = 16 + 16;
 /// More bytes per pixel for each readback buffer: HDR, LDR, the G-buffer's images
 /// (every attachment of the largest layout but depth).
-const READBACK_BYTES_PER_PIXEL: [u64; 3] = [16, 4, 16 + 4 + 4 + 4 + 4 + 4];
+const READBACK_BYTES_PER_PIXEL: [u64; 3] = [16, 4, gbuffer_readback_bytes()];
+
+const fn gbuffer_readback_bytes() -> u64 {
+    let (mut sum, mut i) = (0, 0);
+    while i < super::targets::GBUFFER_TEXEL_BYTES.len() {
+        sum += super::targets::GBUFFER_TEXEL_BYTES[i];
+        i += 1;
+    }
+    sum
+}
 
 /// Checks an image size against the device's largest image and its memory.
 pub(crate) fn check_size(
