@@ -10,7 +10,8 @@
 // certified cut: a node is refined while its bound exceeds E T (Walter et al.'s
 // criterion, against that estimate of the total). A subgroup walks one cut for all
 // its invocations, refining a node where any of them asks (llvmpipe loads a node once
-// for all lanes and runs one path); after `cap` nodes visited it refines no more, and
+// for all lanes and runs one path); after `cap` nodes visited (the host shares
+// llvmpipe's loop budget among the walks: FarfieldVariant::cut_cap) it refines no more, and
 // the pixels that still asked are counted as capped (a negative node count in the
 // bound image).
 //
@@ -57,9 +58,10 @@ layout(push_constant) uniform Push { FarfieldPush pc; };
 
 // The estimate of a pixel's value that the criterion compares bounds with: a
 // Barnes-Hut pass over the same trees, which opens a node while its box's diagonal
-// exceeds OPENING times its distance, and stops after ESTIMATE_CAP nodes.
+// exceeds OPENING times its distance, and stops after ESTIMATE_CAP nodes (the host's
+// passes::farfield::ESTIMATE_CAP, which it counts in the walks' loop budget).
 const float OPENING = 3.0;
-const uint ESTIMATE_CAP = 256u;
+layout(constant_id = 7) const uint ESTIMATE_CAP = 256u;
 // The share of E·T that a node across the surface's horizon may take.
 const float HORIZON = 0.1;
 

@@ -376,6 +376,37 @@ fn a_root_only_cut_uses_most_of_its_bound() {
     });
 }
 
+/// One model and one light kind: the walk may spend almost all of llvmpipe's 65,535
+/// loop iterations per invocation on one tree (`FarfieldVariant::cut_cap`). An error
+/// target no cut can meet sends every subgroup to the cap; were the budget too large,
+/// llvmpipe would end the walk early, silently dropping the rest of the tree, and the
+/// bound would not hold (a budget of 66,000 fails here: a pixel of 0.477 came out 0).
+#[test]
+fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let place = in_box(Vec3::new(-6.0, 0.2, -6.0), Vec3::new(6.0, 4.0, 6.0));
+        let mut scene = stage(
+            Material::lambert("ground", Vec3::splat(0.6)),
+            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+        );
+        scene.ambient = Vec3::ZERO;
+        let scene = with_lights(scene, point_lights(150_000, 5, &place, 1e-3, inverse));
+        let mut exacting = settings(CullMode::Lightcuts, 16, 8);
+        exacting.culling.error = 1e-6;
+        let m = assert_certified_at(r, "capped", &scene, exacting);
+        assert!(!m.errors.is_empty(), "nothing was compared");
+        let frame = r.draw(&exacting).expect("lightcuts");
+        let bound = frame.error_bound.as_ref().expect("an error bound");
+        let capped = bound.iter().filter(|b| b[3] < 0.0).count();
+        let most = bound.iter().map(|b| b[3].abs()).fold(0.0, f32::max);
+        assert!(capped > 64, "{capped} of 128 pixels capped");
+        // A capped subgroup visits 64,256 nodes; a pixel's cut holds the ones it
+        // accepted, about half of them.
+        assert!(most > 20_000.0, "the largest cut has only {most} nodes");
+    });
+}
+
 #[test]
 fn degenerate_trees() {
     with_renderer(|r| {

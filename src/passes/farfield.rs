@@ -21,12 +21,15 @@ use ash::vk;
 /// Error-bound image format: RGB bound, alpha node count.
 pub const BOUND_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
-/// Nodes a subgroup visits in one tree before it stops refining: the cap on a
-/// pixel's cut (beyond it, at most the tree's depth more are accepted unrefined).
-/// llvmpipe ends a shader's loops after 65535 iterations in all, which seven models
-/// times three trees of this many visits and of the estimate's 256 stay below
-/// (7 · 3 · (2816 + 256) = 64512).
-pub const CUT_CAP: u32 = 2816;
+/// Loop iterations a far-field invocation may spend on its walks in all: llvmpipe
+/// ends a shader's loops after 65535 iterations per invocation (one limiter for every
+/// loop, `LP_MAX_TGSI_LOOP_ITERATIONS`), and 1023 are left for the loops outside the
+/// walks.
+pub const WALK_BUDGET: u32 = 64512;
+
+/// Nodes the estimate pass (`farfield.comp`'s `ESTIMATE_CAP`) visits in one tree at
+/// most.
+pub const ESTIMATE_CAP: u32 = 256;
 
 bindings! {
     /// What the far-field pass reads and writes.
@@ -61,7 +64,17 @@ pub struct FarfieldVariant {
 }
 
 impl FarfieldVariant {
-    fn constants(&self) -> [u32; 7] {
+    /// Nodes a subgroup visits in one tree before it stops refining: the cap on a
+    /// pixel's cut (beyond it, at most the tree's depth more are accepted unrefined).
+    /// Each model in use and each tree has a walk of its own, so the walk budget is
+    /// shared among them: from 2,816 with all seven models and three kinds
+    /// (7 · 3 · (2816 + 256) = 64512) up to 64,256 with one of each.
+    pub fn cut_cap(&self) -> u32 {
+        let walks = self.models.count_ones().max(1) * self.kinds.count_ones().max(1);
+        WALK_BUDGET / walks - ESTIMATE_CAP
+    }
+
+    fn constants(&self) -> [u32; 8] {
         [
             self.models,
             self.kinds,
@@ -70,6 +83,7 @@ impl FarfieldVariant {
             u32::from(self.early_out),
             u32::from(self.lean),
             u32::from(self.pbr),
+            ESTIMATE_CAP,
         ]
     }
 }

@@ -18,7 +18,7 @@ use crate::gpu_types::{
     TONEMAP_CLAMP, TONEMAP_NONE, TONEMAP_REINHARD,
 };
 use crate::passes::cull::{self, CullBuffers, CullFrame, CullPasses};
-use crate::passes::farfield::{self, FarfieldBindings, FarfieldPass};
+use crate::passes::farfield::{FarfieldBindings, FarfieldPass};
 use crate::passes::gbuffer::{GbufferLayout, GbufferPass, GbufferReads};
 use crate::passes::shade::{self, ShadeBindings, ShadePass};
 use crate::passes::tonemap::TonemapPass;
@@ -163,6 +163,9 @@ pub(super) struct FramePlan {
     pub build_tree: bool,
     /// The far-field pipeline, where the frame cuts the trees.
     pub farfield: Option<vk::Pipeline>,
+    /// Nodes a subgroup visits per tree before it stops refining
+    /// ([`FarfieldVariant::cut_cap`](crate::passes::farfield::FarfieldVariant::cut_cap)).
+    pub cut_cap: u32,
     /// The far field's error target.
     pub error: f32,
 }
@@ -322,7 +325,7 @@ fn far_field<'a>(
         material_count: r.scene.materials.len() as u32,
         orthographic: u32::from(camera.orthographic.is_some()),
         error: plan.error,
-        cap: farfield::CUT_CAP,
+        cap: plan.cut_cap,
         tonemap,
     };
     p.farfield.record(rec, pipeline, &bindings, &push)
