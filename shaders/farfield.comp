@@ -64,6 +64,9 @@ const float OPENING = 3.0;
 layout(constant_id = 7) const uint ESTIMATE_CAP = 256u;
 // The share of E·T that a node across the surface's horizon may take.
 const float HORIZON = 0.1;
+// A child whose spread (per axis) is below this share of its squared distance is
+// shaded at its mean alone: the unscented transform would change it by ~1e-4.
+const float SPREAD_NEGLIGIBLE = 1e-4;
 
 const uint FAR = 0u;
 const uint NEAR = 1u;
@@ -91,12 +94,48 @@ uint classify(NodeHead h, Range d) {
     return d.lo > h.ranges.y * (1.0 + 1e-5) ? FAR : MIXED;
 }
 
+// A child's summary shaded. Shaded at its mean position alone, a cluster of lights is
+// underestimated wherever the falloff is convex (Jensen's inequality: on the far-field
+// scene by ~1 % on almost every pixel). Where the lights' spread about the mean is not
+// small against the distance, the summary is shaded as the unscented transform of
+// their positions instead (Julier and Uhlmann): six points at the mean ± √3 σ along
+// each axis, a sixth of the intensity each, which have the spread's first and second
+// moments per axis; clamped to the node's box, so that no point comes nearer to the
+// pixel than a light can (measured on the far-field scene with 1M lights at 160×90
+// against naive: relative error mean 0.92 %, p99 2.08 %, max 11.8 % at the mean alone;
+// unclamped 0.40 %, 2.18 %, 5.25 %; clamped 0.21 %, 0.72 %, 3.87 %). The estimate
+// pass, which only sets the criterion's scale, shades the mean alone. (The estimate is
+// not the certificate: the bound covers any estimate.)
+vec3 child_term(Light l, vec3 spread, vec3 lo, vec3 hi, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 d = l.position - p;
+    if (!(max3(spread) > SPREAD_NEGLIGIBLE * dot(d, d))) {
+        return light_term(l, kind, model, m, p, n, x, y, v);
+    }
+    vec3 r = sqrt(3.0 * spread);
+    Light s = l;
+    s.intensity = l.intensity / 6.0;
+    vec3 sum = vec3(0.0);
+    s.position = clamp(l.position + vec3(r.x, 0.0, 0.0), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    s.position = clamp(l.position - vec3(r.x, 0.0, 0.0), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    s.position = clamp(l.position + vec3(0.0, r.y, 0.0), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    s.position = clamp(l.position - vec3(0.0, r.y, 0.0), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    s.position = clamp(l.position + vec3(0.0, 0.0, r.z), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    s.position = clamp(l.position - vec3(0.0, 0.0, r.z), lo, hi);
+    sum += light_term(s, kind, model, m, p, n, x, y, v);
+    return sum;
+}
+
 // The node's estimate: its children's summaries shaded. Where the children are
 // lights this is exact (NEAR_FIELD: without the lights within range, which the lists
 // hold).
-vec3 estimate(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    vec3 a = light_term(t.left, kind, model, m, p, n, x, y, v);
-    vec3 b = light_term(t.right, kind, model, m, p, n, x, y, v);
+vec3 estimate(TreeNode t, bool spread, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 a = child_term(t.left, spread ? t.spread_left : vec3(0.0), t.lo, t.hi, kind, model, m, p, n, x, y, v);
+    vec3 b = child_term(t.right, spread ? t.spread_right : vec3(0.0), t.lo, t.hi, kind, model, m, p, n, x, y, v);
     if (NEAR_FIELD && t.exact != 0u) {
         a = within_range(t.left, p) ? vec3(0.0) : a;
         b = within_range(t.right, p) ? vec3(0.0) : b;
@@ -126,7 +165,7 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
             continue;
         }
         TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
-        vec3 e = estimate(t, kind, model, m, p, n, x, y, v);
+        vec3 e = estimate(t, false, kind, model, m, p, n, x, y, v);
         sum += cls == FAR || h.exact ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
         i = next_subtree(i);
     } while (i != 1u);
@@ -154,7 +193,7 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
         }
         TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
         NodeEval e = bound_node(t, kind, model, m, p, n, v, d);
-        e.est = estimate(t, kind, model, m, p, n, x, y, v);
+        e.est = estimate(t, true, kind, model, m, p, n, x, y, v);
         if (cls == NEAR) {
             e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
         }

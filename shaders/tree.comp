@@ -21,8 +21,9 @@ layout(push_constant) uniform Push { uint level; } pc;
 
 // What the build knows of a child: the bounds over its lights, and its summary.
 struct Child {
-    TreeNode bounds; // every field but left and right
+    TreeNode bounds; // every field but left, right and their spreads
     Light summary;
+    vec3 spread;     // of its lights about the summary's position
     bool empty;
 };
 
@@ -36,6 +37,7 @@ Child light_child(uint k, TreeKind t, uint j) {
     c.empty = j >= t.count;
     Light l = c.empty ? dark_light() : fetch_light(light_texels, t.first_light + j);
     c.summary = l;
+    c.spread = vec3(0.0);
     TreeNode n;
     n.lo = l.position;
     n.hi = l.position;
@@ -53,6 +55,8 @@ Child light_child(uint k, TreeKind t, uint j) {
     n.spot = vec4(l.cos_cutoff, l.cos_cutoff, shape, shape);
     n.left = l;
     n.right = l;
+    n.spread_left = vec3(0.0);
+    n.spread_right = vec3(0.0);
     c.bounds = n;
     return c;
 }
@@ -61,16 +65,22 @@ float weight(vec3 intensity) {
     return intensity.r + intensity.g + intensity.b;
 }
 
-// One light standing for two: at their intensity-weighted mean position, with their
-// summed intensity and weighted parameters (by count where both are dark).
-Light summarize(Light a, Light b, float na, float nb) {
+// The share of a's lights in a summary of a and b: by intensity (by count where both
+// are dark).
+float share(Light a, Light b, float na, float nb) {
     float wa = weight(a.intensity);
     float wb = weight(b.intensity);
     if (!(wa + wb > 0.0)) {
         wa = na;
         wb = nb;
     }
-    float fa = wa / max(wa + wb, 1e-30);
+    return wa / max(wa + wb, 1e-30);
+}
+
+// One light standing for two: at their intensity-weighted mean position, with their
+// summed intensity and weighted parameters.
+Light summarize(Light a, Light b, float na, float nb) {
+    float fa = share(a, b, na, nb);
     float fb = 1.0 - fa;
     Light s;
     s.position = fa * a.position + fb * b.position;
@@ -91,6 +101,15 @@ Light summarize(Light a, Light b, float na, float nb) {
     return s;
 }
 
+// The spread about `mean` of the lights that a (spread sa) and b (sb) summarise: each
+// part's own spread plus its squared offset from the mean (the parallel-axis rule).
+vec3 combined_spread(Light a, vec3 sa, Light b, vec3 sb, float na, float nb, vec3 mean) {
+    float fa = share(a, b, na, nb);
+    vec3 da = a.position - mean;
+    vec3 db = b.position - mean;
+    return fa * (sa + da * da) + (1.0 - fa) * (sb + db * db);
+}
+
 // Node i of the level below as a child: its bounds, and the summary of its two.
 Child node_child(uint i) {
     int at = int(i * NODE_TEXELS);
@@ -106,6 +125,7 @@ Child node_child(uint i) {
     // A node's lights: its summed intensity is zero only where all are dark or absent.
     c.empty = n.lo.x > n.hi.x;
     c.summary = summarize(a, b, 1.0, 1.0);
+    c.spread = combined_spread(a, n.spread_left, b, n.spread_right, 1.0, 1.0, c.summary.position);
     return c;
 }
 
@@ -134,6 +154,8 @@ TreeNode empty_node() {
     t.spot = vec4(0.0);
     t.left = dark_light();
     t.right = dark_light();
+    t.spread_left = vec3(0.0);
+    t.spread_right = vec3(0.0);
     return t;
 }
 
@@ -166,6 +188,8 @@ TreeNode merge(Child a, Child b, bool exact) {
     n.spot = vec4(min(x.spot.x, y.spot.x), max(x.spot.y, y.spot.y), min(x.spot.z, y.spot.z), max(x.spot.w, y.spot.w));
     n.left = a.summary;
     n.right = b.summary;
+    n.spread_left = a.empty ? vec3(0.0) : a.spread;
+    n.spread_right = b.empty ? vec3(0.0) : b.spread;
     return n;
 }
 

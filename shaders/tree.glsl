@@ -11,8 +11,10 @@
 //     their culling ranges, and a cone holding every spot axis;
 //   - for the estimate, one light per child standing for it (the child's summary):
 //     at the child's intensity-weighted mean position, with its summed intensity and
-//     its intensity-weighted parameters. A node whose children are lights holds the
-//     lights themselves, so its estimate is exact.
+//     its intensity-weighted parameters, and the spread of its lights about that
+//     position (per axis, their intensity-weighted mean squared offset), which the
+//     estimate uses for the curvature of the falloff. A node whose children are lights
+//     holds the lights themselves (spread zero), so its estimate is exact.
 #ifndef LIGHTSUM_TREE_GLSL
 #define LIGHTSUM_TREE_GLSL
 #include "types.glsl"
@@ -33,10 +35,12 @@ struct TreeNode {
     vec4 spot;            // spots: cos_cutoff smallest, largest; exponent or cos_inner smallest, largest
     Light left;           // the children's summaries
     Light right;
+    vec3 spread_left;     // per axis: E[(x - summary)^2] over the child's lights, by intensity
+    vec3 spread_right;
 };
 
 // Read as RGBA32UI texels (llvmpipe loads a texel for all lanes at once).
-const uint NODE_TEXELS = 18u;
+const uint NODE_TEXELS = 20u;
 // Texels of a node before its two summaries.
 const uint NODE_HEAD_TEXELS = 8u;
 
@@ -78,6 +82,8 @@ TreeNode decode_node(uvec4 w[NODE_TEXELS], bool ranges, bool spot) {
     t.spot = spot ? uintBitsToFloat(w[7]) : vec4(0.0);
     t.left = decode_light(w[8], w[9], w[10], w[11], w[12]);
     t.right = decode_light(w[13], w[14], w[15], w[16], w[17]);
+    t.spread_left = uintBitsToFloat(w[18].xyz);
+    t.spread_right = uintBitsToFloat(w[19].xyz);
     return t;
 }
 
@@ -98,6 +104,8 @@ uvec4[NODE_TEXELS] encode_node(TreeNode t) {
         w[NODE_HEAD_TEXELS + k] = l[k];
         w[NODE_HEAD_TEXELS + LIGHT_TEXELS + k] = r[k];
     }
+    w[18] = uvec4(floatBitsToUint(t.spread_left), 0u);
+    w[19] = uvec4(floatBitsToUint(t.spread_right), 0u);
     return w;
 }
 

@@ -211,8 +211,8 @@ pub struct GpuTreeInfo {
 }
 
 /// `NODE_TEXELS` in `tree.glsl`: a `struct TreeNode` is this many RGBA32 texels.
-pub const NODE_TEXELS: u32 = 18;
-/// Bytes of a `struct TreeNode` (std430: eighteen vec4-sized rows), which only shaders
+pub const NODE_TEXELS: u32 = 20;
+/// Bytes of a `struct TreeNode` (twenty vec4-sized rows), which only shaders
 /// write and read.
 pub const NODE_BYTES: u64 = NODE_TEXELS as u64 * 16;
 

@@ -170,8 +170,11 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         let m = assert_certified(r, "far_field", &scene, CullMode::Lightcuts, 96, 54);
         let p99 = Measured::percentile(&m.errors, 0.99);
         let max = m.errors.last().copied().unwrap_or(1.0);
-        assert!(p99 <= 0.02, "p99 relative error {p99}");
-        assert!(max <= 0.05, "max relative error {max}");
+        // The targets are p99 ≤ 2 % and max ≤ 5 %. With the summaries' spread
+        // (the unscented estimate) this frame measures p99 0.80 %, max 1.44 %; shaded
+        // at their means alone, p99 1.71 %, max 3.40 %, which the tighter limits catch.
+        assert!(p99 <= 0.012, "p99 relative error {p99}");
+        assert!(max <= 0.025, "max relative error {max}");
     });
 }
 
