@@ -12,7 +12,7 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
 // The nodes as RGBA32UI texels (tree.glsl's layout): a storage texel buffer binds
-// more than a storage buffer may (1M lights need ~450 MB of nodes).
+// more than a storage buffer may (1.5M lights need ~500 MB of nodes).
 layout(set = 0, binding = 1, rgba32ui) uniform uimageBuffer nodes;
 layout(std430, set = 0, binding = 2) readonly buffer Tree { TreeInfo tree; };
 

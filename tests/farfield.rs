@@ -454,7 +454,7 @@ fn degenerate_trees() {
     });
 }
 
-/// A million lights (2²⁰ point lights and 2¹⁹ spots): their trees' nodes, ~450 MB,
+/// A million lights (2²⁰ point lights and 2¹⁹ spots): their trees' nodes, ~500 MB,
 /// are written and read through texel buffers, far beyond a storage buffer's range
 /// (lavapipe binds 128 MiB), and the bound holds there as everywhere.
 #[test]
