@@ -65,22 +65,15 @@ float weight(vec3 intensity) {
     return intensity.r + intensity.g + intensity.b;
 }
 
-// The share of a's lights in a summary of a and b: by intensity (by count where both
-// are dark).
-float share(Light a, Light b, float na, float nb) {
+// One light standing for two, a and b, whose lights spread about them by sa and sb:
+// at their intensity-weighted mean position (halfway where both are dark), with their
+// summed intensity and weighted parameters; `spread` is the spread of all their
+// lights about that position, each part's own plus its squared offset from it (the
+// parallel-axis rule).
+Light summarize(Light a, vec3 sa, Light b, vec3 sb, out vec3 spread) {
     float wa = weight(a.intensity);
     float wb = weight(b.intensity);
-    if (!(wa + wb > 0.0)) {
-        wa = na;
-        wb = nb;
-    }
-    return wa / max(wa + wb, 1e-30);
-}
-
-// One light standing for two: at their intensity-weighted mean position, with their
-// summed intensity and weighted parameters.
-Light summarize(Light a, Light b, float na, float nb) {
-    float fa = share(a, b, na, nb);
+    float fa = wa + wb > 0.0 ? wa / (wa + wb) : 0.5;
     float fb = 1.0 - fa;
     Light s;
     s.position = fa * a.position + fb * b.position;
@@ -98,16 +91,10 @@ Light summarize(Light a, Light b, float na, float nb) {
     s.inv_range = fa * a.inv_range + fb * b.inv_range;
     s.range = max(a.range, b.range);
     s._pad2 = 0.0;
+    vec3 da = a.position - s.position;
+    vec3 db = b.position - s.position;
+    spread = fa * (sa + da * da) + fb * (sb + db * db);
     return s;
-}
-
-// The spread about `mean` of the lights that a (spread sa) and b (sb) summarise: each
-// part's own spread plus its squared offset from the mean (the parallel-axis rule).
-vec3 combined_spread(Light a, vec3 sa, Light b, vec3 sb, float na, float nb, vec3 mean) {
-    float fa = share(a, b, na, nb);
-    vec3 da = a.position - mean;
-    vec3 db = b.position - mean;
-    return fa * (sa + da * da) + (1.0 - fa) * (sb + db * db);
 }
 
 // Node i of the level below as a child: its bounds, and the summary of its two.
@@ -124,8 +111,7 @@ Child node_child(uint i) {
     c.bounds = n;
     // A node's lights: its summed intensity is zero only where all are dark or absent.
     c.empty = n.lo.x > n.hi.x;
-    c.summary = summarize(a, b, 1.0, 1.0);
-    c.spread = combined_spread(a, n.spread_left, b, n.spread_right, 1.0, 1.0, c.summary.position);
+    c.summary = summarize(a, n.spread_left, b, n.spread_right, c.spread);
     return c;
 }
 

@@ -34,6 +34,10 @@ struct Measured {
     errors: Vec<f64>,
     /// Per-pixel certified bound relative to the pixel, sorted.
     bounds: Vec<f64>,
+    /// Pixels whose cut stopped at the cap.
+    capped: usize,
+    /// The largest cut, in nodes.
+    largest_cut: f32,
 }
 
 impl Measured {
@@ -86,7 +90,11 @@ fn assert_certified_at(
 fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> Measured {
     let bound = frame.error_bound.as_ref().expect("an error bound");
     let gb = naive.gbuffer.as_ref().unwrap();
-    let mut m = Measured::default();
+    let mut m = Measured {
+        capped: bound.iter().filter(|b| b[3] < 0.0).count(),
+        largest_cut: bound.iter().map(|b| b[3].abs()).fold(0.0, f32::max),
+        ..Measured::default()
+    };
     for i in 0..naive.hdr.len() {
         if gb.position[i][3] == 0.0 {
             assert_eq!(
@@ -399,10 +407,7 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
         exacting.culling.error = 1e-6;
         let m = assert_certified_at(r, "capped", &scene, exacting);
         assert!(!m.errors.is_empty(), "nothing was compared");
-        let frame = r.draw(&exacting).expect("lightcuts");
-        let bound = frame.error_bound.as_ref().expect("an error bound");
-        let capped = bound.iter().filter(|b| b[3] < 0.0).count();
-        let most = bound.iter().map(|b| b[3].abs()).fold(0.0, f32::max);
+        let (capped, most) = (m.capped, m.largest_cut);
         assert!(capped > 64, "{capped} of 128 pixels capped");
         // A capped subgroup visits 64,256 nodes; a pixel's cut holds the ones it
         // accepted, about half of them.

@@ -161,13 +161,20 @@ pub(super) struct FramePlan {
     pub shade: vk::Pipeline,
     /// The light trees must be built first.
     pub build_tree: bool,
-    /// The far-field pipeline, where the frame cuts the trees.
-    pub farfield: Option<vk::Pipeline>,
+    /// The far-field cut, where the frame cuts the trees.
+    pub farfield: Option<FarfieldPlan>,
+    /// The far field's error target.
+    pub error: f32,
+}
+
+/// How a frame cuts the light trees.
+#[derive(Clone, Copy)]
+pub(super) struct FarfieldPlan {
+    /// The far-field pipeline's variant.
+    pub pipeline: vk::Pipeline,
     /// Nodes a subgroup visits per tree before it stops refining
     /// ([`FarfieldVariant::cut_cap`](crate::passes::farfield::FarfieldVariant::cut_cap)).
     pub cut_cap: u32,
-    /// The far field's error target.
-    pub error: f32,
 }
 
 /// Renders one frame of the resident scene into `t` and reads it back: (the light
@@ -302,7 +309,7 @@ fn far_field<'a>(
     let Some((bound, _)) = t.bound.as_ref() else {
         return Ok(()); // naive: exact, no bound
     };
-    let Some(pipeline) = plan.farfield else {
+    let Some(cut) = plan.farfield else {
         rec.clear_image(bound, [0.0; 4]);
         return Ok(());
     };
@@ -325,10 +332,10 @@ fn far_field<'a>(
         material_count: r.scene.materials.len() as u32,
         orthographic: u32::from(camera.orthographic.is_some()),
         error: plan.error,
-        cap: plan.cut_cap,
+        cap: cut.cut_cap,
         tonemap,
     };
-    p.farfield.record(rec, pipeline, &bindings, &push)
+    p.farfield.record(rec, cut.pipeline, &bindings, &push)
 }
 
 const TOP: vk::PipelineStageFlags = vk::PipelineStageFlags::TOP_OF_PIPE;

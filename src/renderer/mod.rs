@@ -333,7 +333,7 @@ impl Renderer {
             CullMode::Tiled | CullMode::Clustered => !r.far_field_zero,
             CullMode::Naive | CullMode::Auto => false,
         };
-        let (farfield, build_tree, cut_cap) = if cuts {
+        let (farfield, build_tree) = if cuts {
             let build = r.prepare_tree(&self.ctx)?;
             let variant = FarfieldVariant {
                 models: r.scene.used_models_mask(),
@@ -345,13 +345,13 @@ impl Renderer {
                 pbr: layout.pbr,
             };
             let pass = self.farfield.as_mut().expect("built");
-            (
-                Some(pass.variant(&self.ctx, &variant)?),
-                build,
-                variant.cut_cap(),
-            )
+            let cut = frame::FarfieldPlan {
+                pipeline: pass.variant(&self.ctx, &variant)?,
+                cut_cap: variant.cut_cap(),
+            };
+            (Some(cut), build)
         } else {
-            (None, false, 0)
+            (None, false)
         };
         Ok(frame::FramePlan {
             mode,
@@ -359,7 +359,6 @@ impl Renderer {
             shade,
             build_tree,
             farfield,
-            cut_cap,
             error: culling.error,
         })
     }
