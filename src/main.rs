@@ -128,8 +128,12 @@ struct BenchArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Culling cut-off ε.
-    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = lightsum::Culling::default().epsilon, allow_negative_numbers = true)]
     epsilon: f32,
+    /// The near field's cut-off for lights that never fall to zero (tiled and
+    /// clustered; see `render --help`).
+    #[arg(long, default_value_t = lightsum::Culling::default().near_epsilon, allow_negative_numbers = true)]
+    near_epsilon: f32,
     /// The far field's error target E: a node of a cut is refined while its error
     /// bound exceeds E times the pixel's estimated value (lightcuts, and the far field
     /// of tiled and clustered).
@@ -150,7 +154,7 @@ struct BenchArgs {
     plot: Option<PathBuf>,
     /// Read this run from an earlier --json report instead of measuring (to compare
     /// two saved runs, or plot one again).
-    #[arg(long, value_name = "RUN.json", conflicts_with_all = ["lights", "resolution", "culling", "scene", "distribution", "falloff", "frames", "warmup", "seed", "epsilon", "error", "max_naive_pairs", "repeat"])]
+    #[arg(long, value_name = "RUN.json", conflicts_with_all = ["lights", "resolution", "culling", "scene", "distribution", "falloff", "frames", "warmup", "seed", "epsilon", "near_epsilon", "error", "max_naive_pairs", "repeat"])]
     from: Option<PathBuf>,
     /// Run the whole sweep K times, round after round, and pool each configuration's
     /// frames (spreads the machine's drift over every configuration).
@@ -223,9 +227,15 @@ struct RenderArgs {
     /// fastest certified mode.
     #[arg(long, value_enum, default_value = "auto")]
     culling: CullArg,
-    /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON.
-    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    /// Tiled and clustered: lights are listed where I·spot·att ≥ EPSILON (with
+    /// the far field from the trees: windowed lights only; see --near-epsilon).
+    #[arg(long, default_value_t = lightsum::Culling::default().epsilon, allow_negative_numbers = true)]
     epsilon: f32,
+    /// Tiled and clustered with --far-field tree: lights that never fall to zero
+    /// (inverse-square, polynomial) are listed where I·spot·att ≥ NEAR_EPSILON, and the
+    /// trees' cut adds the rest. Only the split of the sum: smaller lists more lights.
+    #[arg(long, default_value_t = lightsum::Culling::default().near_epsilon, allow_negative_numbers = true)]
+    near_epsilon: f32,
     /// The far field's error target E: a node of a pixel's cut is refined while
     /// its certified bound exceeds E times the pixel's value.
     #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
@@ -737,6 +747,7 @@ impl RenderArgs {
             culling: Culling {
                 mode: self.culling.into(),
                 epsilon: self.epsilon,
+                near_epsilon: self.near_epsilon,
                 error: self.error,
                 far_field: match self.far_field {
                     FarArg::Tree => FarField::Tree,
@@ -845,6 +856,12 @@ impl BenchArgs {
             return Err(Error::invalid(
                 "--epsilon",
                 format!("{} is not > 0", self.epsilon),
+            ));
+        }
+        if !(self.near_epsilon.is_finite() && self.near_epsilon > 0.0) {
+            return Err(Error::invalid(
+                "--near-epsilon",
+                format!("{} is not > 0", self.near_epsilon),
             ));
         }
         if !(self.error.is_finite() && self.error > 0.0 && self.error < 1.0) {
@@ -993,6 +1010,7 @@ fn measure(cli: &Cli, args: &BenchArgs) -> Result<lightsum::bench::Report, Error
     let measured = args.drop_slow_naive(&configs, &bar, &mut report.skipped);
     let run = lightsum::bench::RunOptions {
         epsilon: args.epsilon,
+        near_epsilon: args.near_epsilon,
         error: args.error,
         warmup: args.warmup,
         frames: args.frames,
@@ -1043,6 +1061,7 @@ fn empty_report(info: &DeviceInfo, roofline: f64, args: &BenchArgs) -> lightsum:
         roofline_gflops: roofline,
         flops_per_pair: lightsum::bench::FLOPS_PER_PAIR,
         epsilon: args.epsilon,
+        near_epsilon: Some(args.near_epsilon),
         error: Some(args.error),
         records: Vec::new(),
         skipped: Vec::new(),

@@ -431,9 +431,12 @@ fn render_reading_lists(
 ) -> (Frame, LightLists) {
     let settings = RenderSettings {
         read_gbuffer: true,
+        // The lists of every light at ε, also the lights that reach everywhere (which
+        // the far field's near ε would list less far: tests/farfield.rs).
         culling: Culling {
             mode,
             epsilon,
+            near_epsilon: epsilon,
             far_field,
             ..Culling::default()
         },

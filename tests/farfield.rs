@@ -38,6 +38,8 @@ struct Measured {
     capped: usize,
     /// The largest cut, in nodes.
     largest_cut: f32,
+    /// The mode's list entries (tiled, clustered).
+    list_entries: u64,
 }
 
 impl Measured {
@@ -84,7 +86,10 @@ fn assert_certified_at(
     assert_eq!(frame.culling, mode.culling.mode);
     let gb = naive.gbuffer.as_ref().unwrap();
     let tolerance = reference::shade_gbuffer(scene, gb, w, h).tolerance;
-    compare(name, &naive, &frame, &tolerance)
+    Measured {
+        list_entries: frame.list_entries,
+        ..compare(name, &naive, &frame, &tolerance)
+    }
 }
 
 fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> Measured {
@@ -183,6 +188,63 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         // at their means alone, p99 1.71 %, max 3.40 %, which the tighter limits catch.
         assert!(p99 <= 0.012, "p99 relative error {p99}");
         assert!(max <= 0.025, "max relative error {max}");
+    });
+}
+
+/// Tiled and clustered list the lights that never fall to zero to the near field's ε
+/// and take the rest from the trees' cut: at the default split they meet lightcuts'
+/// error targets on the far-field scene; a finer split lists far more and is still
+/// certified (the split sets the work, not the sum); with the far field dropped, the
+/// near field's ε plays no part (ε alone is what is dropped).
+#[test]
+fn the_near_field_split_sets_the_work_not_the_sum() {
+    with_renderer(|r| {
+        let scene = far_field_scene();
+        let at = |mode, near_epsilon, far_field, (w, h)| RenderSettings {
+            culling: Culling {
+                mode,
+                near_epsilon,
+                far_field,
+                ..Culling::default()
+            },
+            ..RenderSettings::new(w, h)
+        };
+        let split = Culling::default().near_epsilon;
+        let naive = r
+            .render(
+                &scene,
+                &RenderSettings {
+                    read_gbuffer: true,
+                    ..settings(CullMode::Naive, 96, 54)
+                },
+            )
+            .unwrap();
+        let gb = naive.gbuffer.as_ref().unwrap();
+        let tolerance = reference::shade_gbuffer(&scene, gb, 96, 54).tolerance;
+        for mode in [CullMode::Tiled, CullMode::Clustered] {
+            let name = mode.name();
+            let frame = r.draw(&at(mode, split, FarField::Tree, (96, 54))).unwrap();
+            let m = compare(name, &naive, &frame, &tolerance);
+            let p99 = Measured::percentile(&m.errors, 0.99);
+            let max = m.errors.last().copied().unwrap_or(1.0);
+            assert!(p99 <= 0.012, "{name}: p99 relative error {p99}");
+            assert!(max <= 0.025, "{name}: max relative error {max}");
+        }
+        let small = (48, 27);
+        let tiled = |near| at(CullMode::Tiled, near, FarField::Tree, small);
+        let default = assert_certified_at(r, "tiled", &scene, tiled(split));
+        let fine = assert_certified_at(r, "tiled at 1e-3", &scene, tiled(1e-3));
+        // ε = 10⁻³ lists each light √20 ≈ 4.5 times as far as 0.02 does, over ~20
+        // times the area of ground.
+        assert!(
+            4 * default.list_entries < fine.list_entries,
+            "{} list entries at the default split, {} at 1e-3",
+            default.list_entries,
+            fine.list_entries
+        );
+        // Dropping lists to ε (10⁻³) whatever the near field's ε: as the fine split does.
+        let dropped = r.draw(&at(CullMode::Tiled, split, FarField::Drop, small));
+        assert_eq!(dropped.unwrap().list_entries, fine.list_entries, "dropping");
     });
 }
 

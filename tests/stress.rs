@@ -15,9 +15,12 @@ const MODES: [CullMode; 3] = [CullMode::Naive, CullMode::Tiled, CullMode::Cluste
 fn render(r: &mut Renderer, scene: &Scene, w: u32, h: u32, mode: CullMode) -> Frame {
     let settings = RenderSettings {
         read_gbuffer: true,
+        // Every light listed to ε (also those that reach everywhere), so that what
+        // the lists leave out stays below the ε bound that the checks use.
         culling: Culling {
             mode,
             epsilon: EPSILON,
+            near_epsilon: EPSILON,
             ..Culling::default()
         },
         ..RenderSettings::new(w, h)

@@ -210,6 +210,12 @@ pub fn compare(report: &mut Report, baseline: &Report, path: &str, noise: f64) {
         baseline.epsilon.to_string(),
         report.epsilon.to_string(),
     );
+    let near = |e: Option<f32>| e.map_or("unrecorded".into(), |e| e.to_string());
+    differs(
+        "near epsilon",
+        near(baseline.near_epsilon),
+        near(report.near_epsilon),
+    );
     let seed = |s: Option<u64>| s.map_or("unrecorded".into(), |s| s.to_string());
     differs("seed", seed(baseline.seed), seed(report.seed));
     if baseline

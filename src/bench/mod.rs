@@ -514,6 +514,10 @@ pub struct Report {
     pub flops_per_pair: f64,
     /// The cut-off ε of culling.
     pub epsilon: f32,
+    /// The near field's cut-off for lights that never fall to zero (absent from
+    /// reports written before it was recorded).
+    #[serde(default)]
+    pub near_epsilon: Option<f32>,
     /// The far field's error target E (absent from reports written before it was
     /// recorded).
     #[serde(default)]
@@ -580,6 +584,8 @@ pub fn scene_with_lights(
 pub struct RunOptions {
     /// Culling cut-off ε.
     pub epsilon: f32,
+    /// The near field's cut-off for lights that never fall to zero.
+    pub near_epsilon: f32,
     /// The far field's error target E (lightcuts' criterion).
     pub error: f32,
     /// Untimed frames first.
@@ -617,6 +623,7 @@ fn settings(config: &Config, run: &RunOptions) -> RenderSettings {
         culling: Culling {
             mode: config.culling,
             epsilon: run.epsilon,
+            near_epsilon: run.near_epsilon,
             error: run.error,
             ..Culling::default()
         },
@@ -1017,6 +1024,7 @@ mod tests {
             roofline_gflops: 1.0,
             flops_per_pair: FLOPS_PER_PAIR,
             epsilon: 1e-3,
+            near_epsilon: Some(0.02),
             error: Some(0.02),
             records: vec![record_of_rounds(
                 "default",

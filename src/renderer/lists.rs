@@ -5,7 +5,7 @@
 
 use super::frame;
 use super::resident::Resident;
-use super::settings::CullMode;
+use super::settings::{CullMode, Culling};
 use super::targets::Targets;
 use crate::error::{Error, Result};
 use crate::gpu::{BufferDesc, Context};
@@ -103,13 +103,13 @@ impl LightLists {
 }
 
 /// Reads back the lists of the frame just drawn into `t` (tiled or clustered, with the
-/// light buffer written for cut-off `epsilon`).
+/// light buffer written for the cut-offs of `culling`).
 pub(super) fn read(
     ctx: &Context,
     t: &Targets,
     r: &Resident,
     mode: CullMode,
-    epsilon: f32,
+    culling: &Culling,
 ) -> Result<LightLists> {
     let cb = &t.cull;
     let stats = cb.read_stats();
@@ -141,7 +141,7 @@ pub(super) fn read(
     ];
     let words = copy_back(ctx, cb, &bytes)?;
     let [counts, offsets, list, refined, refined_counts] = [0, 1, 2, 3, 4].map(|i| &words[i]);
-    let order = r.scene.gpu_lights(true, epsilon).order;
+    let order = r.scene.gpu_lights(true, |l| culling.cull_range(l)).order;
     let scene_index = |i: u32| order[i as usize];
     let segment = |slot: usize| {
         let (at, n) = (offsets[slot] as usize, counts[slot] as usize);

@@ -302,7 +302,7 @@ impl Renderer {
         }
         let t = self.targets.as_ref().expect("drawn");
         let r = self.resident.as_ref().expect("drawn");
-        let lists = lists::read(&self.ctx, t, r, frame.culling, settings.culling.epsilon)?;
+        let lists = lists::read(&self.ctx, t, r, frame.culling, &settings.culling)?;
         Ok((frame, lists))
     }
 
@@ -318,7 +318,7 @@ impl Renderer {
         );
         // Naive whatever the far field: then the lights are written for naive shading.
         let cull = culling.mode.resolve(lights, pixels, true) != CullMode::Naive;
-        r.write_updates(&self.ctx, cull, culling.epsilon)?;
+        r.write_updates(&self.ctx, cull, culling)?;
         let mode = culling.mode.resolve(lights, pixels, r.far_field_zero);
         let layout = r.gbuffer_layout(settings.read_gbuffer);
         let early_out = !self.ctx.info().is_cpu();

@@ -1,7 +1,7 @@
 //! The scene on the device: geometry, objects, textures, materials and lights, the
 //! host copy they were made from, and the updates that rewrite them in place.
 
-use super::settings::CullMode;
+use super::settings::{CullMode, Culling, FarField};
 use crate::error::{Error, Result};
 use crate::gpu::bind::{Sampled, Texels};
 use crate::gpu::buffer::DynamicBuffer;
@@ -32,9 +32,9 @@ pub struct Resident {
     draws: Vec<Draw>,
     /// `scene.materials` changed since they were written.
     materials_stale: bool,
-    /// The (culling, ε) the light buffer was written for; `None` once
-    /// `scene.lights` changed.
-    lights_written: Option<(bool, u32)>,
+    /// The (culling, ε, near-field ε with the far field summed) the light buffer was
+    /// written for; `None` once `scene.lights` changed.
+    lights_written: Option<(bool, u32, Option<u32>)>,
     /// One past the last global light of each kind in `lights` (sorted by kind).
     pub kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
@@ -285,11 +285,13 @@ impl Resident {
     }
 
     /// Writes lights and materials that changed (or whose layout culling, `cull`,
-    /// and the cut-off `epsilon` change) into their buffers.
-    pub fn write_updates(&mut self, ctx: &Context, cull: bool, epsilon: f32) -> Result<()> {
-        let key = (cull, epsilon.to_bits());
+    /// and the cut-offs of `culling` change) into their buffers.
+    pub fn write_updates(&mut self, ctx: &Context, cull: bool, culling: &Culling) -> Result<()> {
+        // What the ranges depend on: the near field's ε only with the far field summed.
+        let near = (culling.far_field == FarField::Tree).then_some(culling.near_epsilon);
+        let key = (cull, culling.epsilon.to_bits(), near.map(f32::to_bits));
         if self.lights_written != Some(key) {
-            let gpu = self.scene.gpu_lights(cull, epsilon);
+            let gpu = self.scene.gpu_lights(cull, |l| culling.cull_range(l));
             ctx.write_dynamic_buffer(&mut self.lights, bytemuck::cast_slice(&gpu.lights))?;
             self.kind_end = gpu.kind_end;
             self.culled_end = gpu.culled_end;

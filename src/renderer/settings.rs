@@ -3,6 +3,7 @@
 use crate::error::{Error, Result};
 use crate::gpu::DeviceInfo;
 use crate::gpu_types::{CULL_CLUSTERED, CULL_NONE, CULL_TILED};
+use crate::scene::Light;
 
 /// How HDR becomes display-referred.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -119,8 +120,17 @@ pub struct Culling {
     /// The mode.
     pub mode: CullMode,
     /// The cut-off ε: tiled and clustered list a light where its incident radiance
-    /// I·spot·att reaches ε in some channel (see [`crate::scene::Light::cull_range`]).
+    /// I·spot·att reaches ε in some channel (see [`crate::scene::Light::cull_range`]);
+    /// with [`FarField::Tree`], lights that reach everywhere use `near_epsilon`
+    /// instead ([`Culling::epsilon_for`]).
     pub epsilon: f32,
+    /// With [`FarField::Tree`], the cut-off of the lights that never fall to zero
+    /// ([`crate::scene::Light::reaches_everywhere`]): tiled and clustered list them
+    /// where I·spot·att reaches this, and the light trees' cut adds the rest with its
+    /// certified bound. It sets only how the sum is split between the exact lists and
+    /// the cut, not what is summed: larger lists more lights exactly (a light's list
+    /// entries and the cut's refinement around its range grow as ε falls).
+    pub near_epsilon: f32,
     /// The far field's error target E: a node of a cut is refined while its certified
     /// bound exceeds E times a lower bound of the pixel's value.
     pub error: f32,
@@ -133,9 +143,29 @@ impl Default for Culling {
         Self {
             mode: CullMode::Naive,
             epsilon: 1e-3,
+            near_epsilon: 0.02,
             error: 0.02,
             far_field: FarField::Tree,
         }
+    }
+}
+
+impl Culling {
+    /// The cut-off ε that tiled and clustered list `light` with: `near_epsilon` for a
+    /// light that reaches everywhere when the far field is summed from the trees,
+    /// `epsilon` otherwise (a windowed light's far field stays zero, and a dropped far
+    /// field is what ε drops).
+    pub fn epsilon_for(&self, light: &Light) -> f32 {
+        if self.far_field == FarField::Tree && light.reaches_everywhere() {
+            self.near_epsilon
+        } else {
+            self.epsilon
+        }
+    }
+
+    /// The distance to which tiled and clustered list `light` exactly.
+    pub fn cull_range(&self, light: &Light) -> f32 {
+        light.cull_range(self.epsilon_for(light))
     }
 }
 
@@ -207,6 +237,13 @@ impl RenderSettings {
             return Err(Error::invalid(
                 "epsilon",
                 format!("{eps} is not a finite number > 0"),
+            ));
+        }
+        let near = self.culling.near_epsilon;
+        if !(near.is_finite() && near > 0.0) {
+            return Err(Error::invalid(
+                "near_epsilon",
+                format!("{near} is not a finite number > 0"),
             ));
         }
         let error = self.culling.error;

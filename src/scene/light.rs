@@ -83,6 +83,17 @@ pub struct Light {
 }
 
 impl Light {
+    /// Whether the light is attenuated but never falls to zero: 1/max(r, r_min)² and
+    /// 1/(a1 + a2·r + a3·r²) (not windowed, not unattenuated, not directional). Beyond
+    /// any culling range such a light still adds to every pixel: the far field's.
+    pub fn reaches_everywhere(&self) -> bool {
+        !matches!(self.kind, LightKind::Directional { .. })
+            && matches!(
+                self.attenuation,
+                Attenuation::InverseSquare { .. } | Attenuation::Polynomial { .. }
+            )
+    }
+
     /// The distance beyond which this light's incident radiance I·spot·att is below
     /// `epsilon` in every channel (spot ≤ 1), so culling may drop it there; infinite
     /// for directional lights and for attenuation that never falls below ε.

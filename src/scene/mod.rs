@@ -642,16 +642,16 @@ impl Scene {
         Ok(())
     }
 
-    /// Lights as the shader reads them (unit directions, cos θ_L, culling ranges for
-    /// cut-off ε). Without culling, all lights are "global" and sorted by kind. With
+    /// Lights as the shader reads them (unit directions, cos θ_L, culling ranges from
+    /// `range`). Without culling, all lights are "global" and sorted by kind. With
     /// culling, the global lights (directional, and those whose range is infinite) come
     /// first, sorted by kind, then the culled point, spot and smooth-spot lights.
-    pub(crate) fn gpu_lights(&self, cull: bool, epsilon: f32) -> GpuLights {
+    pub(crate) fn gpu_lights(&self, cull: bool, range: impl Fn(&Light) -> f32) -> GpuLights {
         let lights: Vec<GpuLight> = self
             .lights
             .iter()
             .map(|l| GpuLight {
-                range: l.cull_range(epsilon),
+                range: range(l),
                 ..gpu_light(l)
             })
             .collect();
