@@ -238,7 +238,7 @@ struct RenderArgs {
     near_epsilon: f32,
     /// The far field's error target E: a node of a pixel's cut is refined while
     /// its certified bound exceeds E times the pixel's value.
-    #[arg(long, default_value_t = 0.02, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = lightsum::Culling::default().error, allow_negative_numbers = true)]
     error: f32,
     /// Tiled and clustered: what becomes of the lights beyond their range.
     #[arg(long, value_enum, default_value = "tree")]

@@ -1,7 +1,7 @@
 //! The scene on the device: geometry, objects, textures, materials and lights, the
 //! host copy they were made from, and the updates that rewrite them in place.
 
-use super::settings::{CullMode, Culling, FarField};
+use super::settings::{CullMode, Culling};
 use crate::error::{Error, Result};
 use crate::gpu::bind::{Sampled, Texels};
 use crate::gpu::buffer::DynamicBuffer;
@@ -32,9 +32,9 @@ pub struct Resident {
     draws: Vec<Draw>,
     /// `scene.materials` changed since they were written.
     materials_stale: bool,
-    /// The (culling, ε, near-field ε with the far field summed) the light buffer was
+    /// The (culling, ε, ε of the lights that reach everywhere) the light buffer was
     /// written for; `None` once `scene.lights` changed.
-    lights_written: Option<(bool, u32, Option<u32>)>,
+    lights_written: Option<(bool, u32, u32)>,
     /// One past the last global light of each kind in `lights` (sorted by kind).
     pub kind_end: [u32; 4],
     /// One past the last culled point, spot and smooth-spot light.
@@ -287,9 +287,12 @@ impl Resident {
     /// Writes lights and materials that changed (or whose layout culling, `cull`,
     /// and the cut-offs of `culling` change) into their buffers.
     pub fn write_updates(&mut self, ctx: &Context, cull: bool, culling: &Culling) -> Result<()> {
-        // What the ranges depend on: the near field's ε only with the far field summed.
-        let near = (culling.far_field == FarField::Tree).then_some(culling.near_epsilon);
-        let key = (cull, culling.epsilon.to_bits(), near.map(f32::to_bits));
+        // What the ranges depend on (Culling::epsilon_for).
+        let key = (
+            cull,
+            culling.epsilon.to_bits(),
+            culling.unbounded_epsilon().to_bits(),
+        );
         if self.lights_written != Some(key) {
             let gpu = self.scene.gpu_lights(cull, |l| culling.cull_range(l));
             ctx.write_dynamic_buffer(&mut self.lights, bytemuck::cast_slice(&gpu.lights))?;

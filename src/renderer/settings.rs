@@ -151,13 +151,22 @@ impl Default for Culling {
 }
 
 impl Culling {
-    /// The cut-off ε that tiled and clustered list `light` with: `near_epsilon` for a
-    /// light that reaches everywhere when the far field is summed from the trees,
-    /// `epsilon` otherwise (a windowed light's far field stays zero, and a dropped far
-    /// field is what ε drops).
+    /// The cut-off that tiled and clustered list the lights that reach everywhere
+    /// with: `near_epsilon` when the far field is summed from the trees, `epsilon`
+    /// when it is dropped (what is dropped is what ε drops).
+    pub fn unbounded_epsilon(&self) -> f32 {
+        match self.far_field {
+            FarField::Tree => self.near_epsilon,
+            FarField::Drop => self.epsilon,
+        }
+    }
+
+    /// The cut-off ε that tiled and clustered list `light` with:
+    /// [`Culling::unbounded_epsilon`] for a light that reaches everywhere, `epsilon`
+    /// otherwise (a windowed light's far field stays zero).
     pub fn epsilon_for(&self, light: &Light) -> f32 {
-        if self.far_field == FarField::Tree && light.reaches_everywhere() {
-            self.near_epsilon
+        if light.reaches_everywhere() {
+            self.unbounded_epsilon()
         } else {
             self.epsilon
         }
