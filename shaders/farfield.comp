@@ -45,12 +45,12 @@ layout(constant_id = 6) const bool PBR = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
-layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
+layout(std430, set = 0, binding = 5) buffer Hdr { vec4 hdr[]; }; // pixel y * width + x
 layout(set = 0, binding = 6, rgba32f) uniform writeonly image2D bound;
 layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node
 layout(std430, set = 0, binding = 9) readonly buffer Tree { TreeInfo tree; };
-layout(set = 0, binding = 10, rgba8) uniform writeonly image2D ldr; // pc.tonemap
+layout(std430, set = 0, binding = 10) writeonly buffer Ldr { uint ldr[]; }; // pc.tonemap; RGBA8
 
 layout(push_constant) uniform Push { FarfieldPush pc; };
 
@@ -265,7 +265,7 @@ void main() {
     Material m;
     bool shaded = load_surface(px, inside, p, n, x, y, v, m);
     ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
-    vec4 previous = imageLoad(hdr, at);
+    vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
     // What the shade pass summed is exact: it starts the pixel's estimate.
     Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)), 0u, false);
     // Written out, so that the model is a constant in each.
@@ -277,13 +277,14 @@ void main() {
     cut_model(MODEL_WARD, shaded, m, p, n, x, y, v, cut);
     cut_model(MODEL_GLTF, shaded, m, p, n, x, y, v, cut);
     if (inside) {
+        uint pixel = uint(px.y) * pc.width + uint(px.x);
         if (shaded) {
-            imageStore(hdr, px, vec4(previous.rgb + cut.sum, previous.a + float(cut.nodes)));
+            hdr[pixel] = vec4(previous.rgb + cut.sum, previous.a + float(cut.nodes));
         }
         float nodes = float(cut.nodes);
         imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
         if (pc.tonemap.mode != TONEMAP_NONE) {
-            imageStore(ldr, px, tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
+            ldr[pixel] = packUnorm4x8(tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
         }
     }
 }

@@ -59,7 +59,7 @@ layout(constant_id = 7) const bool EMISSIVE = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 and 16 of set 0: the G-buffer, declared by surface.glsl.
-layout(set = 0, binding = 5, rgba32f) uniform image2D hdr;
+layout(std430, set = 0, binding = 5) buffer Hdr { vec4 hdr[]; }; // pixel y * width + x
 layout(set = 0, binding = 6) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 7) uniform utextureBuffer light_texels;    // fetch_light
 layout(set = 0, binding = 8) uniform utextureBuffer list_texels;
@@ -69,7 +69,7 @@ layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; }
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
 layout(set = 0, binding = 13) uniform utextureBuffer refined_texels;
 layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
-layout(set = 0, binding = 15, rgba8) uniform writeonly image2D ldr; // pc.tonemap
+layout(std430, set = 0, binding = 15) writeonly buffer Ldr { uint ldr[]; }; // pc.tonemap; RGBA8
 
 layout(push_constant) uniform Push { ShadePush pc; };
 
@@ -219,6 +219,7 @@ void main() {
     vec3 p, n, x, y, v;
     Material m;
     bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    uint pixel = uint(px.y) * pc.width + uint(px.x);
     bool shaded = load_surface(px, inside, p, n, x, y, v, m);
 
     uint cell = tile;
@@ -231,7 +232,7 @@ void main() {
     float evaluated = CULLING != CULL_NONE ? listed(cell) : 0.0;
     vec4 previous = pc.chunk_begin == 0u ? vec4(m.emission + m.ambient * pc.ambient, float(pc.kind_end.w)) : vec4(0.0);
     if (shaded && pc.chunk_begin != 0u) {
-        previous = imageLoad(hdr, px);
+        previous = hdr[pixel];
     }
     vec3 sum = previous.rgb;
     // Written out, so that the model is a constant in each.
@@ -242,13 +243,14 @@ void main() {
     add_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, cell, m, p, n, x, y, v, sum);
     add_model(MODEL_WARD, shaded, cell, m, p, n, x, y, v, sum);
     add_model(MODEL_GLTF, shaded, cell, m, p, n, x, y, v, sum);
-    // One store for both cases: llvmpipe writes an RGBA32F texel as four lane-by-lane
-    // loops, one per channel, at every imageStore in the code.
+    // One store for both cases. The outputs are storage buffers rather than images:
+    // llvmpipe writes an RGBA32F texel as four lane-by-lane loops, one per channel,
+    // at every imageStore in the code, and a buffer's vec4 in one.
     if (inside && (shaded || pc.chunk_begin == 0u)) {
-        imageStore(hdr, px, shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0));
+        hdr[pixel] = shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0);
     }
     // The frame's last dispatch tonemaps as it stores (tonemap.glsl).
     if (inside && pc.tonemap.mode != TONEMAP_NONE) {
-        imageStore(ldr, px, tonemap(shaded ? sum : pc.background, pc.tonemap));
+        ldr[pixel] = packUnorm4x8(tonemap(shaded ? sum : pc.background, pc.tonemap));
     }
 }

@@ -1,13 +1,14 @@
 #version 460
-// Linear HDR -> display-referred sRGB in an 8-bit UNORM image (tonemap.glsl), for the
+// Linear HDR -> display-referred sRGB in 8-bit RGBA texels (tonemap.glsl), for the
 // frames whose last HDR pass does not tonemap as it stores.
 #include "types.glsl"
 #include "tonemap.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D hdr;
-layout(set = 0, binding = 1, rgba8) uniform writeonly image2D ldr;
+// Pixel y * width + x of each; the 8-bit texel as RGBA8 in a uint.
+layout(std430, set = 0, binding = 0) readonly buffer Hdr { vec4 hdr[]; };
+layout(std430, set = 0, binding = 1) writeonly buffer Ldr { uint ldr[]; };
 
 layout(push_constant) uniform Push { TonemapPush pc; };
 
@@ -16,5 +17,6 @@ void main() {
     if (px.x >= int(pc.width) || px.y >= int(pc.height)) {
         return;
     }
-    imageStore(ldr, px, tonemap(imageLoad(hdr, px).rgb, pc));
+    uint pixel = uint(px.y) * pc.width + uint(px.x);
+    ldr[pixel] = packUnorm4x8(tonemap(hdr[pixel].rgb, pc));
 }

@@ -1,7 +1,7 @@
-// Linear HDR -> display-referred sRGB (encoded here, since storage images cannot be
-// sRGB), for tonemap.comp and for the last pass of a frame that writes the HDR image
-// (shade.comp, farfield.comp), which tonemaps as it stores when asked: one pass and
-// one read of the HDR image fewer.
+// Linear HDR -> display-referred sRGB (encoded here: the 8-bit output is a storage
+// buffer of RGBA8 texels), for tonemap.comp and for the last pass of a frame that
+// writes the HDR output (shade.comp, farfield.comp), which tonemaps as it stores when
+// asked: one pass and one read of the HDR output fewer.
 #ifndef LIGHTSUM_TONEMAP_GLSL
 #define LIGHTSUM_TONEMAP_GLSL
 #include "types.glsl"

@@ -35,12 +35,12 @@ bindings! {
     /// What the far-field pass reads and writes.
     pub struct FarfieldBindings {
         gbuffer: group GbufferReads,
-        hdr: image,
+        hdr: buffer,
         bound: image,
         material_texels: texels,
         node_texels: texels,
         tree: buffer,
-        ldr: image,
+        ldr: buffer,
     }
 }
 

@@ -23,8 +23,9 @@ use ash::vk;
 /// llvmpipe (subgroups of 8): 7 × 7168 × 9/8 < 65535.
 pub const LIGHTS_PER_DISPATCH: u32 = 7168;
 
-/// HDR output format.
-pub const HDR_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// Bytes per pixel of the HDR output: RGBA32F, a storage buffer of `vec4`s in row
+/// order (the pixel's light count in alpha).
+pub const HDR_TEXEL_BYTES: u64 = 16;
 
 bindings! {
     /// What the shade pass reads and writes.
@@ -33,7 +34,7 @@ bindings! {
         /// The optional emissive attachment (`surface.glsl`'s SURFACE_EMISSIVE), or
         /// the placeholder.
         g_emissive: image,
-        hdr: image,
+        hdr: buffer,
         material_texels: texels,
         light_texels: texels,
         list_texels: texels,
@@ -43,7 +44,7 @@ bindings! {
         frame: buffer,
         refined_texels: texels,
         refined_counts: buffer,
-        ldr: image,
+        ldr: buffer,
     }
 }
 
@@ -61,8 +62,9 @@ impl ShadePass {
         self.0.variant(ctx, constants)
     }
 
-    /// Records `dispatches` dispatches of `pipeline` over the whole image, the k-th
-    /// with `push(k)`: each covers [`LIGHTS_PER_DISPATCH`] positions of every loop.
+    /// Records `dispatches` dispatches of `pipeline` over the whole image (the push
+    /// constants' size), the k-th with `push(k)`: each covers
+    /// [`LIGHTS_PER_DISPATCH`] positions of every loop.
     pub fn record<'a>(
         &self,
         rec: &mut Recorder<'a>,
@@ -71,7 +73,8 @@ impl ShadePass {
         dispatches: u32,
         push: impl Fn(u32) -> ShadePush,
     ) -> Result<()> {
-        let (w, h) = (bindings.hdr.desc.width, bindings.hdr.desc.height);
+        let first = push(0);
+        let (w, h) = (first.width, first.height);
         let groups = [group_count(w, BLOCK_SIZE), group_count(h, BLOCK_SIZE), 1];
         for k in 0..dispatches {
             let p = push(k);

@@ -1,23 +1,23 @@
 //! Tonemap pass: HDR → display-referred sRGB, 8 bits per channel.
 //!
-//! Reads: the HDR image. Writes: the LDR image (RGBA8 UNORM holding sRGB-encoded
-//! values; the encoding is done in the shader).
+//! Reads: the HDR output. Writes: the 8-bit output (RGBA8 texels holding sRGB-encoded
+//! values, the encoding done in the shader). Both are storage buffers in row order.
 
 use super::compute::ComputePass;
 use crate::error::Result;
 use crate::gpu::bind::bindings;
 use crate::gpu::recorder::Recorder;
-use crate::gpu::{shaders, Context, Image};
+use crate::gpu::{shaders, Buffer, Context};
 use crate::gpu_types::TonemapPush;
 
-/// LDR output format.
-pub const LDR_FORMAT: ash::vk::Format = ash::vk::Format::R8G8B8A8_UNORM;
+/// Bytes per pixel of the 8-bit output (R, G, B, A).
+pub const LDR_TEXEL_BYTES: u64 = 4;
 
 bindings! {
     /// What the tonemap pass reads and writes.
     pub struct TonemapBindings {
-        hdr: image,
-        ldr: image,
+        hdr: buffer,
+        ldr: buffer,
     }
 }
 
@@ -30,15 +30,16 @@ impl TonemapPass {
         ComputePass::new::<TonemapBindings>(ctx, &shaders::TONEMAP_COMP, "tonemap").map(Self)
     }
 
-    /// Records the pass over the whole of `hdr` into `ldr`.
+    /// Records the pass over the `push.width`×`push.height` pixels of `hdr` into
+    /// `ldr`.
     pub fn record<'a>(
         &self,
         rec: &mut Recorder<'a>,
-        hdr: &'a Image,
-        ldr: &'a Image,
+        hdr: &'a Buffer,
+        ldr: &'a Buffer,
         push: &TonemapPush,
     ) -> Result<()> {
-        let (w, h) = (hdr.desc.width, hdr.desc.height);
+        let (w, h) = (push.width, push.height);
         let bindings = TonemapBindings { hdr, ldr };
         self.0
             .dispatch_image(rec, &bindings, bytemuck::bytes_of(push), w, h)

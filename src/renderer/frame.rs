@@ -240,7 +240,15 @@ pub(super) fn draw(
         p.shade
             .record(rec, plan.shade, &bindings, dispatches, push)?;
         rec.stamp(BOTTOM, 6);
-        far_field(rec, p, t, r, plan, if fold { tonemap } else { none })?;
+        far_field(
+            rec,
+            p,
+            t,
+            r,
+            plan,
+            outputs,
+            if fold { tonemap } else { none },
+        )?;
         rec.stamp(BOTTOM, 7);
         if outputs.ldr && !fold {
             // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
@@ -297,20 +305,24 @@ fn gbuffer_and_count<'a>(
     Ok(())
 }
 
-/// The cut of the light trees, or (a mode whose far field is zero) a cleared bound.
+/// The cut of the light trees, or (a mode whose far field is zero) a cleared bound
+/// where the frame reads it.
 fn far_field<'a>(
     rec: &mut Recorder<'a>,
     p: &FramePasses<'_>,
     t: &'a Targets,
     r: &'a Resident,
     plan: &FramePlan,
+    read: Outputs,
     tonemap: TonemapPush,
 ) -> Result<()> {
     let Some((bound, _)) = t.bound.as_ref() else {
         return Ok(()); // naive: exact, no bound
     };
     let Some(cut) = plan.farfield else {
-        rec.clear_image(bound, [0.0; 4]);
+        if read.error_bound {
+            rec.clear_image(bound, [0.0; 4]);
+        }
         return Ok(());
     };
     let tree = r.tree();
@@ -479,17 +491,21 @@ fn tonemap_push(settings: &RenderSettings, width: u32, height: u32) -> TonemapPu
     }
 }
 
-/// Copies what was asked for of the HDR and LDR images, the G-buffer (the
+/// Copies what was asked for of the HDR and 8-bit outputs, the G-buffer (the
 /// attachments `layout` has) and the error bound (where there is one) to the host.
 fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs, layout: GbufferLayout) {
     let rb = &t.readback;
-    let mut copies = Vec::new();
+    let mut outputs = Vec::new();
     if let Some(b) = rb.hdr.as_ref().filter(|_| read.hdr) {
-        copies.push((&t.hdr, b));
+        outputs.push((&t.hdr, b));
     }
     if let Some(b) = rb.ldr.as_ref().filter(|_| read.ldr) {
-        copies.push((&t.ldr, b));
+        outputs.push((&t.ldr, b));
     }
+    for &(output, buffer) in &outputs {
+        rec.copy_buffer(output, buffer, buffer.desc.size);
+    }
+    let mut copies = Vec::new();
     if let Some((image, buffer)) = t.bound.as_ref().filter(|_| read.error_bound) {
         copies.push((image, buffer));
     }
@@ -504,7 +520,11 @@ fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs, layout: 
         }
     }
     rec.copy_images_to_buffers(&copies);
-    let buffers: Vec<&Buffer> = copies.iter().map(|c| c.1).collect();
+    let buffers: Vec<&Buffer> = outputs
+        .iter()
+        .map(|c| c.1)
+        .chain(copies.iter().map(|c| c.1))
+        .collect();
     rec.host_reads(&buffers);
 }
 

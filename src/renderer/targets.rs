@@ -1,4 +1,6 @@
-//! The render targets of one image size: the G-buffer, depth, HDR and LDR images, the
+//! The render targets of one image size: the G-buffer and depth images, the HDR and
+//! 8-bit outputs (storage buffers in row order: cheaper to store to than images on
+//! llvmpipe, and read back as they are), the
 //! G-buffer pass's framebuffers, the culling buffers, and the host-visible buffers
 //! the results are read back into (each made on the first frame that reads it). The
 //! G-buffer's optional attachments (pbr, emissive) and the framebuffers of the
@@ -41,8 +43,10 @@ pub struct Targets {
     /// A 1×1 image bound where a frame has no optional attachment (never read).
     pub placeholder: Image,
     pub depth: Image,
-    pub hdr: Image,
-    pub ldr: Image,
+    /// RGBA32F per pixel, row by row ([`shade::HDR_TEXEL_BYTES`]).
+    pub hdr: Buffer,
+    /// RGBA8 per pixel, row by row ([`tonemap::LDR_TEXEL_BYTES`]).
+    pub ldr: Buffer,
     /// Per [`GbufferLayout::index`] (null until made).
     pub framebuffers: [vk::Framebuffer; GbufferLayout::COUNT],
     pub cull: CullBuffers,
@@ -68,43 +72,47 @@ impl Targets {
     /// what was made.
     pub fn new(ctx: &Context, pass: &GbufferPass, width: u32, height: u32) -> Result<Self> {
         use vk::ImageUsageFlags as U;
-        let storage = U::STORAGE | U::TRANSFER_SRC;
         let desc = |format| ImageDesc::new_2d(width, height, format);
-        let [position, normal, tangent, albedo, depth, hdr, ldr, placeholder] =
-            ctx.create_images([
-                ("gbuffer.position", attachment_desc(width, height, 0)),
-                ("gbuffer.normal", attachment_desc(width, height, 1)),
-                ("gbuffer.tangent", attachment_desc(width, height, 2)),
-                ("gbuffer.albedo", attachment_desc(width, height, 3)),
-                (
-                    "gbuffer.depth",
-                    desc(gbuffer::DEPTH_FORMAT).usage(U::DEPTH_STENCIL_ATTACHMENT),
-                ),
-                ("hdr", desc(shade::HDR_FORMAT).usage(storage)),
-                ("ldr", desc(tonemap::LDR_FORMAT).usage(storage)),
-                (
-                    "gbuffer.placeholder",
-                    ImageDesc::new_2d(1, 1, gbuffer::PBR_FORMAT).usage(U::STORAGE),
-                ),
-            ])?;
-        let cull = match CullBuffers::new(ctx, width, height) {
-            Ok(c) => c,
-            Err(e) => {
-                for i in [
-                    position,
-                    normal,
-                    tangent,
-                    albedo,
-                    depth,
-                    hdr,
-                    ldr,
-                    placeholder,
-                ] {
-                    ctx.destroy_image(i);
+        let [position, normal, tangent, albedo, depth, placeholder] = ctx.create_images([
+            ("gbuffer.position", attachment_desc(width, height, 0)),
+            ("gbuffer.normal", attachment_desc(width, height, 1)),
+            ("gbuffer.tangent", attachment_desc(width, height, 2)),
+            ("gbuffer.albedo", attachment_desc(width, height, 3)),
+            (
+                "gbuffer.depth",
+                desc(gbuffer::DEPTH_FORMAT).usage(U::DEPTH_STENCIL_ATTACHMENT),
+            ),
+            (
+                "gbuffer.placeholder",
+                ImageDesc::new_2d(1, 1, gbuffer::PBR_FORMAT).usage(U::STORAGE),
+            ),
+        ])?;
+        let images = [position, normal, tangent, albedo, depth, placeholder];
+        let pixels = u64::from(width) * u64::from(height);
+        let output = |bytes| {
+            let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
+            BufferDesc::gpu_only(pixels * bytes, usage)
+        };
+        let made = ctx
+            .create_buffers([
+                ("hdr", output(shade::HDR_TEXEL_BYTES)),
+                ("ldr", output(tonemap::LDR_TEXEL_BYTES)),
+            ])
+            .and_then(|outputs| match CullBuffers::new(ctx, width, height) {
+                Ok(cull) => Ok((outputs, cull)),
+                Err(e) => {
+                    outputs.into_iter().for_each(|b| ctx.destroy_buffer(b));
+                    Err(e)
                 }
+            });
+        let ([hdr, ldr], cull) = match made {
+            Ok(m) => m,
+            Err(e) => {
+                images.into_iter().for_each(|i| ctx.destroy_image(i));
                 return Err(e);
             }
         };
+        let [position, normal, tangent, albedo, depth, placeholder] = images;
         let mut t = Self {
             width,
             height,
@@ -155,10 +163,12 @@ impl Targets {
         let pixels = u64::from(self.width) * u64::from(self.height);
         let rb = &mut self.readback;
         if what.hdr && rb.hdr.is_none() {
-            rb.hdr = Some(ctx.create_buffer(BufferDesc::readback(pixels * 16), "readback.hdr")?);
+            let bytes = pixels * shade::HDR_TEXEL_BYTES;
+            rb.hdr = Some(ctx.create_buffer(BufferDesc::readback(bytes), "readback.hdr")?);
         }
         if what.ldr && rb.ldr.is_none() {
-            rb.ldr = Some(ctx.create_buffer(BufferDesc::readback(pixels * 4), "readback.ldr")?);
+            let bytes = pixels * tonemap::LDR_TEXEL_BYTES;
+            rb.ldr = Some(ctx.create_buffer(BufferDesc::readback(bytes), "readback.ldr")?);
         }
         if what.gbuffer && rb.gbuffer.is_none() {
             let desc = |i: usize| BufferDesc::readback(pixels * GBUFFER_TEXEL_BYTES[i]);
@@ -243,10 +253,12 @@ impl Targets {
             .gbuffer
             .into_iter()
             .chain(self.optional.into_iter().flatten())
-            .chain([self.placeholder, self.depth, self.hdr, self.ldr])
+            .chain([self.placeholder, self.depth])
         {
             ctx.destroy_image(i);
         }
+        ctx.destroy_buffer(self.hdr);
+        ctx.destroy_buffer(self.ldr);
         self.cull.destroy(ctx);
         if let Some((image, buffer)) = self.bound {
             ctx.destroy_image(image);
