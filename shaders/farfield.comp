@@ -97,35 +97,35 @@ uint classify(NodeHead h, Range d) {
 // A child's summary shaded. Shaded at its mean position alone, a cluster of lights is
 // underestimated wherever the falloff is convex (Jensen's inequality: on the far-field
 // scene by ~1 % on almost every pixel). Where the lights' spread about the mean is not
-// small against the distance, the summary is shaded as the unscented transform of
-// their positions instead (Julier and Uhlmann): six points at the mean ± √3 σ along
-// each axis, a sixth of the intensity each, which have the spread's first and second
-// moments per axis; clamped to the node's box, so that no point comes nearer to the
-// pixel than a light can (measured on the far-field scene with 1M lights at 160×90
-// against naive: relative error mean 0.92 %, p99 2.08 %, max 11.8 % at the mean alone;
-// unclamped 0.40 %, 2.18 %, 5.25 %; clamped 0.21 %, 0.72 %, 3.87 %). The estimate
-// pass, which only sets the criterion's scale, shades the mean alone. (The estimate is
-// not the certificate: the bound covers any estimate.)
+// small against the distance, the summary is shaded as a sigma-point set of their
+// positions instead (the unscented transform, Julier and Uhlmann): four points at the
+// mean + σ ⊙ (±1, ±1, ±1) with an even number of minus signs (a regular
+// tetrahedron's corners), a quarter of the intensity each, which have the spread's
+// mean and per-axis variance and no covariance between the axes; clamped to the
+// node's box, so that no point comes nearer to the pixel than a light can. Measured
+// on the far-field scene (examples/scenes/far_field.toml) at 960×540 against naive,
+// relative error mean / p99 / max: 0.38 %, 0.83 %, 2.81 % with the six points
+// mean ± √3 σ per axis that this set replaced, 0.20 %, 0.52 %, 1.98 % with the four,
+// and the far field 15 % faster (llvmpipe runs every light term in the code for every
+// node, whichever branch is taken); 1.18 %, 1.83 %, 5.77 % at the mean alone (320×180).
+// The estimate pass, which only sets the criterion's scale, shades the mean alone.
+// (The estimate is not the certificate: the bound covers any estimate.)
 vec3 child_term(Light l, vec3 spread, vec3 lo, vec3 hi, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 d = l.position - p;
     if (!(max3(spread) > SPREAD_NEGLIGIBLE * dot(d, d))) {
         return light_term(l, kind, model, m, p, n, x, y, v);
     }
-    vec3 r = sqrt(3.0 * spread);
+    vec3 r = sqrt(spread);
     Light s = l;
-    s.intensity = l.intensity / 6.0;
+    s.intensity = l.intensity / 4.0;
     vec3 sum = vec3(0.0);
-    s.position = clamp(l.position + vec3(r.x, 0.0, 0.0), lo, hi);
+    s.position = clamp(l.position + r, lo, hi);
     sum += light_term(s, kind, model, m, p, n, x, y, v);
-    s.position = clamp(l.position - vec3(r.x, 0.0, 0.0), lo, hi);
+    s.position = clamp(l.position + vec3(r.x, -r.y, -r.z), lo, hi);
     sum += light_term(s, kind, model, m, p, n, x, y, v);
-    s.position = clamp(l.position + vec3(0.0, r.y, 0.0), lo, hi);
+    s.position = clamp(l.position + vec3(-r.x, r.y, -r.z), lo, hi);
     sum += light_term(s, kind, model, m, p, n, x, y, v);
-    s.position = clamp(l.position - vec3(0.0, r.y, 0.0), lo, hi);
-    sum += light_term(s, kind, model, m, p, n, x, y, v);
-    s.position = clamp(l.position + vec3(0.0, 0.0, r.z), lo, hi);
-    sum += light_term(s, kind, model, m, p, n, x, y, v);
-    s.position = clamp(l.position - vec3(0.0, 0.0, r.z), lo, hi);
+    s.position = clamp(l.position + vec3(-r.x, -r.y, r.z), lo, hi);
     sum += light_term(s, kind, model, m, p, n, x, y, v);
     return sum;
 }

@@ -184,8 +184,9 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         let p99 = Measured::percentile(&m.errors, 0.99);
         let max = m.errors.last().copied().unwrap_or(1.0);
         // The targets are p99 ≤ 2 % and max ≤ 5 %. With the summaries' spread
-        // (the unscented estimate) this frame measures p99 0.80 %, max 1.44 %; shaded
-        // at their means alone, p99 1.71 %, max 3.40 %, which the tighter limits catch.
+        // (the unscented estimate, four sigma points) this frame measures p99 0.49 %,
+        // max 0.65 % (six points: 0.80 %, 1.44 %); shaded at their means alone, p99
+        // 1.71 %, max 3.40 %, which the tighter limits catch.
         assert!(p99 <= 0.012, "p99 relative error {p99}");
         assert!(max <= 0.025, "max relative error {max}");
     });
@@ -425,10 +426,12 @@ fn the_bound_holds_for_every_reflection_model() {
 }
 
 /// A cut that stops at the root, of lights placed so that the root's estimate misses
-/// three quarters of its bound: a strong light close above the ground and a third as
-/// strong one far above it (one child, estimated at their weighted mean, far from
-/// both), and a faint one higher still (the other child). The bound must hold there
-/// with little to spare: halving it fails this test.
+/// most of its bound: a strong light close above the ground and a twentieth as strong
+/// one far above it (one child, whose sigma points put half of its intensity about
+/// 16 m up, far from both), and a faint one higher still (the other child). The bound
+/// must hold there with little to spare (its error uses 0.90 of it): halving it fails
+/// this test. (With the lights of the six-point estimate's day, 0.3 and 20 m up at
+/// 1 and 1/3, the four points come close enough to use only 0.50.)
 #[test]
 fn a_root_only_cut_uses_most_of_its_bound() {
     with_renderer(|r| {
@@ -436,7 +439,7 @@ fn a_root_only_cut_uses_most_of_its_bound() {
         let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
         let scene = with_lights(
             matte_stage(),
-            vec![at(0.3, 1.0), at(20.0, 1.0 / 3.0), at(30.0, 1e-3)],
+            vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)],
         );
         let mut root_only = settings(CullMode::Lightcuts, W, H);
         root_only.culling.error = 1e6;
