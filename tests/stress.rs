@@ -254,27 +254,52 @@ fn single_pixel_and_single_line_images() {
     });
 }
 
-/// The largest image the device allows renders, or fails with a clear out-of-memory
-/// error before anything is allocated; one more pixel is an input error.
+/// The largest image the device allows renders, or fails with a clear error before
+/// anything is allocated (out of memory, or an HDR output beyond the device's storage
+/// buffer range, which then bounds the image: the largest image within it renders and
+/// one row more is refused); one more pixel than the largest image is an input error.
 #[test]
 fn largest_image_or_a_clear_error() {
     with_renderer(|r| {
         let scene = Scene::single_sphere();
         let max = r.device_info().max_image_dimension_2d;
         let before = r.live_allocations();
+        let centre_is_lit = |f: &Frame| {
+            let (w, h) = (f.width as usize, f.height as usize);
+            let centre = f.hdr[(h / 2) * w + w / 2];
+            assert!(centre[0] > 0.0, "the sphere is at the centre: {centre:?}");
+        };
         match r.render(&scene, &RenderSettings::new(max, max)) {
             Ok(f) => {
                 assert_eq!(f.hdr.len(), max as usize * max as usize);
-                let centre = f.hdr[(max as usize / 2) * max as usize + max as usize / 2];
-                assert!(centre[0] > 0.0, "the sphere is at the centre: {centre:?}");
+                centre_is_lit(&f);
             }
             Err(e) => {
-                assert!(matches!(e, Error::OutOfMemory(_)), "{e}");
                 let msg = e.to_string();
                 assert!(msg.contains(&format!("{max}×{max}")), "{msg}");
-                assert!(msg.contains("GiB"), "{msg}");
+                match e {
+                    Error::OutOfMemory(_) => assert!(msg.contains("GiB"), "{msg}"),
+                    Error::Unsupported(_) => assert!(msg.contains("storage buffers"), "{msg}"),
+                    e => panic!("not a clear size error: {e}"),
+                }
                 assert_eq!(r.live_allocations(), before, "nothing was allocated");
             }
+        }
+        let range_pixels = u64::from(r.device_info().max_storage_buffer_range) / 16;
+        if range_pixels < u64::from(max) * u64::from(max) {
+            let w = max;
+            let h = (range_pixels / u64::from(w)) as u32;
+            let f = r.render(&scene, &RenderSettings::new(w, h)).unwrap();
+            assert_eq!(f.hdr.len(), w as usize * h as usize);
+            centre_is_lit(&f);
+            // (Unchecked, its binding would exceed the device's range, and lavapipe ran
+            // such a frame without a word.)
+            let e = match r.render(&scene, &RenderSettings::new(w, h + 1)) {
+                Ok(_) => panic!("{w}×{} rendered past the storage buffer range", h + 1),
+                Err(e) => e,
+            };
+            assert!(matches!(e, Error::Unsupported(_)), "{w}×{}: {e}", h + 1);
+            assert!(e.to_string().contains("storage buffers"), "{e}");
         }
         for (w, h) in [(max + 1, 1), (1, max + 1), (0, 4), (4, 0)] {
             let e = r.render(&scene, &RenderSettings::new(w, h)).unwrap_err();

@@ -502,24 +502,24 @@ mod tests {
     bindings! {
         /// The tonemap pass's resources, as its module declares them.
         struct Tonemap {
-            hdr: image,
-            ldr: image,
+            hdr: buffer,
+            ldr: buffer,
         }
     }
 
     bindings! {
         /// A misspelt field.
         struct Misspelt {
-            hdr: image,
-            ldrr: image,
+            hdr: buffer,
+            ldrr: buffer,
         }
     }
 
     bindings! {
         /// The wrong kind.
         struct WrongKind {
-            hdr: buffer,
-            ldr: image,
+            hdr: image,
+            ldr: buffer,
         }
     }
 
@@ -527,8 +527,9 @@ mod tests {
     fn fields_match_the_reflected_bindings_by_name() {
         let slots = check("tonemap", &[&shaders::TONEMAP_COMP], Tonemap::FIELDS).unwrap();
         assert_eq!(slots.len(), 2);
-        assert_eq!((slots[0].binding.name, slots[0].field), ("hdr", 0));
-        assert_eq!((slots[1].binding.name, slots[1].field), ("ldr", 1));
+        // The blocks' names (the instances are unnamed).
+        assert_eq!((slots[0].binding.name, slots[0].field), ("Hdr", 0));
+        assert_eq!((slots[1].binding.name, slots[1].field), ("Ldr", 1));
         assert!(!slots[0].binding.access.writes());
         assert!(!slots[1].binding.access.reads());
         // Block names match snake-case fields.
@@ -548,15 +549,15 @@ mod tests {
         let text = e.to_string();
         assert!(
             text.contains("hdr")
-                && text.contains("storage image")
-                && text.contains("storage buffer"),
+                && text.contains("storage buffer")
+                && text.contains("storage image"),
             "{text}"
         );
         // A field the shader lacks.
         let fields = [
-            ("hdr", FieldKind::Image),
-            ("ldr", FieldKind::Image),
-            ("extra", FieldKind::Buffer),
+            ("hdr", FieldKind::Buffer),
+            ("ldr", FieldKind::Buffer),
+            ("extra", FieldKind::Image),
         ];
         let text = check("tonemap", &[&shaders::TONEMAP_COMP], &fields)
             .unwrap_err()

@@ -293,7 +293,8 @@ const fn gbuffer_readback_bytes() -> u64 {
     sum
 }
 
-/// Checks an image size against the device's largest image and its memory.
+/// Checks an image size against the device's largest image, the range of its storage
+/// buffers (the HDR output is one) and its memory.
 pub(crate) fn check_size(
     info: &DeviceInfo,
     width: u32,
@@ -309,6 +310,17 @@ pub(crate) fn check_size(
                 format!("{v} is not in 1..={max} (the device's largest image)"),
             ));
         }
+    }
+    // The shaders store the HDR output as one storage buffer.
+    let hdr_texel = crate::passes::shade::HDR_TEXEL_BYTES;
+    let hdr = u64::from(width) * u64::from(height) * hdr_texel;
+    let range = u64::from(info.max_storage_buffer_range);
+    if hdr > range {
+        return Err(Error::Unsupported(format!(
+            "{width}×{height} needs an HDR output of {hdr} bytes; this device's storage \
+             buffers reach {range} bytes ({} pixels at most)",
+            range / hdr_texel
+        )));
     }
     let per_pixel = BYTES_PER_PIXEL
         + [read.hdr, read.ldr, read.gbuffer]
@@ -329,4 +341,57 @@ pub(crate) fn check_size(
         )));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn device(max_storage_buffer_range: u32, device_local_bytes: u64) -> DeviceInfo {
+        DeviceInfo {
+            name: "test".into(),
+            device_type: "cpu".into(),
+            api_version: "1.3.0".into(),
+            driver: String::new(),
+            vendor_id: 0,
+            device_id: 0,
+            timestamp_period_ns: 1.0,
+            timestamps: true,
+            max_image_dimension_2d: 16384,
+            max_storage_buffer_range,
+            max_texel_buffer_elements: 1 << 27,
+            max_compute_work_group_count: [65535; 3],
+            max_compute_work_group_invocations: 1024,
+            max_compute_shared_memory_size: 32768,
+            max_push_constants_size: 256,
+            device_local_bytes,
+            other_devices: Vec::new(),
+        }
+    }
+
+    /// The HDR output is one storage buffer: an image beyond the device's range is
+    /// refused, naming both sizes, whatever the memory; within it, the memory decides.
+    #[test]
+    fn the_storage_buffer_range_and_the_memory_bound_the_image() {
+        let read = Outputs {
+            hdr: true,
+            ldr: true,
+            ..Outputs::default()
+        };
+        let lavapipe = device(1 << 27, 1 << 40);
+        assert!(check_size(&lavapipe, 4096, 2048, read, false).is_ok());
+        let e = check_size(&lavapipe, 4096, 2049, read, false).unwrap_err();
+        assert!(matches!(e, Error::Unsupported(_)), "{e}");
+        let text = e.to_string();
+        assert!(
+            text.contains("4096×2049") && text.contains("134217728") && text.contains("8388608"),
+            "{text}"
+        );
+        // A range of 4 GiB - 1: 8192×8192 fits it, not 1 GiB of memory.
+        let small = device(u32::MAX, 1 << 30);
+        let e = check_size(&small, 8192, 8192, read, false).unwrap_err();
+        assert!(matches!(e, Error::OutOfMemory(_)), "{e}");
+        assert!(e.to_string().contains("GiB"), "{e}");
+        assert!(check_size(&device(u32::MAX, 1 << 40), 8192, 8192, read, false).is_ok());
+    }
 }
