@@ -10,7 +10,7 @@
 // certified cut: a node is refined while its bound exceeds E T (Walter et al.'s
 // criterion, against that estimate of the total). A subgroup walks one cut for all
 // its invocations, refining a node where any of them asks (llvmpipe loads a node once
-// for all lanes and runs one path); after `cap` nodes visited (the host shares
+// for all lanes and runs one path); after `cap` loop iterations (the host shares
 // llvmpipe's loop budget among the walks: FarfieldVariant::cut_cap) it refines no more, and
 // the pixels that still asked are counted as capped (a negative node count in the
 // bound image).
@@ -173,39 +173,58 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
 }
 
 // Pass 2: adds tree k's certified cut to `cut` for the invocations with `mine` (the
-// subgroup's invocations all call it together).
+// subgroup's invocations all call it together). `visits` counts the iterations of
+// both loops, which is what llvmpipe's loop budget counts.
 void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
     float target = pc.error * max3(cut.estimate);
     uint i = 1u;
     uint visits = 0u;
     do {
         ++visits;
-        NodeHead h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
-        Range d = box_distance(p, h.lo, h.hi);
-        uint cls = classify(h, d);
-        bool exact = h.exact;
-        // A mixed node is refined whatever its bound: where some invocation has one,
-        // the subgroup descends on the node's head alone (most of a near-field pixel's
-        // visits are on the paths down to its listed lights).
-        if (subgroupAny(mine && !exact && cls == MIXED) && visits < pc.cap) {
+        NodeHead h;
+        Range d;
+        uint cls;
+        TreeNode t;
+        NodeEval e;
+        bool horizon;
+        // The descent: while some invocation surely refines the node, the subgroup
+        // descends on the node's bound alone, in a loop of its own. Surely: a mixed
+        // node (refined whatever its bound: most of a near-field pixel's visits are
+        // on the paths down to its listed lights), or one where half of hi - lo, less
+        // than the bound whatever the estimate, exceeds the target. llvmpipe runs
+        // every instruction of a loop's body at every iteration, whichever branches
+        // are taken, so the estimate's light terms, outside this loop, run only for
+        // the nodes whose bound depends on them (the far field of
+        // examples/scenes/far_field.toml at 320x180 2.71-2.94 s instead of
+        // 3.51-3.68 s in alternating runs, with the same cuts and pixels).
+        for (;;) {
+            ++visits;
+            h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
+            d = box_distance(p, h.lo, h.hi);
+            cls = classify(h, d);
+            t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+            e = bound_node(t, kind, model, m, p, n, v, d);
+            if (cls == NEAR) {
+                e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
+            }
+            // A node across the surface's horizon (some lights lit, others not) is
+            // estimated with a bias that its neighbours share, not one that cancels:
+            // such nodes are refined HORIZON times further (measured on
+            // examples/scenes/far_field.toml: at 0.25 the sphere's top reached 5.9 %,
+            // at 0.1 3.4 %, with 4 % more nodes).
+            horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
+            float limit = horizon ? HORIZON * target : target;
+            bool surely = cls == MIXED || (!BOUND_ONLY && 0.5 * max3(e.hi - e.lo) > limit);
+            if (h.exact || visits >= pc.cap || !subgroupAny(mine && surely)) {
+                break;
+            }
             i *= 2u;
-            continue;
         }
-        TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
-        NodeEval e = bound_node(t, kind, model, m, p, n, v, d);
-        e.est = estimate(t, true, kind, model, m, p, n, x, y, v);
-        if (cls == NEAR) {
-            e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
-        }
+        bool exact = h.exact;
+        e.est = cls == NEAR ? vec3(0.0) : estimate(t, true, kind, model, m, p, n, x, y, v);
         // A node of two lights, summed exactly, has no error (and no far part to guess).
         vec3 b = exact ? vec3(0.0) : max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
         cls = exact ? FAR : cls;
-        // A node across the surface's horizon (some lights lit, others not) is
-        // estimated with a bias that its neighbours share, not one that cancels:
-        // such nodes are refined HORIZON times further (measured on
-        // examples/scenes/far_field.toml: at 0.25 the sphere's top reached 5.9 %, at 0.1
-        // 3.4 %, with 4 % more nodes).
-        bool horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
         bool coarse_enough = max3(b) <= (horizon ? HORIZON * target : target);
         bool wants = mine && !exact && (cls == MIXED || (!BOUND_ONLY && !coarse_enough));
         if (subgroupAny(wants) && visits < pc.cap) {

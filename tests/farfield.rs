@@ -474,8 +474,9 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
         assert!(!m.errors.is_empty(), "nothing was compared");
         let (capped, most) = (m.capped, m.largest_cut);
         assert!(capped > 64, "{capped} of 128 pixels capped");
-        // A capped subgroup visits 64,256 nodes; a pixel's cut holds the ones it
-        // accepted, about half of them.
+        // A capped subgroup spends 64,160 loop iterations (the descent's and the
+        // estimated nodes'); a pixel's cut holds the nodes it accepted, about a third
+        // of them (21,377 when written).
         assert!(most > 20_000.0, "the largest cut has only {most} nodes");
     });
 }

@@ -27,6 +27,10 @@ pub const BOUND_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// walks.
 pub const WALK_BUDGET: u32 = 64512;
 
+/// The iterations a tree's walks may take beyond their caps: the depth (below 32,
+/// node indices being 32-bit) once for the estimate pass and twice for the cut.
+pub const WALK_TAIL: u32 = 3 * 32;
+
 /// Nodes the estimate pass (`farfield.comp`'s `ESTIMATE_CAP`) visits in one tree at
 /// most.
 pub const ESTIMATE_CAP: u32 = 256;
@@ -64,14 +68,18 @@ pub struct FarfieldVariant {
 }
 
 impl FarfieldVariant {
-    /// Nodes a subgroup visits in one tree before it stops refining: the cap on a
-    /// pixel's cut (beyond it, at most the tree's depth more are accepted unrefined).
-    /// Each model in use and each tree has a walk of its own, so the walk budget is
-    /// shared among them: from 2,816 with all seven models and three kinds
-    /// (7 · 3 · (2816 + 256) = 64512) up to 64,256 with one of each.
+    /// Loop iterations a subgroup spends on one tree's certified walk before it
+    /// stops refining: the cap on a pixel's cut. The walk's two loops (the descent on
+    /// the bound alone, and the estimated nodes) both count; beyond the cap, at most
+    /// the tree's depth more nodes are accepted unrefined, two iterations each, and
+    /// the estimate pass's walk likewise takes at most the depth beyond
+    /// [`ESTIMATE_CAP`]: [`WALK_TAIL`] for both. Each model in use and each tree has a
+    /// walk of its own, so the walk budget is shared among them: from 2,720 with all
+    /// seven models and three kinds (7 · 3 · (2720 + 256 + 96) = 64512) up to 64,160
+    /// with one of each.
     pub fn cut_cap(&self) -> u32 {
         let walks = self.models.count_ones().max(1) * self.kinds.count_ones().max(1);
-        WALK_BUDGET / walks - ESTIMATE_CAP
+        WALK_BUDGET / walks - ESTIMATE_CAP - WALK_TAIL
     }
 
     fn constants(&self) -> [u32; 8] {
