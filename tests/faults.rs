@@ -9,8 +9,8 @@ mod common;
 
 use common::*;
 use lightsum::{
-    ContextOptions, Error, Fault, FaultInjection, RenderSettings, Renderer, Scene, Validation,
-    ValidationLog,
+    ContextOptions, CullMode, Culling, Error, Fault, FaultInjection, RenderSettings, Renderer,
+    Scene, Validation, ValidationLog,
 };
 use std::sync::Arc;
 
@@ -124,4 +124,43 @@ fn pipeline_failure_at_every_shader() {
         }
     }
     assert!(failures >= 6, "only {failures} shaders");
+}
+
+/// The shade and far-field pipelines are built for each specialization on a frame's
+/// first use of it, not with the renderer: a shader module failing there is an error
+/// of that frame, and the same renderer then renders the frame as a fresh one does.
+#[test]
+fn pipeline_failure_at_a_variants_first_use() {
+    let scene = Scene::single_sphere();
+    let settings = RenderSettings {
+        culling: Culling {
+            mode: CullMode::Lightcuts,
+            ..Culling::default()
+        },
+        ..RenderSettings::new(16, 16)
+    };
+    let expected = with_renderer(|r| r.render(&scene, &settings).unwrap());
+    let mut failures = 0;
+    for after in 0.. {
+        let (first, again) = with_renderer(|r| {
+            r.inject_fault(inject(Fault::Pipeline, after));
+            let first = r.render(&scene, &settings);
+            r.inject_fault(None);
+            (first, r.render(&scene, &settings).unwrap())
+        });
+        assert_eq!(again.hdr, expected.hdr, "after failure {after}");
+        match first {
+            Err(e) => {
+                assert!(matches!(e, Error::Vulkan { .. }), "shader {after}: {e}");
+                assert!(e.to_string().contains("vkCreateShaderModule"), "{e}");
+                failures += 1;
+            }
+            Ok(frame) => {
+                assert_eq!(frame.hdr, expected.hdr);
+                break;
+            }
+        }
+    }
+    // The shade pass's variant and the far field's.
+    assert!(failures >= 2, "only {failures} variants");
 }

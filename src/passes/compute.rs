@@ -24,6 +24,7 @@ const MAX_VARIANTS: usize = 64;
 /// built so far.
 pub struct ComputePass {
     set: BoundSet,
+    /// Null for a pass made by [`ComputePass::specialized`].
     pipeline: vk::Pipeline,
     shader: &'static Shader,
     name: String,
@@ -54,8 +55,35 @@ impl ComputePass {
         }
     }
 
-    /// The pipeline with default specialization constants.
+    /// The descriptor set of `shader` for the resources of `B`, without a pipeline
+    /// yet: for passes that only ever dispatch [`ComputePass::variant`]s. Creating a
+    /// pipeline is most of a renderer's start on lavapipe (spirv_to_nir and NIR's
+    /// passes over the whole shader before specialization removes most of it): the
+    /// default pipelines of `shade.comp` and `farfield.comp`, which no frame
+    /// dispatched, took 0.7-0.9 s and 2.1-2.3 s of every `Renderer::new`.
+    pub fn specialized<'a, B: Bindings<'a>>(
+        ctx: &Context,
+        shader: &'static Shader,
+        name: &str,
+    ) -> Result<Self> {
+        let set = BoundSet::new::<B>(ctx, name, &[shader], vk::ShaderStageFlags::COMPUTE)?;
+        Ok(Self {
+            set,
+            pipeline: vk::Pipeline::null(),
+            shader,
+            name: name.to_string(),
+            variants: HashMap::new(),
+        })
+    }
+
+    /// The pipeline with default specialization constants (not for a pass made by
+    /// [`ComputePass::specialized`]).
     pub fn pipeline(&self) -> vk::Pipeline {
+        debug_assert!(
+            self.pipeline != vk::Pipeline::null(),
+            "{}: no default pipeline",
+            self.name
+        );
         self.pipeline
     }
 
@@ -130,7 +158,9 @@ impl ComputePass {
         for (_, p) in self.variants {
             ctx.destroy_pipeline(p);
         }
-        ctx.destroy_pipeline(self.pipeline);
+        if self.pipeline != vk::Pipeline::null() {
+            ctx.destroy_pipeline(self.pipeline);
+        }
         self.set.destroy(ctx);
     }
 }

@@ -100,9 +100,10 @@ impl FarfieldVariant {
 pub struct FarfieldPass(ComputePass);
 
 impl FarfieldPass {
-    /// Builds the pipeline.
+    /// The pass's descriptor set; its variants are built on first use.
     pub fn new(ctx: &Context) -> Result<Self> {
-        ComputePass::new::<FarfieldBindings>(ctx, &shaders::FARFIELD_COMP, "farfield").map(Self)
+        ComputePass::specialized::<FarfieldBindings>(ctx, &shaders::FARFIELD_COMP, "farfield")
+            .map(Self)
     }
 
     /// The pipeline of `variant`, built on first use.

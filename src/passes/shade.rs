@@ -52,9 +52,9 @@ bindings! {
 pub struct ShadePass(pub ComputePass);
 
 impl ShadePass {
-    /// Builds the pipeline.
+    /// The pass's descriptor set; its variants are built on first use.
     pub fn new(ctx: &Context) -> Result<Self> {
-        ComputePass::new::<ShadeBindings>(ctx, &shaders::SHADE_COMP, "shade").map(Self)
+        ComputePass::specialized::<ShadeBindings>(ctx, &shaders::SHADE_COMP, "shade").map(Self)
     }
 
     /// The variant for these specialization constants (see `shade.comp`).
