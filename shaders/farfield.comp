@@ -65,7 +65,8 @@ layout(constant_id = 7) const uint ESTIMATE_CAP = 256u;
 // The share of E·T that a node across the surface's horizon may take.
 const float HORIZON = 0.1;
 // A child whose spread (per axis) is below this share of its squared distance is
-// shaded at its mean alone: the unscented transform would change it by ~1e-4.
+// shaded at its mean (its four points put there): the unscented transform would
+// change it by ~1e-4.
 const float SPREAD_NEGLIGIBLE = 1e-4;
 
 const uint FAR = 0u;
@@ -112,10 +113,9 @@ uint classify(NodeHead h, Range d) {
 // (The estimate is not the certificate: the bound covers any estimate.)
 vec3 child_term(Light l, vec3 spread, vec3 lo, vec3 hi, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 d = l.position - p;
-    if (!(max3(spread) > SPREAD_NEGLIGIBLE * dot(d, d))) {
-        return light_term(l, kind, model, m, p, n, x, y, v);
-    }
-    vec3 r = sqrt(spread);
+    // Four points at the mean where the spread is negligible, rather than a branch
+    // to one light term: llvmpipe would run both.
+    vec3 r = max3(spread) > SPREAD_NEGLIGIBLE * dot(d, d) ? sqrt(spread) : vec3(0.0);
     Light s = l;
     s.intensity = l.intensity / 4.0;
     vec3 sum = vec3(0.0);
@@ -130,17 +130,31 @@ vec3 child_term(Light l, vec3 spread, vec3 lo, vec3 hi, uint kind, uint model, M
     return sum;
 }
 
-// The node's estimate: its children's summaries shaded. Where the children are
-// lights this is exact (NEAR_FIELD: without the lights within range, which the lists
-// hold).
-vec3 estimate(TreeNode t, bool spread, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
-    vec3 a = child_term(t.left, spread ? t.spread_left : vec3(0.0), t.lo, t.hi, kind, model, m, p, n, x, y, v);
-    vec3 b = child_term(t.right, spread ? t.spread_right : vec3(0.0), t.lo, t.hi, kind, model, m, p, n, x, y, v);
+// a + b, the terms of node t's left and right summaries, where the children are
+// lights without those within range of p (NEAR_FIELD: the lists hold them).
+vec3 far_children(TreeNode t, vec3 a, vec3 b, vec3 p) {
     if (NEAR_FIELD && t.exact != 0u) {
         a = within_range(t.left, p) ? vec3(0.0) : a;
         b = within_range(t.right, p) ? vec3(0.0) : b;
     }
     return a + b;
+}
+
+// The node's estimate: its children's summaries shaded. Where the children are
+// lights this is exact.
+vec3 estimate(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 a = child_term(t.left, t.spread_left, t.lo, t.hi, kind, model, m, p, n, x, y, v);
+    vec3 b = child_term(t.right, t.spread_right, t.lo, t.hi, kind, model, m, p, n, x, y, v);
+    return far_children(t, a, b, p);
+}
+
+// The node's estimate with each child's summary at its mean alone: the estimate
+// pass's. A function of its own rather than estimate() with no spread, whose
+// sigma-point code llvmpipe would run at every node whichever branch is taken.
+vec3 mean_estimate(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
+    vec3 a = light_term(t.left, kind, model, m, p, n, x, y, v);
+    vec3 b = light_term(t.right, kind, model, m, p, n, x, y, v);
+    return far_children(t, a, b, p);
 }
 
 // The next subtree after i in depth-first order: up past every right child, then to
@@ -165,7 +179,7 @@ vec3 estimate_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, ve
             continue;
         }
         TreeNode t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
-        vec3 e = estimate(t, false, kind, model, m, p, n, x, y, v);
+        vec3 e = mean_estimate(t, kind, model, m, p, n, x, y, v);
         sum += cls == FAR || h.exact ? e : (cls == MIXED ? 0.5 * e : vec3(0.0));
         i = next_subtree(i);
     } while (i != 1u);
@@ -202,7 +216,7 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
             h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
             d = box_distance(p, h.lo, h.hi);
             cls = classify(h, d);
-            t = fetch_node(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+            t = fetch_bounds(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
             e = bound_node(t, kind, model, m, p, n, v, d);
             if (cls == NEAR) {
                 e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
@@ -221,7 +235,9 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
             i *= 2u;
         }
         bool exact = h.exact;
-        e.est = cls == NEAR ? vec3(0.0) : estimate(t, true, kind, model, m, p, n, x, y, v);
+        // The summaries only for the node the descent stopped at.
+        fetch_summaries(node_texels, tk.node_base + i, t);
+        e.est = cls == NEAR ? vec3(0.0) : estimate(t, kind, model, m, p, n, x, y, v);
         // A node of two lights, summed exactly, has no error (and no far part to guess).
         vec3 b = exact ? vec3(0.0) : max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
         cls = exact ? FAR : cls;

@@ -119,6 +119,30 @@ TreeNode fetch_node(utextureBuffer texels, uint i, bool ranges, bool spot) {
     return decode_node(w, ranges, spot);
 }
 
+// Node i's fields that its bound needs, the texels before its summaries (the
+// summaries are left zero): what the far field's descent loads at every step.
+TreeNode fetch_bounds(utextureBuffer texels, uint i, bool ranges, bool spot) {
+    int at = int(i * NODE_TEXELS);
+    uvec4 w[NODE_TEXELS];
+    for (uint k = 0u; k < NODE_TEXELS; ++k) {
+        w[k] = k < NODE_HEAD_TEXELS ? texelFetch(texels, at + int(k)) : uvec4(0u);
+    }
+    return decode_node(w, ranges, spot);
+}
+
+// Node i's two summaries into t (the rest of fetch_node after fetch_bounds).
+void fetch_summaries(utextureBuffer texels, uint i, inout TreeNode t) {
+    int at = int(i * NODE_TEXELS);
+    uvec4 w[NODE_TEXELS];
+    for (uint k = NODE_HEAD_TEXELS; k < NODE_TEXELS; ++k) {
+        w[k] = texelFetch(texels, at + int(k));
+    }
+    t.left = decode_light(w[8], w[9], w[10], w[11], w[12]);
+    t.right = decode_light(w[13], w[14], w[15], w[16], w[17]);
+    t.spread_left = uintBitsToFloat(w[18].xyz);
+    t.spread_right = uintBitsToFloat(w[19].xyz);
+}
+
 // What a walk needs to decide whether to descend into node i before loading the rest:
 // the box, whether the children are lights, and the culling ranges (smallest,
 // largest; zero unless `ranges`).
