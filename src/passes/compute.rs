@@ -79,9 +79,9 @@ impl ComputePass {
     /// The pipeline with default specialization constants (not for a pass made by
     /// [`ComputePass::specialized`]).
     pub fn pipeline(&self) -> vk::Pipeline {
-        debug_assert!(
+        assert!(
             self.pipeline != vk::Pipeline::null(),
-            "{}: no default pipeline",
+            "{}: a specialized pass has no default pipeline",
             self.name
         );
         self.pipeline
@@ -150,7 +150,7 @@ impl ComputePass {
         height: u32,
     ) -> Result<()> {
         let groups = [group_count(width, TILE), group_count(height, TILE), 1];
-        self.dispatch(rec, self.pipeline, bindings, push, groups)
+        self.dispatch(rec, self.pipeline(), bindings, push, groups)
     }
 
     /// Destroys the pipeline, its variants and its layout.
