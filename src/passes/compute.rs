@@ -39,17 +39,14 @@ impl ComputePass {
         shader: &'static Shader,
         name: &str,
     ) -> Result<Self> {
-        let set = BoundSet::new::<B>(ctx, name, &[shader], vk::ShaderStageFlags::COMPUTE)?;
-        match ctx.create_compute_pipeline(shader, set.layout.layout, name, &[]) {
-            Ok(pipeline) => Ok(Self {
-                set,
-                pipeline,
-                shader,
-                name: name.to_string(),
-                variants: HashMap::new(),
-            }),
+        let mut pass = Self::specialized::<B>(ctx, shader, name)?;
+        match ctx.create_compute_pipeline(shader, pass.set.layout.layout, name, &[]) {
+            Ok(pipeline) => {
+                pass.pipeline = pipeline;
+                Ok(pass)
+            }
             Err(e) => {
-                set.destroy(ctx);
+                pass.destroy(ctx);
                 Err(e)
             }
         }
