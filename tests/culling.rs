@@ -40,16 +40,16 @@ fn matte_stage() -> Scene {
 
 /// |culled − naive| ≤ Σ over lights beyond their range of (ρ_d + ρ_s)·I·att(d) (each
 /// below ε·(ρ_d + ρ_s) by construction of the range), plus both images' float
-/// tolerance from the reference.
+/// tolerance from `reference` (the CPU reference of naive's G-buffer).
 fn assert_within_epsilon_bound(
     name: &str,
     scene: &Scene,
     naive: &Frame,
+    reference: &reference::ReferenceImage,
     culled: &Frame,
     epsilon: f32,
 ) {
     let gb = naive.gbuffer.as_ref().unwrap();
-    let reference = reference::shade_gbuffer(scene, gb, W, H);
     let ranges: Vec<f32> = scene.lights.iter().map(|l| l.cull_range(epsilon)).collect();
     let mut worst = 0.0f64;
     for i in 0..naive.hdr.len() {
@@ -190,12 +190,14 @@ fn culled_modes_match_naive_within_the_epsilon_bound() {
             let epsilon = 1e-3;
             let naive = render(r, &scene, CullMode::Naive, epsilon);
             assert!(lit_fraction(&naive, 0.05) > 0.3, "{name}: too dark");
+            let reference = reference::shade_gbuffer(&scene, naive.gbuffer.as_ref().unwrap(), W, H);
             for mode in [CullMode::Tiled, CullMode::Clustered] {
                 let culled = render(r, &scene, mode, epsilon);
                 assert_within_epsilon_bound(
                     &format!("{name}/{}", mode.name()),
                     &scene,
                     &naive,
+                    &reference,
                     &culled,
                     epsilon,
                 );
@@ -235,10 +237,10 @@ fn no_light_is_dropped_when_every_light_covers_every_pixel() {
         }
         // ε so small that every light reaches every pixel.
         let naive = render(r, &scene, CullMode::Naive, 1e-12);
+        let gb = naive.gbuffer.as_ref().unwrap();
+        let reference = reference::shade_gbuffer(&scene, gb, W, H);
         for mode in [CullMode::Tiled, CullMode::Clustered] {
             let culled = render(r, &scene, mode, 1e-12);
-            let gb = naive.gbuffer.as_ref().unwrap();
-            let reference = reference::shade_gbuffer(&scene, gb, W, H);
             for (i, (a, b)) in naive.hdr.iter().zip(&culled.hdr).enumerate() {
                 if gb.position[i][3] == 0.0 {
                     continue;
@@ -844,6 +846,7 @@ fn two_models_in_one_frame_match_the_reference_and_naive() {
                 &format!("two_models/{}", mode.name()),
                 &scene,
                 &naive,
+                &reference,
                 &culled,
                 epsilon,
             );
