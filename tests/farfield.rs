@@ -72,23 +72,52 @@ fn assert_certified_at(
     scene: &Scene,
     mode: RenderSettings,
 ) -> Measured {
-    let (w, h) = (mode.width, mode.height);
-    let naive = r
-        .render(
-            scene,
-            &RenderSettings {
-                read_gbuffer: true,
-                ..settings(CullMode::Naive, w, h)
-            },
-        )
-        .expect("naive");
+    let naive = Naive::render(r, scene, mode.width, mode.height);
+    assert_certified_against(r, name, &naive, mode)
+}
+
+/// A naive frame of a scene (with its G-buffer) and the float tolerance of each of
+/// its pixels from the CPU reference: what the modes are compared with.
+struct Naive {
+    frame: Frame,
+    tolerance: Vec<[f32; 3]>,
+}
+
+impl Naive {
+    /// Uploads `scene` and renders it naively at `w`×`h`.
+    fn render(r: &mut Renderer, scene: &Scene, w: u32, h: u32) -> Self {
+        let frame = r
+            .render(
+                scene,
+                &RenderSettings {
+                    read_gbuffer: true,
+                    ..settings(CullMode::Naive, w, h)
+                },
+            )
+            .expect("naive");
+        let gb = frame.gbuffer.as_ref().unwrap();
+        let tolerance = reference::shade_gbuffer(scene, gb, w, h).tolerance;
+        Self { frame, tolerance }
+    }
+}
+
+/// [`assert_certified_at`] against a naive frame of the scene the renderer holds, at
+/// the size of `mode`.
+fn assert_certified_against(
+    r: &mut Renderer,
+    name: &str,
+    naive: &Naive,
+    mode: RenderSettings,
+) -> Measured {
+    assert_eq!(
+        (naive.frame.width, naive.frame.height),
+        (mode.width, mode.height)
+    );
     let frame = r.draw(&mode).expect("mode");
     assert_eq!(frame.culling, mode.culling.mode);
-    let gb = naive.gbuffer.as_ref().unwrap();
-    let tolerance = reference::shade_gbuffer(scene, gb, w, h).tolerance;
     Measured {
         list_entries: frame.list_entries,
-        ..compare(name, &naive, &frame, &tolerance)
+        ..compare(name, &naive.frame, &frame, &naive.tolerance)
     }
 }
 
@@ -233,8 +262,9 @@ fn the_near_field_split_sets_the_work_not_the_sum() {
         }
         let small = (48, 27);
         let tiled = |near| at(CullMode::Tiled, near, FarField::Tree, small);
-        let default = assert_certified_at(r, "tiled", &scene, tiled(split));
-        let fine = assert_certified_at(r, "tiled at 1e-3", &scene, tiled(1e-3));
+        let small_naive = Naive::render(r, &scene, small.0, small.1);
+        let default = assert_certified_against(r, "tiled", &small_naive, tiled(split));
+        let fine = assert_certified_against(r, "tiled at 1e-3", &small_naive, tiled(1e-3));
         // ε = 10⁻³ lists each light √20 ≈ 4.5 times as far as 0.02 does, over ~20
         // times the area of ground.
         assert!(
@@ -593,8 +623,9 @@ fn tiled_and_clustered_take_what_their_lists_leave_from_the_far_field() {
                 in_box(Vec3::new(-20.0, 0.3, -20.0), Vec3::new(20.0, 5.0, 20.0)),
             ),
         );
+        let naive = Naive::render(r, &scene, W, H);
         for mode in [CullMode::Tiled, CullMode::Clustered] {
-            assert_certified(r, mode.name(), &scene, mode, W, H);
+            assert_certified_against(r, mode.name(), &naive, settings(mode, W, H));
             // Dropping the far lights: the bound says how much they add.
             let drop = RenderSettings {
                 culling: Culling {
@@ -604,20 +635,12 @@ fn tiled_and_clustered_take_what_their_lists_leave_from_the_far_field() {
                 },
                 ..RenderSettings::new(W, H)
             };
-            let naive = r
-                .draw(&RenderSettings {
-                    read_gbuffer: true,
-                    ..settings(CullMode::Naive, W, H)
-                })
-                .unwrap();
             let dropped = r.draw(&drop).unwrap();
-            let gb = naive.gbuffer.as_ref().unwrap();
-            let tolerance = reference::shade_gbuffer(&scene, gb, W, H).tolerance;
             let m = compare(
                 &format!("{} dropping", mode.name()),
-                &naive,
+                &naive.frame,
                 &dropped,
-                &tolerance,
+                &naive.tolerance,
             );
             assert!(
                 m.errors.last().copied().unwrap_or(0.0) > 0.0,
