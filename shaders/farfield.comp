@@ -200,7 +200,7 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
         uint cls;
         TreeNode t;
         NodeEval e;
-        bool horizon;
+        float limit;
         // The descent: while some invocation surely refines the node, the subgroup
         // descends on the node's bound alone, in a loop of its own. Surely: a mixed
         // node (refined whatever its bound: most of a near-field pixel's visits are
@@ -213,10 +213,10 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
         // 3.51-3.68 s in alternating runs, with the same cuts and pixels).
         for (;;) {
             ++visits;
-            h = fetch_head(node_texels, tk.node_base + i, NEAR_FIELD);
+            t = fetch_bounds(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
+            h = head_of(t);
             d = box_distance(p, h.lo, h.hi);
             cls = classify(h, d);
-            t = fetch_bounds(node_texels, tk.node_base + i, NEAR_FIELD, kind != LIGHT_POINT);
             e = bound_node(t, kind, model, m, p, n, v, d);
             if (cls == NEAR) {
                 e = NodeEval(vec3(0.0), vec3(0.0), vec3(0.0));
@@ -226,8 +226,8 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
             // such nodes are refined HORIZON times further (measured on
             // examples/scenes/far_field.toml: at 0.25 the sphere's top reached 5.9 %,
             // at 0.1 3.4 %, with 4 % more nodes).
-            horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
-            float limit = horizon ? HORIZON * target : target;
+            bool horizon = max3(e.lo) <= 0.0 && max3(e.hi) > 0.0;
+            limit = horizon ? HORIZON * target : target;
             bool surely = cls == MIXED || (!BOUND_ONLY && 0.5 * max3(e.hi - e.lo) > limit);
             if (h.exact || visits >= pc.cap || !subgroupAny(mine && surely)) {
                 break;
@@ -241,7 +241,7 @@ void cut_pass(TreeKind tk, uint kind, uint model, bool mine, Material m, vec3 p,
         // A node of two lights, summed exactly, has no error (and no far part to guess).
         vec3 b = exact ? vec3(0.0) : max(max(e.hi - e.est, e.est - e.lo), vec3(0.0));
         cls = exact ? FAR : cls;
-        bool coarse_enough = max3(b) <= (horizon ? HORIZON * target : target);
+        bool coarse_enough = max3(b) <= limit;
         bool wants = mine && !exact && (cls == MIXED || (!BOUND_ONLY && !coarse_enough));
         if (subgroupAny(wants) && visits < pc.cap) {
             i *= 2u;

@@ -153,6 +153,11 @@ struct NodeHead {
     vec2 ranges;
 };
 
+// The head of a node already loaded (fetch_bounds or fetch_node).
+NodeHead head_of(TreeNode t) {
+    return NodeHead(t.lo, t.hi, t.exact != 0u, t.ranges.xy);
+}
+
 NodeHead fetch_head(utextureBuffer texels, uint i, bool ranges) {
     int at = int(i * NODE_TEXELS);
     NodeHead h;
