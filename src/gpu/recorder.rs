@@ -322,15 +322,25 @@ impl<'a> Recorder<'a> {
 
     /// Copies the first `bytes` bytes of `src` to `dst`.
     pub fn copy_buffer(&mut self, src: &Buffer, dst: &Buffer, bytes: u64) {
-        self.use_buffer(src, Use::TRANSFER_READ);
-        self.use_buffer(dst, Use::TRANSFER_WRITE);
+        self.copy_buffers(&[(src, dst, bytes)]);
+    }
+
+    /// Copies the first `bytes` of each source to its destination, behind one set of
+    /// barriers for all of them.
+    pub fn copy_buffers(&mut self, copies: &[(&Buffer, &Buffer, u64)]) {
+        for &(src, dst, _) in copies {
+            self.use_buffer(src, Use::TRANSFER_READ);
+            self.use_buffer(dst, Use::TRANSFER_WRITE);
+        }
         self.flush();
-        let region = vk::BufferCopy::default().size(bytes);
-        unsafe {
-            self.ctx
-                .device
-                .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
-        };
+        for &(src, dst, bytes) in copies {
+            let region = vk::BufferCopy::default().size(bytes);
+            unsafe {
+                self.ctx
+                    .device
+                    .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
+            };
+        }
     }
 
     /// Copies each image (all of its first layer) to the start of its buffer,

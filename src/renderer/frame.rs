@@ -502,9 +502,11 @@ fn read_back<'a>(rec: &mut Recorder<'a>, t: &'a Targets, read: Outputs, layout: 
     if let Some(b) = rb.ldr.as_ref().filter(|_| read.ldr) {
         outputs.push((&t.ldr, b));
     }
-    for &(output, buffer) in &outputs {
-        rec.copy_buffer(output, buffer, buffer.desc.size);
-    }
+    let sized: Vec<_> = outputs
+        .iter()
+        .map(|&(output, buffer)| (output, buffer, buffer.desc.size))
+        .collect();
+    rec.copy_buffers(&sized);
     let mut copies = Vec::new();
     if let Some((image, buffer)) = t.bound.as_ref().filter(|_| read.error_bound) {
         copies.push((image, buffer));
