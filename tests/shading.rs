@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use glam::Vec3;
 use lightsum::scene::{Attenuation, Light, Material, ShadingModel, SplitMix64};
-use lightsum::{RenderSettings, Scene};
+use lightsum::{ContextOptions, CullMode, Culling, RenderSettings, Renderer, Scene, Validation};
 
 const W: u32 = 96;
 const H: u32 = 72;
@@ -151,12 +151,12 @@ fn emission_ambient_and_background_without_lights() {
     });
 }
 
-#[test]
-fn many_random_lights_of_every_kind() {
-    with_renderer(|r| {
-        let mut scene = stage(ground(), plastic().with_model(ShadingModel::BlinnPhong));
-        let mut rng = SplitMix64::new(7);
-        for i in 0..300 {
+/// `n` lights of every kind (directional, spot, point) and attenuation form, at random
+/// over the stage.
+fn lights_of_every_kind(n: usize, seed: u64) -> Vec<Light> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|i| {
             let p = Vec3::new(
                 rng.range(-4.0, 4.0),
                 rng.range(0.1, 4.0),
@@ -172,7 +172,7 @@ fn many_random_lights_of_every_kind() {
                     a3: 0.5,
                 },
             };
-            scene.lights.push(match i % 5 {
+            match i % 5 {
                 0 => Light::directional(-p, color * 0.05),
                 1 => Light::spot(
                     p,
@@ -183,8 +183,16 @@ fn many_random_lights_of_every_kind() {
                     attenuation,
                 ),
                 _ => Light::point(p, color, attenuation),
-            });
-        }
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn many_random_lights_of_every_kind() {
+    with_renderer(|r| {
+        let mut scene = stage(ground(), plastic().with_model(ShadingModel::BlinnPhong));
+        scene.lights = lights_of_every_kind(300, 7);
         let (frame, cmp) = render_and_compare(r, "many_lights", &scene, W, H);
         assert!(lit_fraction(&frame, 0.3) > 0.5);
         eprintln!(
@@ -192,6 +200,77 @@ fn many_random_lights_of_every_kind() {
             cmp.worst_ratio, cmp.max_abs
         );
     });
+}
+
+/// The specialization constants applied to the SPIR-V by lightsum (the default,
+/// `ContextOptions::specialize_spirv`) draw what the driver draws from the whole module
+/// and the constants: in every culling mode, on a scene of two reflection models and
+/// every kind of light. Naive frames are equal bit for bit; the culled modes' light
+/// lists are built with atomics, whose order changes the sums' last bits from run to
+/// run, so they are compared to 10⁻⁵.
+#[test]
+fn specialized_spirv_draws_what_the_driver_specializes() {
+    let mut scene = stage(
+        Material::ward("brushed", Vec3::splat(0.3), Vec3::splat(0.5), 0.15, 0.4),
+        Material::cook_torrance(
+            "copper",
+            Vec3::splat(0.1),
+            Vec3::new(0.95, 0.64, 0.54),
+            0.3,
+            true,
+        ),
+    );
+    scene.lights = lights_of_every_kind(200, 11);
+    let modes = [
+        CullMode::Naive,
+        CullMode::Tiled,
+        CullMode::Clustered,
+        CullMode::Lightcuts,
+    ];
+    let frames = |specialize_spirv: bool| {
+        let mut options = ContextOptions::from_env().expect("LIGHTSUM_* environment");
+        options.validation = Validation::Synchronization;
+        options.specialize_spirv = specialize_spirv;
+        let mut r = Renderer::new(&options).expect("a renderer");
+        let log = r.validation_log();
+        let frames: Vec<_> = modes
+            .iter()
+            .map(|&mode| {
+                let settings = RenderSettings {
+                    culling: Culling {
+                        mode,
+                        ..Culling::default()
+                    },
+                    read_gbuffer: true,
+                    ..RenderSettings::new(48, 36)
+                };
+                r.render(&scene, &settings).expect("a frame")
+            })
+            .collect();
+        drop(r);
+        assert_no_validation_messages(&log);
+        frames
+    };
+    let (ours, drivers) = (frames(true), frames(false));
+    for ((mode, a), b) in modes.iter().zip(&ours).zip(&drivers) {
+        assert!(lit_fraction(a, 0.1) > 0.5, "{}: too dark", mode.name());
+        for (i, (p, q)) in a.hdr.iter().zip(&b.hdr).enumerate() {
+            for c in 0..3 {
+                let close = if *mode == CullMode::Naive {
+                    p[c].to_bits() == q[c].to_bits()
+                } else {
+                    (p[c] - q[c]).abs() <= 1e-5 * p[c].abs().max(q[c].abs()) + 1e-9
+                };
+                assert!(
+                    close,
+                    "{}: pixel {i} channel {c}: {} specialized by lightsum, {} by the driver",
+                    mode.name(),
+                    p[c],
+                    q[c]
+                );
+            }
+        }
+    }
 }
 
 #[test]

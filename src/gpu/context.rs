@@ -40,6 +40,11 @@ pub struct ContextOptions {
     pub validation_log: Option<Arc<ValidationLog>>,
     /// A failure to inject, for testing error paths (also `LIGHTSUM_FAULT`).
     pub fault: Option<FaultInjection>,
+    /// Apply specialization constants to the SPIR-V before the driver sees it
+    /// (`crate::gpu::specialize`), which makes a pipeline several times cheaper to
+    /// create on lavapipe. Off (also `LIGHTSUM_SPECIALIZE=0`), the driver gets the
+    /// whole module and the constants, as Vulkan defines.
+    pub specialize_spirv: bool,
 }
 
 impl Default for ContextOptions {
@@ -50,6 +55,7 @@ impl Default for ContextOptions {
             fence_timeout: Duration::from_secs(300),
             validation_log: None,
             fault: None,
+            specialize_spirv: true,
         }
     }
 }
@@ -65,9 +71,9 @@ impl ContextOptions {
         Ok(())
     }
 
-    /// Defaults overridden by `LIGHTSUM_DEVICE` (a name substring) and
-    /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`) and `LIGHTSUM_FAULT`
-    /// (see [`FaultInjection::parse`]).
+    /// Defaults overridden by `LIGHTSUM_DEVICE` (a name substring),
+    /// `LIGHTSUM_VALIDATION` (`1`/`on`, `sync`, or `0`/`off`), `LIGHTSUM_FAULT`
+    /// (see [`FaultInjection::parse`]) and `LIGHTSUM_SPECIALIZE` (`0`/`off`).
     pub fn from_env() -> Result<Self> {
         let mut options = Self::default();
         if let Ok(f) = std::env::var("LIGHTSUM_FAULT") {
@@ -79,6 +85,18 @@ impl ContextOptions {
             if !name.is_empty() {
                 options.device = Some(name);
             }
+        }
+        if let Ok(v) = std::env::var("LIGHTSUM_SPECIALIZE") {
+            options.specialize_spirv = match v.to_ascii_lowercase().as_str() {
+                "0" | "off" | "false" => false,
+                "" | "1" | "on" | "true" => true,
+                other => {
+                    return Err(Error::invalid(
+                        "LIGHTSUM_SPECIALIZE",
+                        format!("`{other}` is not one of 0, 1"),
+                    ))
+                }
+            };
         }
         if let Ok(v) = std::env::var("LIGHTSUM_VALIDATION") {
             options.validation = match v.to_ascii_lowercase().as_str() {
@@ -217,6 +235,8 @@ pub struct Context {
     fence_timeout: Duration,
     info: DeviceInfo,
     pub(crate) faults: FaultPlan,
+    /// [`ContextOptions::specialize_spirv`].
+    pub(crate) specialize_spirv: bool,
     /// Set once a submission saw the device lost or hung: later work is refused.
     lost: AtomicBool,
     /// Whether the instance and device are ours to destroy (false for interop).
@@ -284,6 +304,7 @@ impl Context {
             fence_timeout: options.fence_timeout,
             info: picked.info,
             faults: FaultPlan::new(options.fault),
+            specialize_spirv: options.specialize_spirv,
             lost: AtomicBool::new(false),
             owned: true,
         };
@@ -338,6 +359,7 @@ impl Context {
             fence_timeout: options.fence_timeout,
             info,
             faults: FaultPlan::new(options.fault),
+            specialize_spirv: options.specialize_spirv,
             lost: AtomicBool::new(false),
             owned: false,
         };

@@ -7,7 +7,8 @@
 //! the bindings `build.rs` reflected from it), [`bind`] (resources bound by their
 //! GLSL names), [`recorder`] (commands that declare their reads and writes, and the
 //! barriers derived from them), [`pipeline`] (layouts, descriptor sets, compute
-//! pipelines) and [`timestamps`]. Resources are plain structs destroyed explicitly
+//! pipelines), [`specialize`] (specialization constants applied to the SPIR-V) and
+//! [`timestamps`]. Resources are plain structs destroyed explicitly
 //! through the [`Context`] that made them; every object and allocation is named.
 
 pub mod bind;
@@ -19,6 +20,7 @@ pub mod image;
 pub mod pipeline;
 pub mod recorder;
 pub mod shaders;
+pub mod specialize;
 pub mod timestamps;
 
 pub use buffer::{Buffer, BufferDesc};

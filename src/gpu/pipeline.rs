@@ -23,10 +23,30 @@ pub struct PipelineLayout {
 impl Context {
     /// Creates a shader module from a compiled shader.
     pub fn create_shader_module(&self, shader: &Shader) -> Result<vk::ShaderModule> {
-        let name = shader.file;
-        let words = ash::util::read_spv(&mut std::io::Cursor::new(shader.spirv))
-            .map_err(|e| Error::Unsupported(format!("shader {name}: bad SPIR-V: {e}")))?;
-        let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        self.create_module_from_words(shader.file, &spirv_words(shader)?)
+    }
+
+    /// A shader module of `shader` with its specialization constants set to
+    /// `constants` in the SPIR-V itself ([`super::specialize`]), and whether they
+    /// were: where they were not (the option is off, or the module uses what that
+    /// pass leaves alone), the caller passes them to the driver.
+    fn create_specialized_module(
+        &self,
+        shader: &Shader,
+        constants: &[u32],
+    ) -> Result<(vk::ShaderModule, bool)> {
+        let words = spirv_words(shader)?;
+        if self.specialize_spirv && !constants.is_empty() {
+            if let Some((specialized, _)) = super::specialize::specialize(&words, constants) {
+                let module = self.create_module_from_words(shader.file, &specialized)?;
+                return Ok((module, true));
+            }
+        }
+        Ok((self.create_module_from_words(shader.file, &words)?, false))
+    }
+
+    fn create_module_from_words(&self, name: &str, words: &[u32]) -> Result<vk::ShaderModule> {
+        let info = vk::ShaderModuleCreateInfo::default().code(words);
         if self.faults.strikes(super::Fault::Pipeline) {
             return Err(Error::Vulkan {
                 call: "vkCreateShaderModule (injected)",
@@ -226,7 +246,7 @@ impl Context {
         name: &str,
         constants: &[u32],
     ) -> Result<vk::Pipeline> {
-        let module = self.create_shader_module(shader)?;
+        let (module, applied) = self.create_specialized_module(shader, constants)?;
         let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
             .map(|i| vk::SpecializationMapEntry {
                 constant_id: i,
@@ -241,7 +261,7 @@ impl Context {
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main");
-        if !constants.is_empty() {
+        if !constants.is_empty() && !applied {
             stage = stage.specialization_info(&specialization);
         }
         let info = [vk::ComputePipelineCreateInfo::default()
@@ -261,6 +281,12 @@ impl Context {
     pub fn destroy_pipeline(&self, pipeline: vk::Pipeline) {
         unsafe { self.device.destroy_pipeline(pipeline, None) };
     }
+}
+
+/// `shader`'s SPIR-V as words.
+fn spirv_words(shader: &Shader) -> Result<Vec<u32>> {
+    ash::util::read_spv(&mut std::io::Cursor::new(shader.spirv))
+        .map_err(|e| Error::Unsupported(format!("shader {}: bad SPIR-V: {e}", shader.file)))
 }
 
 /// Workgroups of `local` invocations needed to cover `n` items.
