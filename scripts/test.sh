@@ -13,11 +13,21 @@ if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
 fi
 # Tests run on Mesa's CPU driver unless LIGHTSUM_DEVICE names another device.
 export LIGHTSUM_DEVICE="${LIGHTSUM_DEVICE:-llvmpipe}"
-cargo test --release "${features[@]}" --all-targets "$@"
-cargo test --release "${features[@]}" --doc
-
 out="$(mktemp -d)"
-trap 'rm -rf "$out"' EXIT
+soak=""
+trap '[ -n "$soak" ] && kill "$soak" 2>/dev/null; rm -rf "$out"' EXIT
+if [ "$#" -eq 0 ]; then
+    # The soak (tests/soak.rs: one renderer, 10,000 small frames, a minute or more of
+    # mostly one core's work) runs in a process of its own beside the rest of the
+    # suite, the doc tests and the examples; its output comes at the end.
+    cargo test --release "${features[@]}" --all-targets --no-run
+    cargo test --release "${features[@]}" --test soak >"$out/soak.log" 2>&1 &
+    soak=$!
+    cargo test --release "${features[@]}" --all-targets -- --skip ten_thousand_frames
+else
+    cargo test --release "${features[@]}" --all-targets "$@"
+fi
+cargo test --release "${features[@]}" --doc
 run_example() {
     local name="$1"
     shift
@@ -42,3 +52,14 @@ run_example model_cost 64 32 1
 for png in minimal.png custom_scene.png frames/frame_0002.png embedded.png; do
     test -s "$out/$png" || { echo "example output $png is missing" >&2; exit 1; }
 done
+if [ -n "$soak" ]; then
+    echo "waiting for the soak (tests/soak.rs)"
+    status=0
+    wait "$soak" || status=$?
+    soak=""
+    cat "$out/soak.log"
+    if [ "$status" -ne 0 ]; then
+        echo "the soak failed" >&2
+        exit 1
+    fi
+fi

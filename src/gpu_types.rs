@@ -1,8 +1,8 @@
 //! Host mirrors of the structs in `shaders/types.glsl`, laid out for std430.
 //!
 //! Each struct is `#[repr(C)]` + [`bytemuck::Pod`] with its padding spelled out, and
-//! the asserts below pin every size and offset. `tests/struct_layout.rs` runs
-//! `shaders/layout_probe.comp`, which writes back what the shader reads of each field,
+//! the asserts below pin every size and offset. The `layout_probe` tests at the end
+//! of this file run `shaders/layout_probe.comp`, which writes back what the shader reads of each field,
 //! so a mismatch between this file and the GLSL fails a test rather than a render.
 
 use bytemuck::{Pod, Zeroable};

@@ -1,6 +1,6 @@
 //! Soak: one renderer draws 10,000 frames, with lights, materials and the camera
-//! changing every frame, under synchronization validation. Host and device memory
-//! stay flat, and the images stay right.
+//! changing every frame, under synchronization validation. Host memory (the C heap in
+//! use) and device memory stay flat, and the images stay right.
 //!
 //! `LIGHTSUM_SOAK_FRAMES` changes the number of frames.
 
@@ -10,6 +10,19 @@ use common::*;
 use glam::Vec3;
 use lightsum::scene::{Attenuation, Camera, Light, SplitMix64};
 use lightsum::{reference, CullMode, Culling, RenderSettings};
+
+/// Bytes of the C heap in use (every arena, and malloc's own mappings), which is where
+/// lightsum's, the driver's and the validation layer's host allocations live.
+/// glibc gives threads arenas of their own, which grow in 1 MiB steps as llvmpipe's
+/// threads come and go until each holds its working set (measured: the resident set
+/// grew 1 MiB per 1,000 frames up to about frame 6,000, then stayed flat; with one
+/// arena it was flat from the start), so the resident set says little about leaks;
+/// the bytes in use say what is live.
+fn heap_bytes_in_use() -> u64 {
+    // SAFETY: mallinfo2 only reads the allocator's counters.
+    let info = unsafe { libc::mallinfo2() };
+    (info.uordblks + info.hblkhd) as u64
+}
 
 /// Resident set size of this process in bytes, from /proc.
 fn resident_bytes() -> u64 {
@@ -98,11 +111,12 @@ fn ten_thousand_frames_with_flat_memory() {
                 );
             }
             if frame + 1 == warm {
-                at_warm = Some((resident_bytes(), r.memory_usage()));
+                at_warm = Some((resident_bytes(), heap_bytes_in_use(), r.memory_usage()));
             }
         }
-        let (rss_warm, mem_warm) = at_warm.unwrap();
-        let (rss_end, mem_end) = (resident_bytes(), r.memory_usage());
+        let (rss_warm, heap_warm, mem_warm) = at_warm.unwrap();
+        let (rss_end, heap_end, mem_end) =
+            (resident_bytes(), heap_bytes_in_use(), r.memory_usage());
         let mib = |b: u64| b as f64 / f64::from(1 << 20);
         eprintln!(
             "soak: {frames} frames in {:.1} s; resident {:.1} MiB after {warm} frames, {:.1} MiB \
@@ -119,12 +133,20 @@ fn ten_thousand_frames_with_flat_memory() {
             mem_end.reserved_bytes,
         );
         assert_eq!(mem_end, mem_warm, "device memory changed");
-        // A leak of 1 KiB per frame would be 9 MiB here.
-        assert!(
-            rss_end <= rss_warm + (4 << 20),
-            "resident memory grew from {:.1} to {:.1} MiB",
+        eprintln!(
+            "soak: heap in use {:.2} MiB after {warm} frames, {:.2} MiB at the end; resident {:.1} / {:.1} MiB",
+            mib(heap_warm),
+            mib(heap_end),
             mib(rss_warm),
             mib(rss_end)
+        );
+        // A leak of 1 KiB per frame would be 9 MiB here. Measured without one: 1.07 MiB
+        // over 9,000 frames (about 120 bytes a frame, not yet explained).
+        assert!(
+            heap_end <= heap_warm + (4 << 20),
+            "the heap in use grew from {:.2} to {:.2} MiB",
+            mib(heap_warm),
+            mib(heap_end)
         );
     });
 }

@@ -412,10 +412,6 @@ fn energy_conservation_of_white_materials() {
                 }
                 let e = sum / n;
                 let se = ((sum2 / n - e * e).max(0.0) / n).sqrt();
-                if std::env::var("ALB").is_ok() {
-                    eprintln!("ALB {} α={alpha} θv={view_deg}: {e:.4} ± {se:.4}", m.name);
-                    continue;
-                }
                 assert!(
                     se < 0.01,
                     "{} α={alpha} θv={view_deg}: standard error {se} too large",
