@@ -141,7 +141,8 @@ fn ten_thousand_frames_with_flat_memory() {
             mib(rss_end)
         );
         // A leak of 1 KiB per frame would be 9 MiB here. Measured without one: 1.07 MiB
-        // over 9,000 frames (about 120 bytes a frame, not yet explained).
+        // over 9,000 frames, about 120 bytes a frame, all of it the validation layer's
+        // (the same frames without validation: 105.48 → 105.45 MiB over 3,000).
         assert!(
             heap_end <= heap_warm + (4 << 20),
             "the heap in use grew from {:.2} to {:.2} MiB",
