@@ -247,6 +247,8 @@ impl Context {
         constants: &[u32],
     ) -> Result<vk::Pipeline> {
         let (module, applied) = self.create_specialized_module(shader, constants)?;
+        // Constants the SPIR-V did not take go to the driver.
+        let constants = if applied { &[][..] } else { constants };
         let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
             .map(|i| vk::SpecializationMapEntry {
                 constant_id: i,
@@ -261,7 +263,7 @@ impl Context {
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main");
-        if !constants.is_empty() && !applied {
+        if !constants.is_empty() {
             stage = stage.specialization_info(&specialization);
         }
         let info = [vk::ComputePipelineCreateInfo::default()

@@ -194,7 +194,7 @@ pub fn specialize(words: &[u32], values: &[u32]) -> Option<(Vec<u32>, Specialize
         let function = &body[at..=end];
         let folded = fold_function(
             function,
-            &mut known.clone(),
+            known.clone(),
             &mut undefs,
             &mut bound,
             &mut stats,
@@ -370,7 +370,7 @@ fn reachable(blocks: &[Block], with_structural: bool) -> HashSet<u32> {
 
 fn fold_function(
     function: &[Inst],
-    known: &mut HashMap<u32, u32>,
+    mut known: HashMap<u32, u32>,
     undefs: &mut Vec<(u32, u32)>,
     bound: &mut u32,
     stats: &mut Specialized,
