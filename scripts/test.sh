@@ -13,17 +13,25 @@ if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
 fi
 # Tests run on Mesa's CPU driver unless LIGHTSUM_DEVICE names another device.
 export LIGHTSUM_DEVICE="${LIGHTSUM_DEVICE:-llvmpipe}"
+# llvmpipe compiles the tests' shaders without LLVM's optimisation passes. On a
+# machine whose Mesa shader cache is cold (a fresh one) compiling the suite's ~260
+# shader variants was most of its time, and half of it went to those passes (the
+# integration suite with an empty cache: 586 s optimised, 307 s without; 134 s once
+# the cache is warm). The tests check what the shaders compute, which the passes do
+# not change; a GALLIVM_PERF of your own (empty: optimise) is kept.
+export GALLIVM_PERF="${GALLIVM_PERF-nopt}"
 out="$(mktemp -d)"
 soak=""
 trap '[ -n "$soak" ] && kill "$soak" 2>/dev/null; rm -rf "$out"' EXIT
 if [ "$#" -eq 0 ]; then
     # The soak (tests/soak.rs: one renderer, 10,000 small frames, a minute or more of
-    # mostly one core's work) runs in a process of its own beside the rest of the
-    # suite, the doc tests and the examples; its output comes at the end.
+    # mostly one core's work) runs in a process of its own beside the rest: the unit
+    # tests, the integration suite (tests/suite.rs, one binary), the doc tests and the
+    # examples; its output comes at the end.
     cargo test --release "${features[@]}" --all-targets --no-run
     cargo test --release "${features[@]}" --test soak >"$out/soak.log" 2>&1 &
     soak=$!
-    cargo test --release "${features[@]}" --all-targets -- --skip ten_thousand_frames
+    cargo test --release "${features[@]}" --lib --bins --examples --test suite
 else
     cargo test --release "${features[@]}" --all-targets "$@"
 fi

@@ -3,7 +3,7 @@
 //! the caller's own Vulkan device renders the same image and leaves the device
 //! working.
 
-mod common;
+use crate::common;
 
 #[path = "../examples/support/ash_device.rs"]
 mod ash_device;

@@ -3,7 +3,7 @@
 //! same G-buffer as copies whose spheres are made open (one far-away triangle
 //! added), which are always drawn two-sided.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

@@ -1,6 +1,6 @@
 //! `lightsum bench` and the debug views, through the binary.
 
-mod common;
+use crate::common;
 
 use common::{lightsum, lightsum_with};
 use std::path::{Path, PathBuf};

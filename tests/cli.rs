@@ -1,6 +1,6 @@
 //! The `lightsum` binary: outputs, exit codes and messages.
 
-mod common;
+use crate::common;
 
 use common::lightsum;
 use std::path::Path;

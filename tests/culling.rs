@@ -1,7 +1,7 @@
 //! Light culling against naive summation: no light is ever dropped, and the culled
 //! image differs from the naive one by no more than the cut-off ε implies.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::{DVec3, Mat4, Vec2, Vec3};

@@ -4,7 +4,7 @@
 //! distribution of lights, light kind, attenuation form and reflection model; and on
 //! the far-field scene the measured error meets the targets.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

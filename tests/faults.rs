@@ -5,7 +5,7 @@
 //! broken device or driver; the real call has run, so the teardown that follows can
 //! be checked by the validation layer like any other.
 
-mod common;
+use crate::common;
 
 use common::*;
 use lightsum::{

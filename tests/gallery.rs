@@ -1,7 +1,7 @@
 //! `lightsum gallery`: every figure is written, and the figures show what the
 //! lecture's slides show.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

@@ -2,7 +2,7 @@
 //! where the file puts them and fall off as the specification says; bad files exit
 //! with code 2 and a message naming the file and the place.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::{DVec3, Vec3};

@@ -3,7 +3,7 @@
 //! and samples the same textures with Vulkan's filter, wrap and mip rules
 //! (`lightsum::reference::surface`); and Khronos' Flight Helmet.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::{DVec3, Vec3};

@@ -1,7 +1,7 @@
 //! Every reflection model on the GPU against the CPU reference, under every light
 //! type, on the test device with validation on.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

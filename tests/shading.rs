@@ -1,7 +1,7 @@
 //! The lighting compute pass against the CPU reference and closed forms, on the test
 //! device with validation on. Each test checks the image is not trivially dark.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

@@ -2,7 +2,7 @@
 //! Every case checks the image, against the CPU reference, naive summation or a
 //! closed form, in every culling mode, with synchronization validation on.
 
-mod common;
+use crate::common;
 
 use common::*;
 use glam::Vec3;

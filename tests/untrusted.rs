@@ -9,7 +9,7 @@
 //! refused it would fail these tests too. Each watch also proves it works, by
 //! seeing its own opens after the run.
 
-mod common;
+use crate::common;
 
 use common::opens::OpenWatch;
 use common::{lightsum, sphere_gltf};
