@@ -70,7 +70,7 @@ pub fn decode_tangent(bits: u32) -> [f32; 4] {
 }
 
 /// sRGB's transfer function (IEC 61966-2-1), code value → linear.
-fn srgb_to_linear(c: u8) -> f32 {
+pub(crate) fn srgb_to_linear(c: u8) -> f32 {
     let c = f64::from(c) / 255.0;
     let linear = if c <= 0.04045 {
         c / 12.92

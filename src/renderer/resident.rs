@@ -191,9 +191,7 @@ impl Resident {
             vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let light_bytes = scene.lights.len() * std::mem::size_of::<GpuLight>();
         let lights = ctx.create_dynamic_buffer(&vec![0; light_bytes], texels, "scene.lights")?;
-        let materials = scene.gpu_materials();
-        match ctx.create_dynamic_buffer(bytemuck::cast_slice(&materials), texels, "scene.materials")
-        {
+        match ctx.create_dynamic_buffer(&material_bytes(scene), texels, "scene.materials") {
             Ok(m) => Ok((lights, m)),
             Err(e) => {
                 ctx.destroy_dynamic_buffer(lights);
@@ -303,8 +301,7 @@ impl Resident {
             self.tree_built = false;
         }
         if self.materials_stale {
-            let gpu = self.scene.gpu_materials();
-            ctx.write_dynamic_buffer(&mut self.materials, bytemuck::cast_slice(&gpu))?;
+            ctx.write_dynamic_buffer(&mut self.materials, &material_bytes(&self.scene))?;
             self.materials_stale = false;
         }
         Ok(())
@@ -571,6 +568,21 @@ impl Textures {
             ctx.destroy_sampler(s);
         }
     }
+}
+
+/// The material buffer's bytes: the materials (`GpuMaterial`, `MATERIAL_TEXELS` texels
+/// each), then the sRGB decode table that `shaders/srgb_table.glsl` reads, 256 `f32`s
+/// (code value → linear, exactly as the host decodes a read-back albedo). A table in
+/// the shader itself, a constant array indexed per pixel, cost llvmpipe ~4 s of LLVM
+/// per shader variant that reads the albedo (its coroutine frame builder); a texel
+/// fetch costs nothing to compile.
+fn material_bytes(scene: &Scene) -> Vec<u8> {
+    let materials = scene.gpu_materials();
+    let mut bytes = bytemuck::cast_slice::<_, u8>(&materials).to_vec();
+    for c in 0..=255u8 {
+        bytes.extend_from_slice(&super::gbuffer_codec::srgb_to_linear(c).to_ne_bytes());
+    }
+    bytes
 }
 
 fn texels(d: &DynamicBuffer) -> Texels<'_> {
