@@ -13,13 +13,6 @@ if [ "${LIGHTSUM_SHADERC_FROM_SOURCE:-0}" = 1 ]; then
 fi
 # Tests run on Mesa's CPU driver unless LIGHTSUM_DEVICE names another device.
 export LIGHTSUM_DEVICE="${LIGHTSUM_DEVICE:-llvmpipe}"
-# llvmpipe compiles the tests' shaders without LLVM's optimisation passes. On a
-# machine whose Mesa shader cache is cold (a fresh one) compiling the suite's ~260
-# shader variants was most of its time, and half of it went to those passes (the
-# integration suite with an empty cache: 586 s optimised, 307 s without; 134 s once
-# the cache is warm). The tests check what the shaders compute, which the passes do
-# not change; a GALLIVM_PERF of your own (empty: optimise) is kept.
-export GALLIVM_PERF="${GALLIVM_PERF-nopt}"
 out="$(mktemp -d)"
 soak=""
 trap '[ -n "$soak" ] && kill "$soak" 2>/dev/null; rm -rf "$out"' EXIT
