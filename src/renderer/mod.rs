@@ -181,6 +181,10 @@ impl Renderer {
     pub fn set_scene(&mut self, scene: &Scene) -> Result<()> {
         scene.validate()?;
         self.check_light_buffer(scene.lights.len())?;
+        resident::check_material_texels(
+            scene.materials.len(),
+            self.ctx.info().max_texel_buffer_elements,
+        )?;
         let resident = Resident::upload(&self.ctx, scene.clone())?;
         if let Some(old) = self.resident.replace(resident) {
             old.destroy(&self.ctx);
@@ -226,6 +230,10 @@ impl Renderer {
     /// stay in range and every texture index must name an uploaded texture.
     pub fn update_materials(&mut self, materials: &[Material]) -> Result<()> {
         self.resident_mut()?;
+        resident::check_material_texels(
+            materials.len(),
+            self.ctx.info().max_texel_buffer_elements,
+        )?;
         let r = self.resident.as_mut().expect("checked");
         r.update_materials(&self.ctx, materials)
     }

@@ -570,6 +570,25 @@ impl Textures {
     }
 }
 
+/// Bytes of the sRGB table at the end of the material buffer (`SRGB_TABLE_TEXELS` in
+/// `shaders/srgb_table.glsl`: 64 texels).
+const SRGB_TABLE_BYTES: u64 = 256 * 4;
+
+/// Whether `count` materials and the sRGB table after them fit a texel buffer of at
+/// most `max_texels` texels: past it a fetch reads zeros, and every albedo would turn
+/// black without an error.
+pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()> {
+    let bytes = count as u64 * std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
+        + SRGB_TABLE_BYTES;
+    let texels = bytes.div_ceil(crate::gpu::buffer::TEXEL_BYTES);
+    if texels > u64::from(max_texels) {
+        return Err(Error::Unsupported(format!(
+            "{count} materials need {texels} texels of material buffer; this device's texel buffers hold at most {max_texels}"
+        )));
+    }
+    Ok(())
+}
+
 /// The material buffer's bytes: the materials (`GpuMaterial`, `MATERIAL_TEXELS` texels
 /// each), then the sRGB decode table that `shaders/srgb_table.glsl` reads, 256 `f32`s
 /// (code value → linear, exactly as the host decodes a read-back albedo). A table in
@@ -589,5 +608,52 @@ fn texels(d: &DynamicBuffer) -> Texels<'_> {
     Texels {
         buffer: &d.buffer,
         view: d.view.expect("made with texel usage"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The materials and the sRGB table (64 texels) must fit the device's texel
+    /// buffers; one texel short is refused, with the counts in the message.
+    #[test]
+    fn materials_and_the_srgb_table_fit_the_texel_buffer() {
+        let per_material = (std::mem::size_of::<crate::gpu_types::GpuMaterial>() / 16) as u32;
+        assert_eq!(per_material, 5);
+        let max = 65_536;
+        let fits = ((max - 64) / per_material) as usize;
+        check_material_texels(fits, max).unwrap();
+        let e = check_material_texels(fits + 1, max)
+            .unwrap_err()
+            .to_string();
+        let need = (fits as u32 + 1) * per_material + 64;
+        assert!(need > max && need - per_material <= max);
+        assert!(
+            e.contains(&format!("{} materials need {need} texels", fits + 1)),
+            "{e}"
+        );
+        assert!(e.contains("at most 65536"), "{e}");
+        check_material_texels(0, 64).unwrap();
+        check_material_texels(1, 68).unwrap_err();
+    }
+
+    /// The buffer holds the materials, then the table as the host decodes.
+    #[test]
+    fn material_bytes_end_with_the_srgb_table() {
+        let scene = Scene::single_sphere();
+        let bytes = material_bytes(&scene);
+        let table = &bytes[bytes.len() - 1024..];
+        assert_eq!(bytes.len() - 1024, scene.materials.len() * 80);
+        for c in [0u8, 1, 10, 11, 128, 254, 255] {
+            let at = usize::from(c) * 4;
+            let v = f32::from_ne_bytes(table[at..at + 4].try_into().unwrap());
+            assert_eq!(
+                v,
+                super::super::gbuffer_codec::srgb_to_linear(c),
+                "code {c}"
+            );
+        }
+        assert_eq!(f32::from_ne_bytes(table[1020..].try_into().unwrap()), 1.0);
     }
 }
