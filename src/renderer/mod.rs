@@ -27,7 +27,6 @@ pub use settings::{
 };
 
 use crate::error::{Error, Result};
-use crate::gpu::buffer::TEXEL_BYTES;
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Context, ContextOptions, DeviceInfo, ValidationLog};
 use crate::passes::cull::CullPasses;
@@ -379,14 +378,13 @@ impl Renderer {
                 "{count} lights need {light_bytes} bytes of light buffer; this device binds at most {max_range}"
             )));
         }
-        let texels = light_bytes.div_ceil(TEXEL_BYTES);
-        let max_texels = u64::from(self.ctx.info().max_texel_buffer_elements);
-        if texels > max_texels {
-            return Err(Error::Unsupported(format!(
-                "{count} lights need {texels} texels of light buffer; this device's texel buffers hold at most {max_texels}"
-            )));
-        }
-        Ok(())
+        resident::check_texel_buffer(
+            count,
+            "lights",
+            "light",
+            light_bytes,
+            self.ctx.info().max_texel_buffer_elements,
+        )
     }
 
     fn ensure_targets(&mut self, width: u32, height: u32) -> Result<()> {

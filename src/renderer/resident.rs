@@ -570,37 +570,51 @@ impl Textures {
     }
 }
 
-/// Bytes of the sRGB table at the end of the material buffer (`SRGB_TABLE_TEXELS` in
-/// `shaders/srgb_table.glsl`: 64 texels).
-const SRGB_TABLE_BYTES: u64 = 256 * 4;
+/// The sRGB decode table at the end of the material buffer, code value → linear,
+/// exactly as the host decodes a read-back albedo (`SRGB_TABLE_TEXELS` in
+/// `shaders/srgb_table.glsl`: 256 `f32`s, 64 texels).
+fn srgb_table() -> [f32; 256] {
+    std::array::from_fn(|c| super::gbuffer_codec::srgb_to_linear(c as u8))
+}
 
-/// Whether `count` materials and the sRGB table after them fit a texel buffer of at
-/// most `max_texels` texels: past it a fetch reads zeros, and every albedo would turn
-/// black without an error.
-pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()> {
-    let bytes = count as u64 * std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
-        + SRGB_TABLE_BYTES;
+/// Bytes of [`srgb_table`].
+const SRGB_TABLE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64;
+
+/// Whether `count` `things` taking `bytes` fit a texel buffer of at most
+/// `max_texels` texels: past its end a fetch reads zeros, without an error.
+pub(crate) fn check_texel_buffer(
+    count: usize,
+    things: &str,
+    buffer: &str,
+    bytes: u64,
+    max_texels: u32,
+) -> Result<()> {
     let texels = bytes.div_ceil(crate::gpu::buffer::TEXEL_BYTES);
     if texels > u64::from(max_texels) {
         return Err(Error::Unsupported(format!(
-            "{count} materials need {texels} texels of material buffer; this device's texel buffers hold at most {max_texels}"
+            "{count} {things} need {texels} texels of {buffer} buffer; this device's texel buffers hold at most {max_texels}"
         )));
     }
     Ok(())
 }
 
+/// Whether `count` materials and the sRGB table after them fit a texel buffer of at
+/// most `max_texels` texels (beyond it every albedo would turn black).
+pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()> {
+    let bytes = count as u64 * std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
+        + SRGB_TABLE_BYTES;
+    check_texel_buffer(count, "materials", "material", bytes, max_texels)
+}
+
 /// The material buffer's bytes: the materials (`GpuMaterial`, `MATERIAL_TEXELS` texels
-/// each), then the sRGB decode table that `shaders/srgb_table.glsl` reads, 256 `f32`s
-/// (code value → linear, exactly as the host decodes a read-back albedo). A table in
-/// the shader itself, a constant array indexed per pixel, cost llvmpipe ~4 s of LLVM
-/// per shader variant that reads the albedo (its coroutine frame builder); a texel
-/// fetch costs nothing to compile.
+/// each), then [`srgb_table`]. A table in the shader itself, a constant array indexed
+/// per pixel, cost llvmpipe ~4 s of LLVM per shader variant that reads the albedo
+/// (its coroutine frame builder) and halved the textured shade pass; a texel fetch
+/// costs neither.
 fn material_bytes(scene: &Scene) -> Vec<u8> {
     let materials = scene.gpu_materials();
     let mut bytes = bytemuck::cast_slice::<_, u8>(&materials).to_vec();
-    for c in 0..=255u8 {
-        bytes.extend_from_slice(&super::gbuffer_codec::srgb_to_linear(c).to_ne_bytes());
-    }
+    bytes.extend_from_slice(bytemuck::cast_slice(&srgb_table()));
     bytes
 }
 
