@@ -1,58 +1,106 @@
 #version 460
-// Per tile and per block (BLOCK_SIZE^2 pixels, the shade pass's workgroup): the
+// Per block (BLOCK_SIZE^2 pixels, the shade pass's workgroup) and per tile: the
 // world-space bounding box of the covered pixels' surface points; per frame: the
-// view-depth range of those points.
+// view-depth range of those points. Two dispatches of this shader (STAGE):
 //
-// One invocation per tile visits its pixels block by block and keeps the bounds in
-// registers: no shared memory, atomics or barriers, which llvmpipe runs lane by lane.
+// STAGE_BLOCKS: a workgroup of BLOCK_SIZE invocations per block, one per column,
+// each walking its column's BLOCK_SIZE pixels, then the workgroup's minimum and
+// maximum. Where a subgroup holds the whole workgroup (SUBGROUP_HOLDS_BLOCK: a
+// subgroup of at least BLOCK_SIZE invocations), subgroup operations reduce it;
+// smaller subgroups go through shared memory. Writes the block's box, with its view
+// depth range in lo.w and hi.w.
+//
+// STAGE_TILES: one invocation per tile: the union of its blocks' boxes, and the
+// frame's depth range.
+//
+// On llvmpipe one invocation per tile walking all its pixels in a loop cost 15 ms
+// at 960×540, this 2 ms: a short loop unrolls into straight code, and the lanes
+// of a batch read one row's neighbouring pixels.
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
 #include "types.glsl"
 #include "cull.glsl"
 
-layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = BLOCK_SIZE, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(std430, set = 0, binding = 1) writeonly buffer Tiles { BlockBox tile_boxes[]; };
 layout(std430, set = 0, binding = 2) buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 3) readonly buffer Frame { CullFrame pc; };
-layout(std430, set = 0, binding = 4) writeonly buffer Boxes { BlockBox boxes[]; };
+layout(std430, set = 0, binding = 4) buffer Boxes { BlockBox boxes[]; };
 
-void main() {
+const uint STAGE_BLOCKS = 0u;
+const uint STAGE_TILES = 1u;
+layout(constant_id = 0) const uint STAGE = STAGE_BLOCKS;
+layout(constant_id = 1) const bool SUBGROUP_HOLDS_BLOCK = true;
+
+// Shared-memory reduction for subgroups smaller than a block's row.
+shared vec4 shared_lo[BLOCK_SIZE];
+shared vec4 shared_hi[BLOCK_SIZE];
+
+void block_bounds() {
+    uvec2 block = gl_WorkGroupID.xy;
+    uint column = gl_LocalInvocationID.x;
+    ivec2 last = ivec2(int(pc.width) - 1, int(pc.height) - 1);
+    // lo.w, hi.w: the view depth range.
+    vec4 lo = vec4(vec3(FLOAT_MAX), uintBitsToFloat(EMPTY_MIN));
+    vec4 hi = vec4(vec3(-FLOAT_MAX), 0.0);
+    for (uint row = 0u; row < BLOCK_SIZE; ++row) {
+        // Loaded at a pixel clamped into the image, and selected out beyond its
+        // edge or where nothing covers it, without a branch: llvmpipe runs both
+        // sides of one, blending every value they assign.
+        ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(column, row));
+        vec4 p = imageLoad(g_position, min(px, last));
+        bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
+        float z = max(dot(p.xyz - pc.eye, pc.forward), 1e-6);
+        vec4 q = vec4(p.xyz, z);
+        lo = covered ? min(lo, q) : lo;
+        hi = covered ? max(hi, q) : hi;
+    }
+    if (SUBGROUP_HOLDS_BLOCK) {
+        lo = subgroupMin(lo);
+        hi = subgroupMax(hi);
+    } else {
+        shared_lo[column] = lo;
+        shared_hi[column] = hi;
+        barrier();
+        for (uint c = 0u; c < BLOCK_SIZE; ++c) {
+            lo = min(lo, shared_lo[c]);
+            hi = max(hi, shared_hi[c]);
+        }
+    }
+    if (column == 0u) {
+        boxes[block.y * gl_NumWorkGroups.x + block.x] = BlockBox(lo, hi);
+    }
+}
+
+void tile_bounds() {
     uint tile = gl_GlobalInvocationID.x;
     if (tile >= pc.tiles_x * pc.tiles_y) {
         return;
     }
     uvec2 t = uvec2(tile % pc.tiles_x, tile / pc.tiles_x);
     uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
-    ivec2 last = ivec2(int(pc.width) - 1, int(pc.height) - 1);
-    float zlo = uintBitsToFloat(EMPTY_MIN);
-    float zhi = 0.0;
-    vec3 tile_lo = vec3(FLOAT_MAX);
-    vec3 tile_hi = vec3(-FLOAT_MAX);
+    vec4 lo = vec4(FLOAT_MAX);
+    vec4 hi = vec4(-FLOAT_MAX);
     for (uint b = 0u; b < BLOCKS_PER_TILE; ++b) {
         uvec2 block = t * BLOCKS_PER_SIDE + uvec2(b % BLOCKS_PER_SIDE, b / BLOCKS_PER_SIDE);
-        vec3 lo = vec3(FLOAT_MAX);
-        vec3 hi = vec3(-FLOAT_MAX);
-        for (uint k = 0u; k < BLOCK_SIZE * BLOCK_SIZE; ++k) {
-            // Loaded at a pixel clamped into the image, and selected out beyond its
-            // edge or where nothing covers it, without a branch: llvmpipe runs both
-            // sides of one, blending every value they assign.
-            ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(k % BLOCK_SIZE, k / BLOCK_SIZE));
-            vec4 p = imageLoad(g_position, min(px, last));
-            bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
-            float z = max(dot(p.xyz - pc.eye, pc.forward), 1e-6);
-            zlo = covered ? min(zlo, z) : zlo;
-            zhi = covered ? max(zhi, z) : zhi;
-            lo = covered ? min(lo, p.xyz) : lo;
-            hi = covered ? max(hi, p.xyz) : hi;
-        }
-        boxes[block.y * blocks_x + block.x] = BlockBox(vec4(lo, 0.0), vec4(hi, 0.0));
-        tile_lo = min(tile_lo, lo);
-        tile_hi = max(tile_hi, hi);
+        BlockBox box = boxes[block.y * blocks_x + block.x];
+        lo = min(lo, box.lo);
+        hi = max(hi, box.hi);
     }
-    tile_boxes[tile] = BlockBox(vec4(tile_lo, 0.0), vec4(tile_hi, 0.0));
-    if (zlo <= zhi) {
+    tile_boxes[tile] = BlockBox(vec4(lo.xyz, 0.0), vec4(hi.xyz, 0.0));
+    if (lo.w <= hi.w) {
         // Depths are positive in front of the camera, so their bits order like them.
-        atomicMin(stats.depth_min, floatBitsToUint(zlo));
-        atomicMax(stats.depth_max, floatBitsToUint(zhi));
+        atomicMin(stats.depth_min, floatBitsToUint(lo.w));
+        atomicMax(stats.depth_max, floatBitsToUint(hi.w));
+    }
+}
+
+void main() {
+    if (STAGE == STAGE_BLOCKS) {
+        block_bounds();
+    } else {
+        tile_bounds();
     }
 }

@@ -492,6 +492,7 @@ fn print_info(i: &DeviceInfo) {
         i.max_compute_shared_memory_size
     );
     println!("push constants:    {} bytes", i.max_push_constants_size);
+    println!("subgroup size:     {}", i.subgroup_size);
     println!(
         "timestamps:        {}",
         if i.timestamps {

@@ -7,6 +7,10 @@
 //! frame that would fold the tonemapping into its last HDR pass runs the separate
 //! pass instead (`tonemap:1`: the frame as it was before the fold, to measure it).
 //! Only `tonemap` is wired; the variable is read once per process.
+//!
+//! `LIGHTSUM_TEST_SHARED_BOUNDS=1` makes the tile-bounds pass reduce each block
+//! through shared memory, as on devices whose subgroups are smaller than a block's
+//! row, instead of with subgroup operations (`tests/culling.rs` compares the two).
 
 use std::sync::OnceLock;
 
@@ -24,6 +28,13 @@ pub(crate) fn slow_pass_repeats(pass: &str) -> u32 {
 /// dispatch), so that `tonemap:1` measures the frame with the separate pass.
 pub(crate) fn pass_forced(pass: &str) -> bool {
     slow_pass(pass).is_some()
+}
+
+/// Whether the tile bounds are to take their shared-memory path on any device.
+pub(crate) fn shared_tile_bounds() -> bool {
+    static SHARED: OnceLock<bool> = OnceLock::new();
+    *SHARED
+        .get_or_init(|| std::env::var_os("LIGHTSUM_TEST_SHARED_BOUNDS").is_some_and(|v| v == "1"))
 }
 
 fn slow_pass(pass: &str) -> Option<u32> {

@@ -407,3 +407,50 @@ fn views_and_culling_from_the_command_line() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// The tile-bounds pass reduces each block with subgroup operations where a subgroup
+/// holds a block's row (llvmpipe's 8 lanes, every desktop GPU) and through shared
+/// memory elsewhere; the test hook makes this device take the second path. Both
+/// must give the same boxes, so the same lists, and the lists must hold every light
+/// that reaches a pixel (the tiled frame equals naive's).
+#[test]
+fn tile_bounds_give_the_same_lists_through_shared_memory() {
+    let run = |name: &str, env: &[(&str, &str)]| {
+        let json = tmp(name);
+        let o = lightsum_with(
+            &[
+                "bench",
+                "--lights",
+                "512",
+                "--resolution",
+                "200x120",
+                "--culling",
+                "naive,tiled",
+                "--frames",
+                "1",
+                "--warmup",
+                "0",
+                "--quiet",
+                "--json",
+                json.to_str().unwrap(),
+            ],
+            env,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("validation:"), "{}", stderr(&o));
+        let r = read_json(&json)["records"][1].clone();
+        assert_eq!(r["culling"], "tiled", "{r}");
+        r
+    };
+    let subgroup = run("bounds-subgroup.json", &[]);
+    let shared = run(
+        "bounds-shared.json",
+        &[("LIGHTSUM_TEST_SHARED_BOUNDS", "1")],
+    );
+    let entries = subgroup["list_entries"].as_u64().unwrap();
+    assert!(entries > 512, "{subgroup}");
+    assert_eq!(shared["list_entries"].as_u64(), Some(entries), "{shared}");
+    for r in [&subgroup, &shared] {
+        assert!(r["error_vs_naive"]["max"].as_f64().unwrap() < 1e-3, "{r}");
+    }
+}

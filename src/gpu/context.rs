@@ -148,6 +148,8 @@ pub struct DeviceInfo {
     pub max_compute_shared_memory_size: u32,
     /// Push constant bytes.
     pub max_push_constants_size: u32,
+    /// Invocations per subgroup in compute shaders (a divisor of 64).
+    pub subgroup_size: u32,
     /// Total device-local heap size in bytes.
     pub device_local_bytes: u64,
     /// The devices that were not chosen.
@@ -616,8 +618,8 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
     }
 }
 
-/// What the shade pass needs of subgroups and this device lacks, if anything: vote
-/// and shuffle in compute shaders, and subgroups that tile its 64-invocation
+/// What lightsum needs of subgroups and this device lacks, if anything: vote,
+/// shuffle (the shade pass) and arithmetic (the tile bounds) in compute shaders, and subgroups that tile its 64-invocation
 /// workgroups exactly (so every subgroup is full).
 fn missing_subgroup_support(
     instance: &ash::Instance,
@@ -628,7 +630,8 @@ fn missing_subgroup_support(
     unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
     let needed = vk::SubgroupFeatureFlags::BASIC
         | vk::SubgroupFeatureFlags::VOTE
-        | vk::SubgroupFeatureFlags::SHUFFLE;
+        | vk::SubgroupFeatureFlags::SHUFFLE
+        | vk::SubgroupFeatureFlags::ARITHMETIC;
     if !subgroup
         .supported_stages
         .contains(vk::ShaderStageFlags::COMPUTE)
@@ -717,7 +720,10 @@ fn describe(
     others: Vec<String>,
 ) -> DeviceInfo {
     let mut driver_props = vk::PhysicalDeviceDriverProperties::default();
-    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver_props);
+    let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default()
+        .push_next(&mut driver_props)
+        .push_next(&mut subgroup);
     unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
     let driver = format!(
         "{} {}",
@@ -760,6 +766,7 @@ fn describe(
         max_compute_work_group_invocations: limits.max_compute_work_group_invocations,
         max_compute_shared_memory_size: limits.max_compute_shared_memory_size,
         max_push_constants_size: limits.max_push_constants_size,
+        subgroup_size: subgroup.subgroup_size,
         device_local_bytes,
         other_devices: others,
     }

@@ -16,7 +16,7 @@ use crate::gpu::buffer::TEXEL_BYTES;
 use crate::gpu::recorder::Recorder;
 use crate::gpu::{shaders, Buffer, BufferDesc, Context, Image};
 use crate::gpu_types::{
-    GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, CULL_CLUSTERED, CULL_TILED, TILE_SIZE,
+    GpuCullFrame, GpuCullStats, BLOCKS_PER_TILE, BLOCK_SIZE, CULL_CLUSTERED, CULL_TILED, TILE_SIZE,
 };
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -92,6 +92,8 @@ bindings! {
 /// The culling pipelines.
 pub struct CullPasses {
     tile_bounds: ComputePass,
+    /// `tile_bounds` specialised per stage: the blocks' boxes, then the tiles'.
+    bounds_stages: [vk::Pipeline; 2],
     occupancy: ComputePass,
     bin: ComputePass,
     /// `bin` specialised per mode (tiled, clustered) and pass (count, fill).
@@ -160,11 +162,20 @@ impl CullPasses {
                 bin_variants[m][pass as usize] = made[2].variant(ctx, &[mode, pass])?;
             }
         }
+        // Whether a subgroup holds a block's row of invocations (tile_bounds.comp).
+        let holds_block =
+            ctx.info().subgroup_size >= BLOCK_SIZE && !crate::test_hooks::shared_tile_bounds();
+        let holds_block = u32::from(holds_block);
+        let bounds_stages = [
+            made[0].variant(ctx, &[0, holds_block])?,
+            made[0].variant(ctx, &[1, holds_block])?,
+        ];
         let [tile_bounds, occupancy, bin, scan, refine] = std::mem::take(made)
             .try_into()
             .unwrap_or_else(|_| unreachable!("five passes"));
         Ok(Self {
             tile_bounds,
+            bounds_stages,
             occupancy,
             bin,
             bin_variants,
@@ -196,10 +207,14 @@ impl CullPasses {
             frame: &cb.frame,
             boxes: &cb.boxes,
         };
-        // One invocation per tile.
-        let groups = [tiles.div_ceil(64), 1, 1];
+        // A workgroup per block, then an invocation per tile.
         let tb = &self.tile_bounds;
-        tb.dispatch(rec, tb.pipeline(), &bounds, &[], groups)?;
+        let [tiles_x, tiles_y] = cb.tiles;
+        let side = TILE_SIZE / BLOCK_SIZE;
+        let blocks = [tiles_x * side, tiles_y * side, 1];
+        tb.dispatch(rec, self.bounds_stages[0], &bounds, &[], blocks)?;
+        let groups = [tiles.div_ceil(BLOCK_SIZE), 1, 1];
+        tb.dispatch(rec, self.bounds_stages[1], &bounds, &[], groups)?;
         if f.clustered {
             let occupancy = OccupancyBindings {
                 g_position: f.position,

@@ -364,6 +364,7 @@ mod tests {
             max_compute_work_group_invocations: 1024,
             max_compute_shared_memory_size: 32768,
             max_push_constants_size: 256,
+            subgroup_size: 8,
             device_local_bytes,
             other_devices: Vec::new(),
         }
