@@ -2,10 +2,13 @@
 // Tiled culling's last step: each block's share of its tile's list (a block is
 // BLOCK_SIZE^2 pixels, one workgroup of the shade pass): the lights whose sphere
 // meets the bounding box of the block's surface points (from tile_bounds.comp), in
-// list order. One invocation per (kind, block, chunk of push.chunk list positions),
+// list order. One invocation per (kind with culled lights, block, chunk of
+// push.chunk list positions),
 // so that the shade pass's dispatch k reads what chunk k kept, and no invocation
 // loops more than push.chunk times (llvmpipe ends a shader's loops after 65535
-// iterations). Where each chunk goes: refined_begin in cull.glsl.
+// iterations). Where each chunk goes: refined_begin in cull.glsl. The refined counts
+// of a kind without culled lights are not written (the shade pass reads only those
+// of its LIST_KINDS).
 #include "types.glsl"
 #include "cull.glsl"
 
@@ -20,17 +23,23 @@ layout(std430, set = 0, binding = 5) writeonly buffer Refined { uint refined[]; 
 // Per (chunk, kind, block): the length of the refined chunk.
 layout(std430, set = 0, binding = 6) writeonly buffer RefinedCounts { uint refined_counts[]; };
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
-layout(push_constant) uniform Push { uint chunk; } push;
+// kinds: bit k set where culled kind k has lights.
+layout(push_constant) uniform Push { uint chunk; uint kinds; } push;
 
 void main() {
     uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
     uint blocks = blocks_x * pc.tiles_y * BLOCKS_PER_SIDE;
     // Neighbouring invocations take neighbouring blocks of one kind: similar lists.
     uint x = gl_GlobalInvocationID.x;
-    if (x >= blocks * CULLED_KINDS) {
+    if (x >= blocks * bitCount(push.kinds)) {
         return;
     }
-    uint kind = x / blocks;
+    // The (x / blocks)-th kind with lights.
+    uint nth = x / blocks;
+    uint kind = findLSB(push.kinds);
+    for (uint k = 0u; k < nth; ++k) {
+        kind = findLSB(push.kinds & ~((2u << kind) - 1u));
+    }
     uint block = x % blocks;
     uint chunk = gl_GlobalInvocationID.y;
     uvec2 b = uvec2(block % blocks_x, block / blocks_x);

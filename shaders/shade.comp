@@ -161,7 +161,12 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
 // The lights of the pixel's cell in this dispatch.
 float listed(uint cell) {
     if (CULLING == CULL_TILED) {
-        return float(refined_count(0u) + refined_count(1u) + refined_count(2u));
+        // Only the kinds with lights have refined counts (refine.comp).
+        uint n = 0u;
+        for (uint k = 0u; k < CULLED_KINDS; ++k) {
+            n += HAS(LIST_KINDS, k) ? refined_count(k) : 0u;
+        }
+        return float(n);
     }
     // Clustered: counted once, by the first dispatch.
     if (pc.chunk_begin != 0u) {

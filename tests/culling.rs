@@ -217,6 +217,59 @@ fn culled_modes_match_naive_within_the_epsilon_bound() {
     });
 }
 
+/// A tiled frame refines only the list segments of kinds that have culled lights, so
+/// a frame whose kinds are not the first ones (spots alone; points and smooth spots)
+/// must still find each kind's segment.
+#[test]
+fn tiled_frames_of_some_light_kinds_list_each_kind() {
+    with_renderer(|r| {
+        let spot = |g: &mut SplitMix64| {
+            let at = Vec3::new(g.range(-3.0, 3.0), g.range(1.0, 2.5), g.range(-3.0, 3.0));
+            Light::spot(
+                at,
+                Vec3::new(g.range(-0.5, 0.5), -1.0, g.range(-0.5, 0.5)),
+                40.0,
+                2.0,
+                Vec3::splat(0.05),
+                Attenuation::InverseSquare { r_min: 0.1 },
+            )
+        };
+        let smooth = |g: &mut SplitMix64| {
+            let at = Vec3::new(g.range(-3.0, 3.0), g.range(1.0, 2.5), g.range(-3.0, 3.0));
+            Light::spot_smooth(
+                at,
+                Vec3::new(g.range(-0.5, 0.5), -1.0, g.range(-0.5, 0.5)),
+                20.0,
+                40.0,
+                Vec3::splat(0.05),
+                Attenuation::InverseSquare { r_min: 0.1 },
+            )
+        };
+        let mut g = SplitMix64::new(11);
+        let spots: Vec<Light> = (0..400).map(|_| spot(&mut g)).collect();
+        let mut points_and_smooth = point_lights(
+            300,
+            12,
+            |g| Vec3::new(g.range(-4.0, 4.0), g.range(0.05, 2.5), g.range(-4.0, 4.0)),
+            0.01,
+        );
+        points_and_smooth.extend((0..300).map(|_| smooth(&mut g)));
+        for (name, lights) in [
+            ("spots", spots),
+            ("points_and_smooth_spots", points_and_smooth),
+        ] {
+            let mut scene = matte_stage();
+            scene.lights = lights;
+            let epsilon = 1e-3;
+            let naive = render(r, &scene, CullMode::Naive, epsilon);
+            assert!(lit_fraction(&naive, 0.02) > 0.3, "{name}: too dark");
+            let reference = reference::shade_gbuffer(&scene, naive.gbuffer.as_ref().unwrap(), W, H);
+            let tiled = render(r, &scene, CullMode::Tiled, epsilon);
+            assert_within_epsilon_bound(name, &scene, &naive, &reference, &tiled, epsilon);
+        }
+    });
+}
+
 /// More lights reach every pixel than any fixed list would hold (and than one shade
 /// loop may run on llvmpipe): the culled image equals the naive one.
 #[test]

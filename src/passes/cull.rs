@@ -114,6 +114,8 @@ pub struct CullFrame<'a> {
     pub clustered: bool,
     /// Culled lights.
     pub culled: u32,
+    /// Bit k set where culled kind k (point, spot, smooth spot) has lights.
+    pub kinds: u32,
 }
 
 impl CullPasses {
@@ -270,9 +272,10 @@ impl CullPasses {
                 refined_counts: &cb.refined_counts,
                 frame: &cb.frame,
             };
-            // One invocation per (kind, block) and chunk of the shade dispatches.
-            let x = (cb.blocks * u64::from(CULLED_KINDS)).div_ceil(64) as u32;
-            let push = super::shade::LIGHTS_PER_DISPATCH;
+            // One invocation per (kind with lights, block) and chunk of the shade
+            // dispatches.
+            let x = (cb.blocks * u64::from(f.kinds.count_ones())).div_ceil(64) as u32;
+            let push = [super::shade::LIGHTS_PER_DISPATCH, f.kinds];
             let r = &self.refine;
             r.dispatch(
                 rec,

@@ -256,6 +256,9 @@ fn block_lists(
         let mut l = Vec::new();
         for k in 0..CULLED_KINDS {
             let slot = (tile * CULLED_KINDS + k) as usize;
+            if counts[slot] == 0 {
+                continue; // a kind without culled lights has no refined counts
+            }
             for c in 0..chunks {
                 // refined_begin and refined_count_index of cull.glsl.
                 let at = offsets[slot] * BLOCKS_PER_TILE

@@ -318,7 +318,7 @@ impl Resident {
         layout: GbufferLayout,
         early_out: bool,
     ) -> [u32; 8] {
-        let (e, c) = (self.kind_end, self.culled_end);
+        let e = self.kind_end;
         let bits = |counts: &[u32]| {
             counts
                 .iter()
@@ -326,11 +326,7 @@ impl Resident {
                 .fold(0, |mask, (i, &n)| mask | (u32::from(n > 0) << i))
         };
         let global = bits(&[e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]);
-        let lists = if mode.lists() {
-            bits(&[c[0] - e[3], c[1] - c[0], c[2] - c[1]])
-        } else {
-            0
-        };
+        let lists = if mode.lists() { self.list_kinds() } else { 0 };
         [
             self.scene.used_models_mask(),
             global,
@@ -422,6 +418,16 @@ impl Resident {
     }
 
     /// Lights that culling lists (points, spots, smooth spots after the global ones).
+    /// Bit k set where culled kind k (point, spot, smooth spot) has lights: the list
+    /// segments a culled frame fills.
+    pub fn list_kinds(&self) -> u32 {
+        let (e, c) = (self.kind_end, self.culled_end);
+        [c[0] - e[3], c[1] - c[0], c[2] - c[1]]
+            .iter()
+            .enumerate()
+            .fold(0, |mask, (k, &n)| mask | (u32::from(n > 0) << k))
+    }
+
     pub fn culled_lights(&self) -> u32 {
         self.culled_end[2] - self.kind_end[3]
     }
