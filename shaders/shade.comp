@@ -27,6 +27,7 @@
 // the subgroup active, so no invocation leaves early, and the choice of reflection
 // model is made per subgroup.
 #extension GL_KHR_shader_subgroup_basic : require
+#extension GL_EXT_control_flow_attributes : require
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_KHR_shader_subgroup_vote : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -56,6 +57,13 @@ layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
 layout(constant_id = 5) const bool LEAN = false;
 layout(constant_id = 6) const bool PBR = false;
 layout(constant_id = 7) const bool EMISSIVE = false;
+// UNROLL_LANES: 0, or the subgroup's size, at most 8: then each batch of a shared
+// loop is unrolled into that many light terms, so that every shuffle's lane is a
+// constant (llvmpipe builds a shuffle by a variable lane as a loop over the lanes,
+// by a constant one as a single broadcast). The host asks for it on CPU devices where
+// the loops are long: an unrolled batch costs all its terms even where it holds one
+// light (frame.rs, `unroll_shade_loops`).
+layout(constant_id = 8) const uint UNROLL_LANES = 0u;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 and 16 of set 0: the G-buffer, declared by surface.glsl.
@@ -115,11 +123,20 @@ vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material
     for (uint j = begin; j < end; j += gl_SubgroupSize) {
         Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
         uint batch = min(gl_SubgroupSize, end - j);
-        for (uint k = 0u; k < batch; ++k) {
-            Light l = shuffle_light(own, k);
-            vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
-            // A listed light beyond its range at p is the far field's (farfield.comp).
-            s += from == FROM_LIGHTS || within_range(l, p) ? t : vec3(0.0);
+        if (UNROLL_LANES > 0u) {
+            // The same terms in the same order; past the batch's end, zeros.
+            [[unroll]] for (uint k = 0u; k < UNROLL_LANES; ++k) {
+                Light l = shuffle_light(own, k);
+                vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+                s += k < batch && (from == FROM_LIGHTS || within_range(l, p)) ? t : vec3(0.0);
+            }
+        } else {
+            for (uint k = 0u; k < batch; ++k) {
+                Light l = shuffle_light(own, k);
+                vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+                // A listed light beyond its range at p is the far field's (farfield.comp).
+                s += from == FROM_LIGHTS || within_range(l, p) ? t : vec3(0.0);
+            }
         }
     }
     return s;

@@ -10,7 +10,11 @@
 //!
 //! `LIGHTSUM_TEST_SHARED_BOUNDS=1` makes the tile-bounds pass reduce each block
 //! through shared memory, as on devices whose subgroups are smaller than a block's
-//! row, instead of with subgroup operations (`tests/culling.rs` compares the two).
+//! row, instead of with subgroup operations (`tests/bench.rs` compares the two).
+//!
+//! `LIGHTSUM_TEST_SHADE_LOOPS=rolled|unrolled` makes every frame take that variant of
+//! the shade pass's shared loops where the device has both, whatever their length
+//! (`tests/bench.rs` renders the same frames both ways).
 
 use std::sync::OnceLock;
 
@@ -35,6 +39,20 @@ pub(crate) fn shared_tile_bounds() -> bool {
     static SHARED: OnceLock<bool> = OnceLock::new();
     *SHARED
         .get_or_init(|| std::env::var_os("LIGHTSUM_TEST_SHARED_BOUNDS").is_some_and(|v| v == "1"))
+}
+
+/// The shade loops' variant forced by `LIGHTSUM_TEST_SHADE_LOOPS`: `Some(true)`
+/// unrolled, `Some(false)` rolled, `None` as the frame's loops ask.
+pub(crate) fn forced_shade_loops() -> Option<bool> {
+    static FORCED: OnceLock<Option<bool>> = OnceLock::new();
+    *FORCED.get_or_init(|| match std::env::var("LIGHTSUM_TEST_SHADE_LOOPS").ok()?.as_str() {
+        "unrolled" => Some(true),
+        "rolled" => Some(false),
+        other => {
+            eprintln!("lightsum: ignoring LIGHTSUM_TEST_SHADE_LOOPS={other} (expected rolled or unrolled)");
+            None
+        }
+    })
 }
 
 fn slow_pass(pass: &str) -> Option<u32> {

@@ -432,3 +432,53 @@ fn progress_on_a_terminal_and_quiet_otherwise() {
     assert!(!stderr(&o).contains("frame 1/3"), "{}", stderr(&o));
     assert!(stderr(&o).contains("rendering `sphere`"), "{}", stderr(&o));
 }
+
+/// The shade pass's shared loops have a variant with their batches unrolled, which
+/// frames with long loops take on CPU devices; the test hook forces either. Both sum
+/// the same terms in the same order: naive and tiled frames of the default scene
+/// (128 point lights, a spot, a directional light) are the same image both ways (to
+/// the rounding of tiled lists' order).
+#[test]
+fn unrolled_and_rolled_shade_loops_render_the_same_image() {
+    for culling in ["naive", "tiled"] {
+        let render = |loops: &str| {
+            let out = tmp(&format!("loops-{culling}-{loops}.exr"));
+            let o = common::lightsum_with(
+                &[
+                    "render",
+                    "default",
+                    "--culling",
+                    culling,
+                    "-o",
+                    out.to_str().unwrap(),
+                    "--width",
+                    "160",
+                    "--height",
+                    "90",
+                ],
+                &[("LIGHTSUM_TEST_SHADE_LOOPS", loops)],
+            );
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert!(!stderr(&o).contains("validation"), "{}", stderr(&o));
+            image::open(&out).unwrap().to_rgba32f()
+        };
+        let (rolled, unrolled) = (render("rolled"), render("unrolled"));
+        let lit = rolled
+            .pixels()
+            .filter(|p| p.0[0] + p.0[1] + p.0[2] > 0.1)
+            .count();
+        assert!(lit > 160 * 90 / 3, "{culling}: {lit} lit pixels");
+        // Naive bit for bit; tiled lists are filled with atomics, so their order, and
+        // the sum's rounding, changes from frame to frame.
+        let tolerance = if culling == "naive" { 0.0 } else { 1e-5 };
+        for (i, (a, b)) in rolled.pixels().zip(unrolled.pixels()).enumerate() {
+            for c in 0..4 {
+                let d = (a.0[c] - b.0[c]).abs();
+                assert!(
+                    d <= tolerance * a.0[c].abs(),
+                    "{culling}: pixel {i}: {a:?} against {b:?}"
+                );
+            }
+        }
+    }
+}

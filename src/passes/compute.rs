@@ -103,6 +103,29 @@ impl ComputePass {
         Ok(p)
     }
 
+    /// The variants for several sets of constants at once, none of which a later one
+    /// evicts from the cache (as [`variant`](Self::variant) may, once it is full).
+    pub fn variants<const N: usize>(
+        &mut self,
+        ctx: &Context,
+        constants: [&[u32]; N],
+    ) -> Result<[vk::Pipeline; N]> {
+        let missing = constants
+            .iter()
+            .filter(|c| !self.variants.contains_key(**c))
+            .count();
+        if missing > 0 && self.variants.len() + missing > MAX_VARIANTS {
+            for (_, p) in self.variants.drain() {
+                ctx.destroy_pipeline(p);
+            }
+        }
+        let mut out = [vk::Pipeline::null(); N];
+        for (o, c) in out.iter_mut().zip(constants) {
+            *o = self.variant(ctx, c)?;
+        }
+        Ok(out)
+    }
+
     /// Records a dispatch of `groups` workgroups of `pipeline` (this pass's own or a
     /// variant) with `push` as push constants, reading and writing `bindings` as the
     /// shader declares: the recorder adds the barriers that implies.

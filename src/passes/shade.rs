@@ -62,6 +62,15 @@ impl ShadePass {
         self.0.variant(ctx, constants)
     }
 
+    /// The variants for several sets of constants, all valid together.
+    pub fn variants<const N: usize>(
+        &mut self,
+        ctx: &Context,
+        constants: [&[u32]; N],
+    ) -> Result<[vk::Pipeline; N]> {
+        self.0.variants(ctx, constants)
+    }
+
     /// Records `dispatches` dispatches of `pipeline` over the whole image (the push
     /// constants' size), the k-th with `push(k)`: each covers
     /// [`LIGHTS_PER_DISPATCH`] positions of every loop.

@@ -159,6 +159,9 @@ pub(super) struct FramePlan {
     pub layout: GbufferLayout,
     /// The shade pipeline's variant.
     pub shade: vk::Pipeline,
+    /// Its variant with the shared loops' batches unrolled, where the device has one
+    /// ([`unroll_shade_loops`] picks it).
+    pub shade_unrolled: Option<vk::Pipeline>,
     /// The light trees must be built first.
     pub build_tree: bool,
     /// The far-field cut, where the frame cuts the trees.
@@ -237,8 +240,13 @@ pub(super) fn draw(
             ..shade_push(r, t.width, t.height, k)
         };
         let bindings = shade_bindings(t, r, plan.layout);
-        p.shade
-            .record(rec, plan.shade, &bindings, dispatches, push)?;
+        p.shade.record(
+            rec,
+            shade_pipeline(plan, r, &stats, t),
+            &bindings,
+            dispatches,
+            push,
+        )?;
         rec.stamp(BOTTOM, 6);
         far_field(
             rec,
@@ -388,6 +396,46 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
         clustered: mode == CullMode::Clustered,
         culled,
         kinds: r.list_kinds(),
+    }
+}
+
+/// The most lanes a subgroup may have for the shade pass's unrolled variant: each
+/// batch becomes that many light terms.
+pub(super) const MAX_UNROLL_LANES: u32 = 8;
+
+/// The mean length of the shade pass's shared loops from which their batches are
+/// unrolled: an unrolled batch of 8 costs about as much as 5 or 6 lights in the
+/// loop (on llvmpipe, naive shading with 256 lights at 960×540: 573 and 543 ms
+/// unrolled against 876 and 845 ms, alternating), and all of it whatever the batch holds.
+const UNROLL_MIN_LIGHTS: u32 = 8;
+
+/// Whether the frame's shared loops (the global lights' and, tiled, the blocks'
+/// lists; clustered lists are not shared) are long enough on average to unroll.
+fn unroll_shade_loops(r: &Resident, stats: &GpuCullStats, mode: CullMode, tiles: u32) -> bool {
+    let e = r.kind_end;
+    let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
+        .into_iter()
+        .max()
+        .unwrap_or(0);
+    longest_global >= UNROLL_MIN_LIGHTS
+        || (mode == CullMode::Tiled
+            && u64::from(stats.total) >= u64::from(UNROLL_MIN_LIGHTS) * u64::from(tiles))
+}
+
+/// The shade variant for this frame: unrolled where the device has it and the
+/// loops are long.
+fn shade_pipeline(
+    plan: &FramePlan,
+    r: &Resident,
+    stats: &GpuCullStats,
+    t: &Targets,
+) -> vk::Pipeline {
+    let tiles = t.cull.tiles[0] * t.cull.tiles[1];
+    let unroll = crate::test_hooks::forced_shade_loops()
+        .unwrap_or_else(|| unroll_shade_loops(r, stats, plan.mode, tiles));
+    match plan.shade_unrolled {
+        Some(p) if unroll => p,
+        _ => plan.shade,
     }
 }
 

@@ -330,11 +330,20 @@ impl Renderer {
         let layout = r.gbuffer_layout(settings.read_gbuffer);
         let early_out = !self.ctx.info().is_cpu();
         let constants = r.shade_constants(mode, layout, early_out);
-        let shade = self
-            .shade
-            .as_mut()
-            .expect("built")
-            .variant(&self.ctx, &constants)?;
+        let pass = self.shade.as_mut().expect("built");
+        let rolled = [&constants[..], &[0]].concat();
+        // On a CPU device whose subgroups have at most 8 lanes, also the variant with
+        // its batches unrolled, for frames whose loops are long (shade.comp,
+        // UNROLL_LANES).
+        let lanes = self.ctx.info().subgroup_size;
+        let (shade, shade_unrolled) =
+            if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
+                let unrolled = [&constants[..], &[lanes]].concat();
+                let [a, b] = pass.variants(&self.ctx, [&rolled, &unrolled])?;
+                (a, Some(b))
+            } else {
+                (pass.variant(&self.ctx, &rolled)?, None)
+            };
         let cuts = match mode {
             CullMode::Lightcuts => r.tree_kinds() != 0,
             CullMode::Tiled | CullMode::Clustered => !r.far_field_zero,
@@ -364,6 +373,7 @@ impl Renderer {
             mode,
             layout,
             shade,
+            shade_unrolled,
             build_tree,
             farfield,
             error: culling.error,
