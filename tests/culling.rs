@@ -223,27 +223,19 @@ fn culled_modes_match_naive_within_the_epsilon_bound() {
 #[test]
 fn tiled_frames_of_some_light_kinds_list_each_kind() {
     with_renderer(|r| {
-        let spot = |g: &mut SplitMix64| {
+        // Above the stage, pointing down and a little aside.
+        let aim = |g: &mut SplitMix64| {
             let at = Vec3::new(g.range(-3.0, 3.0), g.range(1.0, 2.5), g.range(-3.0, 3.0));
-            Light::spot(
-                at,
-                Vec3::new(g.range(-0.5, 0.5), -1.0, g.range(-0.5, 0.5)),
-                40.0,
-                2.0,
-                Vec3::splat(0.05),
-                Attenuation::InverseSquare { r_min: 0.1 },
-            )
+            (at, Vec3::new(g.range(-0.5, 0.5), -1.0, g.range(-0.5, 0.5)))
+        };
+        let (intensity, falloff) = (Vec3::splat(0.05), Attenuation::InverseSquare { r_min: 0.1 });
+        let spot = |g: &mut SplitMix64| {
+            let (at, dir) = aim(g);
+            Light::spot(at, dir, 40.0, 2.0, intensity, falloff)
         };
         let smooth = |g: &mut SplitMix64| {
-            let at = Vec3::new(g.range(-3.0, 3.0), g.range(1.0, 2.5), g.range(-3.0, 3.0));
-            Light::spot_smooth(
-                at,
-                Vec3::new(g.range(-0.5, 0.5), -1.0, g.range(-0.5, 0.5)),
-                20.0,
-                40.0,
-                Vec3::splat(0.05),
-                Attenuation::InverseSquare { r_min: 0.1 },
-            )
+            let (at, dir) = aim(g);
+            Light::spot_smooth(at, dir, 20.0, 40.0, intensity, falloff)
         };
         let mut g = SplitMix64::new(11);
         let spots: Vec<Light> = (0..400).map(|_| spot(&mut g)).collect();
