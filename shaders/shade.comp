@@ -62,7 +62,7 @@ layout(constant_id = 7) const bool EMISSIVE = false;
 // constant (llvmpipe builds a shuffle by a variable lane as a loop over the lanes,
 // by a constant one as a single broadcast). The host asks for it on CPU devices where
 // the loops are long: an unrolled batch costs all its terms even where it holds one
-// light (frame.rs, `unroll_shade_loops`).
+// light (frame.rs, `shade_loops`).
 layout(constant_id = 8) const uint UNROLL_LANES = 0u;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 

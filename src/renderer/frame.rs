@@ -159,8 +159,8 @@ pub(super) struct FramePlan {
     pub layout: GbufferLayout,
     /// The shade pipeline's variant.
     pub shade: vk::Pipeline,
-    /// Its variant with the shared loops' batches unrolled, where the device has one
-    /// ([`unroll_shade_loops`] picks it).
+    /// Its variant with the shared loops' batches unrolled, where the count pass
+    /// decides between the two ([`ShadeLoops::ByLists`]).
     pub shade_unrolled: Option<vk::Pipeline>,
     /// The light trees must be built first.
     pub build_tree: bool,
@@ -242,7 +242,7 @@ pub(super) fn draw(
         let bindings = shade_bindings(t, r, plan.layout);
         p.shade.record(
             rec,
-            shade_pipeline(plan, r, &stats, t),
+            shade_pipeline(plan, &stats, t),
             &bindings,
             dispatches,
             push,
@@ -409,44 +409,57 @@ pub(super) const MAX_UNROLL_LANES: u32 = 8;
 /// unrolled against 876 and 845 ms, alternating), and all of it whatever the batch holds.
 const UNROLL_MIN_LIGHTS: u32 = 8;
 
-/// Whether the frame's shared loops (the global lights' and, tiled, the blocks'
-/// lists; clustered lists are not shared) are long enough on average to unroll.
-fn unroll_shade_loops(r: &Resident, stats: &GpuCullStats, mode: CullMode, tiles: u32) -> bool {
-    let e = r.kind_end;
-    let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
-        .into_iter()
-        .max()
-        .unwrap_or(0);
-    longest_global >= UNROLL_MIN_LIGHTS
-        || (mode == CullMode::Tiled
-            && u64::from(stats.total) >= u64::from(UNROLL_MIN_LIGHTS) * u64::from(tiles))
+/// Which variant of the shade pass's shared loops (the global lights' and, tiled, the
+/// blocks' lists; clustered lists are not shared) a frame takes, on a device that has
+/// the unrolled one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum ShadeLoops {
+    Rolled,
+    Unrolled,
+    /// Tiled, with too few global lights to decide: unrolled where the count pass
+    /// finds at least [`UNROLL_MIN_LIGHTS`] list entries per tile on average.
+    ByLists,
 }
 
-/// The shade variant for this frame: unrolled where the device has it and the
-/// loops are long.
-fn shade_pipeline(
-    plan: &FramePlan,
-    r: &Resident,
-    stats: &GpuCullStats,
-    t: &Targets,
-) -> vk::Pipeline {
+/// The choice before the frame: from its global lights and, tiled, whether its
+/// culled lights could fill the lists (`LIGHTSUM_TEST_SHADE_LOOPS` forces one).
+pub(super) fn shade_loops(r: &Resident, mode: CullMode) -> ShadeLoops {
+    if let Some(unrolled) = crate::test_hooks::forced_shade_loops() {
+        return if unrolled {
+            ShadeLoops::Unrolled
+        } else {
+            ShadeLoops::Rolled
+        };
+    }
+    if longest_global(r) >= UNROLL_MIN_LIGHTS {
+        ShadeLoops::Unrolled
+    } else if mode == CullMode::Tiled && r.culled_lights() >= UNROLL_MIN_LIGHTS {
+        ShadeLoops::ByLists
+    } else {
+        ShadeLoops::Rolled
+    }
+}
+
+/// The shade variant for this frame, once the count pass has sized the lists.
+fn shade_pipeline(plan: &FramePlan, stats: &GpuCullStats, t: &Targets) -> vk::Pipeline {
     let tiles = t.cull.tiles[0] * t.cull.tiles[1];
-    let unroll = crate::test_hooks::forced_shade_loops()
-        .unwrap_or_else(|| unroll_shade_loops(r, stats, plan.mode, tiles));
     match plan.shade_unrolled {
-        Some(p) if unroll => p,
+        Some(p) if u64::from(stats.total) >= u64::from(UNROLL_MIN_LIGHTS) * u64::from(tiles) => p,
         _ => plan.shade,
     }
 }
 
-/// The shade dispatches the longest of the shade pass's loops needs.
-pub(super) fn shade_dispatches(r: &Resident, stats: &GpuCullStats) -> u32 {
+fn longest_global(r: &Resident) -> u32 {
     let e = r.kind_end;
-    let longest_global = [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
+    [e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]
         .into_iter()
         .max()
-        .unwrap_or(0);
-    let longest = longest_global.max(stats.max_count);
+        .unwrap_or(0)
+}
+
+/// The shade dispatches the longest of the shade pass's loops needs.
+pub(super) fn shade_dispatches(r: &Resident, stats: &GpuCullStats) -> u32 {
+    let longest = longest_global(r).max(stats.max_count);
     longest.div_ceil(shade::LIGHTS_PER_DISPATCH).max(1)
 }
 

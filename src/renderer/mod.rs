@@ -331,19 +331,25 @@ impl Renderer {
         let early_out = !self.ctx.info().is_cpu();
         let constants = r.shade_constants(mode, layout, early_out);
         let pass = self.shade.as_mut().expect("built");
-        let rolled = [&constants[..], &[0]].concat();
-        // On a CPU device whose subgroups have at most 8 lanes, also the variant with
-        // its batches unrolled, for frames whose loops are long (shade.comp,
-        // UNROLL_LANES).
+        let with_lanes = |lanes: u32| [&constants[..], &[lanes]].concat();
+        // On a CPU device whose subgroups have at most 8 lanes, the variant with the
+        // shared loops' batches unrolled where the loops are long (shade.comp,
+        // UNROLL_LANES); both where the count pass decides.
         let lanes = self.ctx.info().subgroup_size;
-        let (shade, shade_unrolled) =
-            if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
-                let unrolled = [&constants[..], &[lanes]].concat();
+        let loops = if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
+            frame::shade_loops(r, mode)
+        } else {
+            frame::ShadeLoops::Rolled
+        };
+        let (shade, shade_unrolled) = match loops {
+            frame::ShadeLoops::Rolled => (pass.variant(&self.ctx, &with_lanes(0))?, None),
+            frame::ShadeLoops::Unrolled => (pass.variant(&self.ctx, &with_lanes(lanes))?, None),
+            frame::ShadeLoops::ByLists => {
+                let (rolled, unrolled) = (with_lanes(0), with_lanes(lanes));
                 let [a, b] = pass.variants(&self.ctx, [&rolled, &unrolled])?;
                 (a, Some(b))
-            } else {
-                (pass.variant(&self.ctx, &rolled)?, None)
-            };
+            }
+        };
         let cuts = match mode {
             CullMode::Lightcuts => r.tree_kinds() != 0,
             CullMode::Tiled | CullMode::Clustered => !r.far_field_zero,
