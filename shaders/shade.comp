@@ -123,20 +123,14 @@ vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material
     for (uint j = begin; j < end; j += gl_SubgroupSize) {
         Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
         uint batch = min(gl_SubgroupSize, end - j);
-        if (UNROLL_LANES > 0u) {
-            // The same terms in the same order; past the batch's end, zeros.
-            [[unroll]] for (uint k = 0u; k < UNROLL_LANES; ++k) {
-                Light l = shuffle_light(own, k);
-                vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
-                s += k < batch && (from == FROM_LIGHTS || within_range(l, p)) ? t : vec3(0.0);
-            }
-        } else {
-            for (uint k = 0u; k < batch; ++k) {
-                Light l = shuffle_light(own, k);
-                vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
-                // A listed light beyond its range at p is the far field's (farfield.comp).
-                s += from == FROM_LIGHTS || within_range(l, p) ? t : vec3(0.0);
-            }
+        // Unrolled, every batch takes UNROLL_LANES terms, zeros past its end: the same
+        // terms in the same order.
+        uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
+        [[unroll]] for (uint k = 0u; k < terms; ++k) {
+            Light l = shuffle_light(own, k);
+            vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+            // A listed light beyond its range at p is the far field's (farfield.comp).
+            s += k < batch && (from == FROM_LIGHTS || within_range(l, p)) ? t : vec3(0.0);
         }
     }
     return s;

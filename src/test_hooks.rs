@@ -14,7 +14,7 @@
 //!
 //! `LIGHTSUM_TEST_SHADE_LOOPS=rolled|unrolled` makes every frame take that variant of
 //! the shade pass's shared loops where the device has both, whatever their length
-//! (`tests/bench.rs` renders the same frames both ways).
+//! (`tests/cli.rs` renders the same frames both ways).
 
 use std::sync::OnceLock;
 

@@ -619,8 +619,9 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
 }
 
 /// What lightsum needs of subgroups and this device lacks, if anything: vote,
-/// shuffle (the shade pass) and arithmetic (the tile bounds) in compute shaders, and subgroups that tile its 64-invocation
-/// workgroups exactly (so every subgroup is full).
+/// shuffle (the shade pass) and arithmetic (the tile bounds) in compute shaders, and
+/// subgroups that tile the shade pass's 64-invocation workgroups exactly (so every
+/// subgroup is full).
 fn missing_subgroup_support(
     instance: &ash::Instance,
     physical: vk::PhysicalDevice,

@@ -91,11 +91,7 @@ impl ComputePass {
         if let Some(&p) = self.variants.get(constants) {
             return Ok(p);
         }
-        if self.variants.len() >= MAX_VARIANTS {
-            for (_, p) in self.variants.drain() {
-                ctx.destroy_pipeline(p);
-            }
-        }
+        self.make_room(ctx, 1);
         let name = format!("{}{constants:x?}", self.name);
         let p =
             ctx.create_compute_pipeline(self.shader, self.set.layout.layout, &name, constants)?;
@@ -114,16 +110,21 @@ impl ComputePass {
             .iter()
             .filter(|c| !self.variants.contains_key(**c))
             .count();
-        if missing > 0 && self.variants.len() + missing > MAX_VARIANTS {
-            for (_, p) in self.variants.drain() {
-                ctx.destroy_pipeline(p);
-            }
-        }
+        self.make_room(ctx, missing);
         let mut out = [vk::Pipeline::null(); N];
         for (o, c) in out.iter_mut().zip(constants) {
             *o = self.variant(ctx, c)?;
         }
         Ok(out)
+    }
+
+    /// Empties a cache that cannot take `new` more variants.
+    fn make_room(&mut self, ctx: &Context, new: usize) {
+        if new > 0 && self.variants.len() + new > MAX_VARIANTS {
+            for (_, p) in self.variants.drain() {
+                ctx.destroy_pipeline(p);
+            }
+        }
     }
 
     /// Records a dispatch of `groups` workgroups of `pipeline` (this pass's own or a

@@ -395,7 +395,7 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
         lights: r.light_texels(),
         clustered: mode == CullMode::Clustered,
         culled,
-        kinds: r.list_kinds(),
+        kinds: r.culled_kinds(),
     }
 }
 

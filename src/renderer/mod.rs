@@ -351,7 +351,7 @@ impl Renderer {
             }
         };
         let cuts = match mode {
-            CullMode::Lightcuts => r.tree_kinds() != 0,
+            CullMode::Lightcuts => r.culled_kinds() != 0,
             CullMode::Tiled | CullMode::Clustered => !r.far_field_zero,
             CullMode::Naive | CullMode::Auto => false,
         };
@@ -359,7 +359,7 @@ impl Renderer {
             let build = r.prepare_tree(&self.ctx)?;
             let variant = FarfieldVariant {
                 models: r.scene.used_models_mask(),
-                kinds: r.tree_kinds(),
+                kinds: r.culled_kinds(),
                 near_field: mode.lists(),
                 bound_only: mode.lists() && culling.far_field == FarField::Drop,
                 early_out,

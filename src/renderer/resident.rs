@@ -319,14 +319,8 @@ impl Resident {
         early_out: bool,
     ) -> [u32; 8] {
         let e = self.kind_end;
-        let bits = |counts: &[u32]| {
-            counts
-                .iter()
-                .enumerate()
-                .fold(0, |mask, (i, &n)| mask | (u32::from(n > 0) << i))
-        };
-        let global = bits(&[e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]);
-        let lists = if mode.lists() { self.list_kinds() } else { 0 };
+        let global = nonzero_bits(&[e[0], e[1] - e[0], e[2] - e[1], e[3] - e[2]]);
+        let lists = if mode.lists() { self.culled_kinds() } else { 0 };
         [
             self.scene.used_models_mask(),
             global,
@@ -418,26 +412,15 @@ impl Resident {
     }
 
     /// Lights that culling lists (points, spots, smooth spots after the global ones).
-    /// Bit k set where culled kind k (point, spot, smooth spot) has lights: the list
-    /// segments a culled frame fills.
-    pub fn list_kinds(&self) -> u32 {
-        let (e, c) = (self.kind_end, self.culled_end);
-        [c[0] - e[3], c[1] - c[0], c[2] - c[1]]
-            .iter()
-            .enumerate()
-            .fold(0, |mask, (k, &n)| mask | (u32::from(n > 0) << k))
-    }
-
     pub fn culled_lights(&self) -> u32 {
         self.culled_end[2] - self.kind_end[3]
     }
 
-    /// Bit k set where culled kind k (point, spot, smooth spot) has lights.
-    pub fn tree_kinds(&self) -> u32 {
-        let info = self.tree_info();
-        (0..3).fold(0, |bits, k| {
-            bits | (u32::from(info.kinds[k].count > 0) << k)
-        })
+    /// Bit k set where culled kind k (point, spot, smooth spot) has lights: the kinds
+    /// with a light tree, and the list segments a culled frame fills.
+    pub fn culled_kinds(&self) -> u32 {
+        let (e, c) = (self.kind_end, self.culled_end);
+        nonzero_bits(&[c[0] - e[3], c[1] - c[0], c[2] - c[1]])
     }
 
     /// Where each culled kind's lights and tree nodes are.
@@ -622,6 +605,14 @@ fn material_bytes(scene: &Scene) -> Vec<u8> {
     let mut bytes = bytemuck::cast_slice::<_, u8>(&materials).to_vec();
     bytes.extend_from_slice(bytemuck::cast_slice(&srgb_table()));
     bytes
+}
+
+/// Bit i set where `counts[i]` is not zero.
+fn nonzero_bits(counts: &[u32]) -> u32 {
+    counts
+        .iter()
+        .enumerate()
+        .fold(0, |mask, (i, &n)| mask | (u32::from(n > 0) << i))
 }
 
 fn texels(d: &DynamicBuffer) -> Texels<'_> {
