@@ -6,13 +6,22 @@
 // of its rectangle and depth interval whose frustum's side planes it is not wholly
 // outside of.
 //
-// COUNT runs one invocation per (light, chunk of its cells): a light's cells are
+// CANDIDATES runs one invocation per light: it projects the light's sphere and
+// appends the light and its cell range to the candidate list where the range is not
+// empty (on screen, within the frame's depth range), counting the candidates and
+// the workgroups of 64 they need, which the next pass dispatches (indirect).
+// COUNT runs one invocation per (candidate, chunk of its cells): a light's cells are
 // split into chunks so no invocation loops more than CELLS_PER_INVOCATION times
 // (llvmpipe ends a shader's loops after 65535 iterations). Its chunk-0 invocation
-// appends the light and its cell range to the survivor list when the light may be
-// listed anywhere: it touched a cell of its first chunk, or it has more than one.
-// FILL runs one invocation per (survivor, chunk) and repeats only the cell tests:
-// most lights of a large scene touch no cell, and their projection is not redone.
+// appends the candidate to the survivor list when the light may be listed
+// anywhere: it touched a cell of its first chunk, or it has more than one.
+// FILL runs one invocation per (survivor, chunk) and repeats only the cell tests.
+// Most lights of a large scene touch no cell, and most of those lie off screen or
+// beyond the depth range: on llvmpipe, where an invocation that returns early still
+// runs the rest of the code masked, only the projection is paid for them (with a
+// million lights at 1920x1080, 19 % were candidates and 4.6 % survivors).
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #include "types.glsl"
 #include "cull.glsl"
 
@@ -30,14 +39,22 @@ layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
 // Per survivor: the light, its slices and its tiles (see survivor_entry).
 layout(std430, set = 0, binding = 8) writeonly buffer Survivors { uvec4 survivors[]; };
 layout(set = 0, binding = 9) uniform utextureBuffer survivor_texels;
+// Per candidate: as a survivor (survivor_entry), and candidate_args: the COUNT
+// dispatch's VkDispatchIndirectCommand (x counted here; y, z set by the host), then
+// the number of candidates.
+layout(std430, set = 0, binding = 10) writeonly buffer Candidates { uvec4 candidates[]; };
+layout(set = 0, binding = 11) uniform utextureBuffer candidate_texels;
+layout(std430, set = 0, binding = 12) buffer CandidateArgs { uint candidate_args[4]; };
 
 // The frame's culling mode, fixed when the pipeline is built: llvmpipe would run the
 // code of both modes otherwise.
 layout(constant_id = 0) const uint MODE = CULL_CLUSTERED;
-// PASS_COUNT or PASS_FILL, likewise a constant so that neither runs the other's code.
+// PASS_COUNT, PASS_FILL or PASS_CANDIDATES, likewise a constant so that none runs
+// another's code.
 layout(constant_id = 1) const uint PASS = 0u;
 
 const uint PASS_COUNT = 0u;
+const uint PASS_CANDIDATES = 2u;
 const uint CELLS_PER_INVOCATION = 32768u;
 
 // The cells a light may touch: tiles [t0.x, t1.x] × [t0.y, t1.y], slices [s.x, s.y].
@@ -47,8 +64,50 @@ struct CellRange {
     uvec2 s;
 };
 
+// The Frame buffer's values the passes read, and the frame's depth range from Stats:
+// loaded once at the top of main, before any branch, since llvmpipe loads a storage
+// buffer's value once for the subgroup outside control flow and lane by lane inside
+// it (the candidates pass with a million lights: 86-93 ms with the loads where they
+// are used, 17 ms with them here).
+struct FrameValues {
+    vec4 row0; // rows 0, 1 and 3 of the view-projection matrix: clip x, y, w = dot(row, (p, 1))
+    vec4 row1;
+    vec4 row3;
+    vec3 eye;
+    vec3 forward;
+    vec2 size; // width, height
+    uvec2 tiles;
+    uint slices;
+    uint culled_begin;
+    uvec4 culled_end;
+    float zmin;
+    float zmax;
+};
+FrameValues f;
+
+// Row k of the view-projection matrix.
+vec4 clip_row(int k) {
+    mat4 m = pc.view_proj;
+    return vec4(m[0][k], m[1][k], m[2][k], m[3][k]);
+}
+
+void load_frame() {
+    f.row0 = clip_row(0);
+    f.row1 = clip_row(1);
+    f.row3 = clip_row(3);
+    f.eye = pc.eye;
+    f.forward = pc.forward;
+    f.size = vec2(float(pc.width), float(pc.height));
+    f.tiles = uvec2(pc.tiles_x, pc.tiles_y);
+    f.slices = pc.slices;
+    f.culled_begin = pc.culled_begin;
+    f.culled_end = pc.culled_end;
+    f.zmin = uintBitsToFloat(stats.depth_min);
+    f.zmax = uintBitsToFloat(stats.depth_max);
+}
+
 uint kind_of(uint i) {
-    return i < pc.culled_end.x ? 0u : (i < pc.culled_end.y ? 1u : 2u);
+    return i < f.culled_end.x ? 0u : (i < f.culled_end.y ? 1u : 2u);
 }
 
 uint cell_count(CellRange cr) {
@@ -69,25 +128,28 @@ CellRange survivor_range(uvec4 e) {
     return cr;
 }
 
-// Row k of the view-projection matrix: clip coordinate k = dot(row, (p, 1)).
-vec4 clip_row(int k) {
-    mat4 m = pc.view_proj;
-    return vec4(m[0][k], m[1][k], m[2][k], m[3][k]);
-}
 
 // The cells the sphere of light i may touch; false where it lights nothing on screen.
 bool cell_range(vec3 c, float r, out CellRange cr) {
     cr.t0 = uvec2(0u);
     cr.t1 = uvec2(0u);
     cr.s = uvec2(0u);
-    float zmin = uintBitsToFloat(stats.depth_min);
-    float zmax = uintBitsToFloat(stats.depth_max);
+    float zmin = f.zmin;
+    float zmax = f.zmax;
+    vec3 eye = f.eye;
+    vec3 forward = f.forward;
+    vec4 row0 = f.row0;
+    vec4 row1 = f.row1;
+    vec4 row3 = f.row3;
+    vec2 size = f.size;
+    vec2 last = vec2(f.tiles - 1u);
+    uint slices = f.slices;
     if (zmin > zmax) {
         return false; // nothing on screen
     }
 
     // The sphere's view-depth interval; outside the frame's depth range it lights nothing.
-    float zc = dot(c - pc.eye, pc.forward);
+    float zc = dot(c - eye, forward);
     float z0 = zc - r;
     float z1 = zc + r;
     if (z1 < zmin || z0 > zmax) {
@@ -97,12 +159,9 @@ bool cell_range(vec3 c, float r, out CellRange cr) {
     // each lies within its value at the centre ± r × the length of its row's xyz;
     // where w stays positive, x/w and y/w over those intervals bound the projection.
     // Where the sphere reaches behind the camera, the whole screen.
-    vec4 row0 = clip_row(0);
-    vec4 row1 = clip_row(1);
-    vec4 row3 = clip_row(3);
     vec4 sphere = vec4(c, 1.0);
     vec2 lo = vec2(0.0);
-    vec2 hi = vec2(float(pc.width), float(pc.height));
+    vec2 hi = size;
     vec2 xy = vec2(dot(row0, sphere), dot(row1, sphere));
     vec2 exy = r * vec2(length(row0.xyz), length(row1.xyz));
     float cw = dot(row3, sphere);
@@ -113,18 +172,16 @@ bool cell_range(vec3 c, float r, out CellRange cr) {
         vec2 far_inv = vec2(1.0 / (cw + ew));
         vec2 nlo = min((xy - exy) * near_inv, (xy - exy) * far_inv);
         vec2 nhi = max((xy + exy) * near_inv, (xy + exy) * far_inv);
-        vec2 size = vec2(float(pc.width), float(pc.height));
         lo = max(lo, (nlo * 0.5 + 0.5) * size);
         hi = min(hi, (nhi * 0.5 + 0.5) * size);
         if (lo.x >= hi.x || lo.y >= hi.y) {
             return false; // off screen
         }
     }
-    vec2 last = vec2(float(pc.tiles_x - 1u), float(pc.tiles_y - 1u));
     cr.t0 = uvec2(clamp(floor(lo / float(TILE_SIZE)), vec2(0.0), last));
     cr.t1 = uvec2(clamp(floor(hi / float(TILE_SIZE)), vec2(0.0), last));
     if (MODE == CULL_CLUSTERED) {
-        cr.s = uvec2(depth_slice(max(z0, zmin), zmin, zmax, pc.slices), depth_slice(min(z1, zmax), zmin, zmax, pc.slices));
+        cr.s = uvec2(depth_slice(max(z0, zmin), zmin, zmax, slices), depth_slice(min(z1, zmax), zmin, zmax, slices));
     }
     return true;
 }
@@ -137,11 +194,11 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
     uint h = cr.t1.y - cr.t0.y + 1u;
     uint first = chunk * CELLS_PER_INVOCATION;
     uint last = min(cell_count(cr), first + CELLS_PER_INVOCATION);
-    uint tiles = pc.tiles_x * pc.tiles_y;
-    vec2 to_ndc = 2.0 / vec2(float(pc.width), float(pc.height));
-    vec4 row0 = clip_row(0);
-    vec4 row1 = clip_row(1);
-    vec4 row3 = clip_row(3);
+    uint tiles = f.tiles.x * f.tiles.y;
+    vec2 to_ndc = 2.0 / f.size;
+    vec4 row0 = f.row0;
+    vec4 row1 = f.row1;
+    vec4 row3 = f.row3;
     vec4 sphere = vec4(c, 1.0);
     // Cell j of the light's rectangle × slices, stepped rather than divided for
     // (integer division is not vectorised on the CPU).
@@ -150,7 +207,7 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
     uint slice = cr.s.x + first / (w * h);
     uint touched = 0u;
     for (uint j = first; j < last; ++j) {
-        uint tile = ty * pc.tiles_x + tx;
+        uint tile = ty * f.tiles.x + tx;
         uint cell = slice * tiles + tile;
         bool touches = true;
         if (MODE == CULL_TILED) {
@@ -163,7 +220,7 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
             // The sphere against the tile frustum's four side planes (x >= x0 w, ...):
             // a half-space test, so conservative also for spheres reaching behind the eye.
             vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;
-            vec2 n1 = vec2(float(min((tx + 1u) * TILE_SIZE, pc.width)), float(min((ty + 1u) * TILE_SIZE, pc.height))) * to_ndc - 1.0;
+            vec2 n1 = vec2(min(float((tx + 1u) * TILE_SIZE), f.size.x), min(float((ty + 1u) * TILE_SIZE), f.size.y)) * to_ndc - 1.0;
             // Written out rather than looped: llvmpipe counts every loop iteration
             // against its limit of 65535 per invocation.
             vec4 left = row0 - n0.x * row3;
@@ -197,20 +254,42 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
 }
 
 void main() {
+    load_frame();
     uint chunk = gl_GlobalInvocationID.y;
-    if (PASS == PASS_COUNT) {
-        uint i = pc.culled_begin + gl_GlobalInvocationID.x;
-        if (i >= pc.culled_end.z) {
-            return;
-        }
-        Light light = fetch_light(light_texels, i);
+    if (PASS == PASS_CANDIDATES) {
+        // Every invocation goes on to the subgroup's one append: no early return.
+        uint i = f.culled_begin + gl_GlobalInvocationID.x;
+        bool light_of_mine = i < f.culled_end.z;
+        // The position and the range only (light texels 0 and 4: decode_light).
+        int at_light = int(min(i, f.culled_end.z - 1u) * LIGHT_TEXELS);
+        vec3 c = uintBitsToFloat(texelFetch(light_texels, at_light).xyz);
+        float r = uintBitsToFloat(texelFetch(light_texels, at_light + 4).z);
         CellRange cr;
-        if (!cell_range(light.position, light.range, cr)) {
+        bool candidate = cell_range(c, r, cr) && light_of_mine;
+        // The subgroup appends its candidates with one atomic, and counts the
+        // workgroups of 64 that the ones it appends start.
+        uvec4 ballot = subgroupBallot(candidate);
+        uint n = subgroupBallotBitCount(ballot);
+        uint base = 0u;
+        if (subgroupElect() && n > 0u) {
+            base = atomicAdd(candidate_args[3], n);
+            atomicAdd(candidate_args[0], (base + n + 63u) / 64u - (base + 63u) / 64u);
+        }
+        base = subgroupBroadcastFirst(base);
+        if (candidate) {
+            candidates[base + subgroupBallotExclusiveBitCount(ballot)] = survivor_entry(i, cr);
+        }
+    } else if (PASS == PASS_COUNT) {
+        uint k = gl_GlobalInvocationID.x;
+        if (k >= candidate_args[3]) {
             return;
         }
-        uint touched = visit_cells(i, light.position, light.range, cr, chunk);
+        uvec4 e = texelFetch(candidate_texels, int(k));
+        Light light = fetch_light(light_texels, e.x);
+        CellRange cr = survivor_range(e);
+        uint touched = visit_cells(e.x, light.position, light.range, cr, chunk);
         if (chunk == 0u && (touched != 0u || cell_count(cr) > CELLS_PER_INVOCATION)) {
-            survivors[atomicAdd(stats.survivors, 1u)] = survivor_entry(i, cr);
+            survivors[atomicAdd(stats.survivors, 1u)] = e;
         }
     } else {
         uint k = gl_GlobalInvocationID.x;

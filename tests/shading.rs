@@ -404,15 +404,16 @@ fn resources_are_released() {
         }
         // Eight render targets persist (four G-buffer colour images, depth, HDR, LDR,
         // the placeholder of the optional attachments, which this scene does not
-        // need), the eleven culling buffers made with them (tile bounds, occupancy,
+        // need), the thirteen culling buffers made with them (tile bounds, occupancy,
         // counts, offsets, list, block boxes, refined lists and their lengths,
-        // survivors, statistics, frame), the HDR and LDR readback buffers and the
+        // survivors, candidates and the count pass's dispatch, statistics, frame),
+        // the HDR and LDR readback buffers and the
         // four G-buffer readback buffers; and the scene's vertices, indices, objects,
         // materials, lights, white texel and surface materials (its maps). A resize
         // or a new scene replaces its set; nothing accumulates.
-        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 4 + 7);
+        assert_eq!(r.live_allocations(), before + 8 + 13 + 2 + 4 + 7);
         r.render(&scene, &RenderSettings::new(48, 16)).unwrap();
-        assert_eq!(r.live_allocations(), before + 8 + 11 + 2 + 4 + 7);
+        assert_eq!(r.live_allocations(), before + 8 + 13 + 2 + 4 + 7);
     });
 }
 

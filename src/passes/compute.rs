@@ -5,9 +5,9 @@
 use crate::error::Result;
 use crate::gpu::bind::{Bindings, BoundSet};
 use crate::gpu::pipeline::group_count;
-use crate::gpu::recorder::Recorder;
+use crate::gpu::recorder::{Recorder, Use};
 use crate::gpu::shaders::Shader;
-use crate::gpu::Context;
+use crate::gpu::{Buffer, Context};
 use ash::vk;
 use std::collections::HashMap;
 
@@ -16,6 +16,19 @@ pub const TILE: u32 = 8;
 
 // Tiles are made of whole workgroups of the image passes.
 const _: () = assert!(crate::gpu_types::TILE_SIZE % TILE == 0);
+
+/// How a dispatch reads its workgroup counts from a buffer.
+const INDIRECT_READ: Use = Use::new(
+    vk::PipelineStageFlags::DRAW_INDIRECT,
+    vk::AccessFlags::INDIRECT_COMMAND_READ,
+    vk::ImageLayout::GENERAL,
+);
+
+/// A dispatch's workgroup counts: given, or in a buffer at an offset.
+enum Groups {
+    Direct([u32; 3]),
+    Indirect(vk::Buffer, u64),
+}
 
 /// Specialized pipelines kept at most; beyond, the cache starts again.
 const MAX_VARIANTS: usize = 64;
@@ -138,6 +151,33 @@ impl ComputePass {
         push: &[u8],
         groups: [u32; 3],
     ) -> Result<()> {
+        self.record(rec, pipeline, bindings, push, Groups::Direct(groups))
+    }
+
+    /// [`ComputePass::dispatch`] with the workgroup counts that an earlier command
+    /// wrote to `args` at byte `offset` (a `VkDispatchIndirectCommand`).
+    pub fn dispatch_indirect<'a, B: Bindings<'a>>(
+        &self,
+        rec: &mut Recorder<'a>,
+        pipeline: vk::Pipeline,
+        bindings: &B,
+        push: &[u8],
+        args: &Buffer,
+        offset: u64,
+    ) -> Result<()> {
+        rec.use_buffer(args, INDIRECT_READ);
+        let groups = Groups::Indirect(args.raw, offset);
+        self.record(rec, pipeline, bindings, push, groups)
+    }
+
+    fn record<'a, B: Bindings<'a>>(
+        &self,
+        rec: &mut Recorder<'a>,
+        pipeline: vk::Pipeline,
+        bindings: &B,
+        push: &[u8],
+        groups: Groups,
+    ) -> Result<()> {
         debug_assert_eq!(push.len() as u32, self.shader.push_constant_bytes);
         self.set.bind(rec, bindings)?;
         rec.flush();
@@ -155,7 +195,10 @@ impl ComputePass {
             if !push.is_empty() {
                 d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::COMPUTE, 0, push);
             }
-            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+            match groups {
+                Groups::Direct([x, y, z]) => d.cmd_dispatch(cmd, x, y, z),
+                Groups::Indirect(buffer, offset) => d.cmd_dispatch_indirect(cmd, buffer, offset),
+            }
         }
         Ok(())
     }

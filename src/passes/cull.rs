@@ -50,7 +50,7 @@ bindings! {
 }
 
 bindings! {
-    /// Binning: count and fill.
+    /// Binning: candidates, count and fill.
     pub struct BinBindings {
         light_texels: texels,
         tile_box_texels: texels,
@@ -62,6 +62,9 @@ bindings! {
         frame: buffer,
         survivors: buffer,
         survivor_texels: texels,
+        candidates: buffer,
+        candidate_texels: texels,
+        candidate_args: buffer,
     }
 }
 
@@ -96,8 +99,9 @@ pub struct CullPasses {
     bounds_stages: [vk::Pipeline; 2],
     occupancy: ComputePass,
     bin: ComputePass,
-    /// `bin` specialised per mode (tiled, clustered) and pass (count, fill).
-    bin_variants: [[vk::Pipeline; 2]; 2],
+    /// `bin` specialised per mode (tiled, clustered) and pass (count, fill,
+    /// candidates: `bin.comp`'s PASS).
+    bin_variants: [[vk::Pipeline; 3]; 2],
     scan: ComputePass,
     refine: ComputePass,
 }
@@ -119,7 +123,7 @@ pub struct CullFrame<'a> {
 }
 
 impl CullPasses {
-    /// Builds the five pipelines and the bin pass's four variants.
+    /// Builds the five pipelines and the bin pass's six variants.
     pub fn new(ctx: &Context) -> Result<Self> {
         let mut made: Vec<ComputePass> = Vec::new();
         let result = Self::build(ctx, &mut made);
@@ -157,9 +161,9 @@ impl CullPasses {
             &shaders::REFINE_COMP,
             "cull.refine",
         )?);
-        let mut bin_variants = [[vk::Pipeline::null(); 2]; 2];
+        let mut bin_variants = [[vk::Pipeline::null(); 3]; 2];
         for (m, mode) in [CULL_TILED, CULL_CLUSTERED].into_iter().enumerate() {
-            for pass in 0..2 {
+            for pass in [BIN_COUNT, BIN_FILL, BIN_CANDIDATES] {
                 // Variants belong to the pass and are destroyed with it.
                 bin_variants[m][pass as usize] = made[2].variant(ctx, &[mode, pass])?;
             }
@@ -227,10 +231,21 @@ impl CullPasses {
             let (w, h) = (f.position.desc.width, f.position.desc.height);
             self.occupancy.dispatch_image(rec, &occupancy, &[], w, h)?;
         }
-        let pipeline = self.bin_variants[usize::from(f.clustered)][0];
-        let groups = bin_groups(f.culled, tiles * slices);
+        // The candidates (an invocation per light), then the count pass over them,
+        // its workgroups counted by the candidates pass (y: the chunks of cells).
+        let variants = &self.bin_variants[usize::from(f.clustered)];
+        let [_, chunks, _] = bin_groups(f.culled, tiles * slices);
+        rec.update_buffer(
+            &cb.candidate_args,
+            bytemuck::bytes_of(&[0u32, chunks, 1, 0]),
+        );
+        let bindings = f.bin_bindings();
+        let groups = [f.culled.div_ceil(64).max(1), 1, 1];
+        let candidates = variants[BIN_CANDIDATES as usize];
+        self.bin.dispatch(rec, candidates, &bindings, &[], groups)?;
+        let count = variants[BIN_COUNT as usize];
         self.bin
-            .dispatch(rec, pipeline, &f.bin_bindings(), &[], groups)?;
+            .dispatch_indirect(rec, count, &bindings, &[], &cb.candidate_args, 0)?;
         let scan = ScanBindings {
             counts: &cb.counts,
             offsets: &cb.offsets,
@@ -257,7 +272,7 @@ impl CullPasses {
         let tiles = cb.tiles[0] * cb.tiles[1];
         let slots = tiles * f.slices() * CULLED_KINDS;
         rec.fill_buffer(&cb.counts, u64::from(slots) * 4, 0);
-        let pipeline = self.bin_variants[usize::from(f.clustered)][1];
+        let pipeline = self.bin_variants[usize::from(f.clustered)][BIN_FILL as usize];
         let groups = bin_groups(survivors, tiles * f.slices());
         self.bin
             .dispatch(rec, pipeline, &f.bin_bindings(), &[], groups)?;
@@ -333,12 +348,26 @@ impl<'a> CullFrame<'a> {
                 buffer: &cb.survivors,
                 view: cb.survivors_view,
             },
+            candidates: &cb.candidates,
+            candidate_texels: Texels {
+                buffer: &cb.candidates,
+                view: cb.candidates_view,
+            },
+            candidate_args: &cb.candidate_args,
         }
     }
 }
 
-/// Count: one invocation per (culled light, chunk of cells); fill: per (survivor,
-/// chunk). A light's cells are at most all `cells` of them.
+/// `bin.comp`'s PASS: one invocation per (candidate, chunk of cells) counts.
+const BIN_COUNT: u32 = 0;
+/// One invocation per (survivor, chunk of cells) lists.
+const BIN_FILL: u32 = 1;
+/// One invocation per culled light finds the candidates.
+const BIN_CANDIDATES: u32 = 2;
+
+/// Count: one invocation per (candidate, chunk of cells), at most one per culled
+/// light; fill: per (survivor, chunk). A light's cells are at most all `cells` of
+/// them.
 fn bin_groups(lights: u32, cells: u32) -> [u32; 3] {
     [
         lights.div_ceil(64).max(1),
@@ -413,6 +442,13 @@ pub struct CullBuffers {
     pub survivors: Buffer,
     /// `survivors` as a texel buffer.
     pub survivors_view: vk::BufferView,
+    /// The lights whose cell range is not empty (`uvec4` per light, as a survivor),
+    /// which count reads; as large as `survivors`.
+    pub candidates: Buffer,
+    /// `candidates` as a texel buffer.
+    pub candidates_view: vk::BufferView,
+    /// The count pass's `VkDispatchIndirectCommand`, then the number of candidates.
+    pub candidate_args: Buffer,
     /// [`GpuCullStats`], read back by the host.
     pub stats: Buffer,
     /// [`GpuCullFrame`], written by the host each frame.
@@ -433,7 +469,8 @@ impl CullBuffers {
             | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
         let blocks = tile_count * u64::from(BLOCKS_PER_TILE);
         let gpu = |bytes| BufferDesc::gpu_only(bytes, storage);
-        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts, survivors, stats, frame] =
+        let indirect = storage | vk::BufferUsageFlags::INDIRECT_BUFFER;
+        let [tile_boxes, occupied, counts, offsets, list, boxes, refined, refined_counts, survivors, candidates, candidate_args, stats, frame] =
             ctx.create_buffers([
                 ("cull.tile_boxes", gpu(tile_count * 32)),
                 ("cull.occupied", gpu(clusters * 4)),
@@ -447,6 +484,8 @@ impl CullBuffers {
                     gpu(blocks * u64::from(CULLED_KINDS) * 4),
                 ),
                 ("cull.survivors", gpu(4096)),
+                ("cull.candidates", gpu(4096)),
+                ("cull.candidate_args", BufferDesc::gpu_only(16, indirect)),
                 (
                     "cull.stats",
                     BufferDesc {
@@ -479,6 +518,9 @@ impl CullBuffers {
             blocks,
             survivors,
             survivors_view: vk::BufferView::null(),
+            candidates,
+            candidates_view: vk::BufferView::null(),
+            candidate_args,
             stats,
             frame,
         };
@@ -495,6 +537,7 @@ impl CullBuffers {
     fn make_views(&mut self, ctx: &Context) -> Result<()> {
         self.tile_boxes_view = ctx.create_texel_view(&self.tile_boxes, "cull.tile_boxes.view")?;
         self.survivors_view = ctx.create_texel_view(&self.survivors, "cull.survivors.view")?;
+        self.candidates_view = ctx.create_texel_view(&self.candidates, "cull.candidates.view")?;
         self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
         Ok(())
     }
@@ -522,18 +565,35 @@ impl CullBuffers {
         if self.survivors.desc.size >= bytes {
             return Ok(());
         }
-        let desc = BufferDesc::gpu_only(bytes, self.survivors.desc.usage);
-        let survivors = ctx.create_buffer(desc, "cull.survivors")?;
-        let view = match ctx.create_texel_view(&survivors, "cull.survivors.view") {
+        let usage = self.survivors.desc.usage;
+        let [survivors, candidates] = ctx.create_buffers([
+            ("cull.survivors", BufferDesc::gpu_only(bytes, usage)),
+            ("cull.candidates", BufferDesc::gpu_only(bytes, usage)),
+        ])?;
+        let views = crate::gpu::buffer::make_all(
+            [
+                (&survivors, "cull.survivors.view"),
+                (&candidates, "cull.candidates.view"),
+            ],
+            |(b, name)| ctx.create_texel_view(b, name),
+            |v| unsafe { ctx.device.destroy_buffer_view(v, None) },
+        );
+        let [survivors_view, candidates_view] = match views {
             Ok(v) => v,
             Err(e) => {
                 ctx.destroy_buffer(survivors);
+                ctx.destroy_buffer(candidates);
                 return Err(e);
             }
         };
-        unsafe { ctx.device.destroy_buffer_view(self.survivors_view, None) };
-        self.survivors_view = view;
+        unsafe {
+            ctx.device.destroy_buffer_view(self.survivors_view, None);
+            ctx.device.destroy_buffer_view(self.candidates_view, None);
+        }
+        self.survivors_view = survivors_view;
+        self.candidates_view = candidates_view;
         ctx.destroy_buffer(std::mem::replace(&mut self.survivors, survivors));
+        ctx.destroy_buffer(std::mem::replace(&mut self.candidates, candidates));
         Ok(())
     }
 
@@ -601,6 +661,7 @@ impl CullBuffers {
         unsafe {
             ctx.device.destroy_buffer_view(self.tile_boxes_view, None);
             ctx.device.destroy_buffer_view(self.survivors_view, None);
+            ctx.device.destroy_buffer_view(self.candidates_view, None);
         }
         self.index_views.destroy(ctx);
         for b in [
@@ -613,6 +674,8 @@ impl CullBuffers {
             self.refined,
             self.refined_counts,
             self.survivors,
+            self.candidates,
+            self.candidate_args,
             self.stats,
             self.frame,
         ] {
