@@ -27,7 +27,10 @@ layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
 layout(push_constant) uniform Push { uint chunk; uint kinds; } push;
 
 void main() {
-    uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
+    // The Frame values before any branch: llvmpipe loads a storage buffer's value lane
+    // by lane inside control flow.
+    uint tiles_x = pc.tiles_x;
+    uint blocks_x = tiles_x * BLOCKS_PER_SIDE;
     uint blocks = blocks_x * pc.tiles_y * BLOCKS_PER_SIDE;
     // Neighbouring invocations take neighbouring blocks of one kind: similar lists.
     uint x = gl_GlobalInvocationID.x;
@@ -43,7 +46,7 @@ void main() {
     uint block = x % blocks;
     uint chunk = gl_GlobalInvocationID.y;
     uvec2 b = uvec2(block % blocks_x, block / blocks_x);
-    uint tile = (b.y / BLOCKS_PER_SIDE) * pc.tiles_x + b.x / BLOCKS_PER_SIDE;
+    uint tile = (b.y / BLOCKS_PER_SIDE) * tiles_x + b.x / BLOCKS_PER_SIDE;
     uint within = (b.y % BLOCKS_PER_SIDE) * BLOCKS_PER_SIDE + b.x % BLOCKS_PER_SIDE;
     uint slot = tile * CULLED_KINDS + kind;
     uint count = counts[slot];

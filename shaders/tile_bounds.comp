@@ -41,7 +41,11 @@ shared vec4 shared_hi[BLOCK_SIZE];
 void block_bounds() {
     uvec2 block = gl_WorkGroupID.xy;
     uint column = gl_LocalInvocationID.x;
+    // The Frame values before the loop: llvmpipe loads a storage buffer's value lane
+    // by lane inside control flow.
     ivec2 last = ivec2(int(pc.width) - 1, int(pc.height) - 1);
+    vec3 eye = pc.eye;
+    vec3 forward = pc.forward;
     // lo.w, hi.w: the view depth range.
     vec4 lo = vec4(vec3(FLOAT_MAX), uintBitsToFloat(EMPTY_MIN));
     vec4 hi = vec4(vec3(-FLOAT_MAX), 0.0);
@@ -52,7 +56,7 @@ void block_bounds() {
         ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(column, row));
         vec4 p = imageLoad(g_position, min(px, last));
         bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
-        float z = max(dot(p.xyz - pc.eye, pc.forward), 1e-6);
+        float z = max(dot(p.xyz - eye, forward), 1e-6);
         vec4 q = vec4(p.xyz, z);
         lo = covered ? min(lo, q) : lo;
         hi = covered ? max(hi, q) : hi;
@@ -76,11 +80,14 @@ void block_bounds() {
 
 void tile_bounds() {
     uint tile = gl_GlobalInvocationID.x;
-    if (tile >= pc.tiles_x * pc.tiles_y) {
+    // Loaded before the branch (see block_bounds).
+    uint tiles_x = pc.tiles_x;
+    uint tiles = tiles_x * pc.tiles_y;
+    if (tile >= tiles) {
         return;
     }
-    uvec2 t = uvec2(tile % pc.tiles_x, tile / pc.tiles_x);
-    uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
+    uvec2 t = uvec2(tile % tiles_x, tile / tiles_x);
+    uint blocks_x = tiles_x * BLOCKS_PER_SIDE;
     vec4 lo = vec4(FLOAT_MAX);
     vec4 hi = vec4(-FLOAT_MAX);
     for (uint b = 0u; b < BLOCKS_PER_TILE; ++b) {
