@@ -29,7 +29,8 @@ layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
 layout(set = 0, binding = 1) uniform utextureBuffer tile_box_texels; // struct BlockBox, two texels each
-layout(std430, set = 0, binding = 2) readonly buffer Occupied { uint occupied[]; };
+// Per cluster: occupied (as texels: llvmpipe gathers them for the lanes at once).
+layout(set = 0, binding = 2) uniform utextureBuffer occupied_texels;
 layout(std430, set = 0, binding = 3) buffer Counts { uint counts[]; };
 layout(set = 0, binding = 4) uniform utextureBuffer offset_texels;
 layout(std430, set = 0, binding = 5) writeonly buffer List { uint list[]; };
@@ -216,7 +217,7 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
             vec3 box_hi = uintBitsToFloat(texelFetch(tile_box_texels, int(2u * tile + 1u)).xyz);
             touches = sphere_meets_box(c, r, box_lo, box_hi);
         } else {
-            touches = occupied[cell] != 0u;
+            touches = texelFetch(occupied_texels, int(cell)).x != 0u;
             // The sphere against the tile frustum's four side planes (x >= x0 w, ...):
             // a half-space test, so conservative also for spheres reaching behind the eye.
             vec2 n0 = vec2(float(tx * TILE_SIZE), float(ty * TILE_SIZE)) * to_ndc - 1.0;

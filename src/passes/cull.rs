@@ -54,7 +54,7 @@ bindings! {
     pub struct BinBindings {
         light_texels: texels,
         tile_box_texels: texels,
-        occupied: buffer,
+        occupied_texels: texels,
         counts: buffer,
         offset_texels: texels,
         list: buffer,
@@ -334,7 +334,10 @@ impl<'a> CullFrame<'a> {
                 buffer: &cb.tile_boxes,
                 view: cb.tile_boxes_view,
             },
-            occupied: &cb.occupied,
+            occupied_texels: Texels {
+                buffer: &cb.occupied,
+                view: cb.occupied_view,
+            },
             counts: &cb.counts,
             offset_texels: Texels {
                 buffer: &cb.offsets,
@@ -421,6 +424,8 @@ pub struct CullBuffers {
     pub tile_boxes_view: vk::BufferView,
     /// Per cluster: occupied flag.
     pub occupied: Buffer,
+    /// `occupied` as an index texel buffer, which the bin pass reads.
+    pub occupied_view: vk::BufferView,
     /// Per (cell, kind): count.
     pub counts: Buffer,
     /// Per (cell, kind): offset into `list`.
@@ -504,6 +509,7 @@ impl CullBuffers {
             tile_boxes,
             tile_boxes_view: vk::BufferView::null(),
             occupied,
+            occupied_view: vk::BufferView::null(),
             counts,
             offsets,
             list,
@@ -537,6 +543,7 @@ impl CullBuffers {
     fn make_views(&mut self, ctx: &Context) -> Result<()> {
         self.tile_boxes_view = ctx.create_texel_view(&self.tile_boxes, "cull.tile_boxes.view")?;
         self.survivors_view = ctx.create_texel_view(&self.survivors, "cull.survivors.view")?;
+        self.occupied_view = ctx.create_index_view(&self.occupied, "cull.occupied.view")?;
         self.candidates_view = ctx.create_texel_view(&self.candidates, "cull.candidates.view")?;
         self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
         Ok(())
@@ -662,6 +669,7 @@ impl CullBuffers {
             ctx.device.destroy_buffer_view(self.tile_boxes_view, None);
             ctx.device.destroy_buffer_view(self.survivors_view, None);
             ctx.device.destroy_buffer_view(self.candidates_view, None);
+            ctx.device.destroy_buffer_view(self.occupied_view, None);
         }
         self.index_views.destroy(ctx);
         for b in [
