@@ -71,8 +71,11 @@ layout(std430, set = 0, binding = 5) buffer Hdr { vec4 hdr[]; }; // pixel y * wi
 layout(set = 0, binding = 6) uniform utextureBuffer material_texels; // fetch_material
 layout(set = 0, binding = 7) uniform utextureBuffer light_texels;    // fetch_light
 layout(set = 0, binding = 8) uniform utextureBuffer list_texels;
-layout(std430, set = 0, binding = 9) readonly buffer Offsets { uint offsets[]; };
-layout(std430, set = 0, binding = 10) readonly buffer Counts { uint counts[]; };
+// The cells' list offsets and counts, per (cell, kind), as index texels: llvmpipe
+// gathers a texel buffer's values for the lanes at once, and loads a storage buffer's
+// lane by lane inside control flow.
+layout(set = 0, binding = 9) uniform utextureBuffer offset_texels;
+layout(set = 0, binding = 10) uniform utextureBuffer count_texels;
 layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
 layout(set = 0, binding = 13) uniform utextureBuffer refined_texels;
@@ -83,6 +86,36 @@ layout(push_constant) uniform Push { ShadePush pc; };
 
 #define SURFACE_EMISSIVE
 #include "surface.glsl"
+
+uint offset_at(uint slot) {
+    return texelFetch(offset_texels, int(slot)).x;
+}
+
+uint count_at(uint slot) {
+    return texelFetch(count_texels, int(slot)).x;
+}
+
+// The Frame and Stats values the pass reads, loaded at the top of main before any
+// branch (llvmpipe loads a storage buffer's value once for the subgroup there, lane
+// by lane inside control flow).
+struct FrameValues {
+    uvec2 tiles;
+    vec3 eye;
+    vec3 forward;
+    uint slices;
+    float depth_min;
+    float depth_max;
+};
+FrameValues f;
+
+void load_frame() {
+    f.tiles = uvec2(frame.tiles_x, frame.tiles_y);
+    f.eye = frame.eye;
+    f.forward = frame.forward;
+    f.slices = frame.slices;
+    f.depth_min = uintBitsToFloat(stats.depth_min);
+    f.depth_max = uintBitsToFloat(stats.depth_max);
+}
 
 // Invocation `lane`'s light, in every invocation of the subgroup.
 Light shuffle_light(Light l, uint lane) {
@@ -143,8 +176,8 @@ vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, 
 
 // Tiled: the length of this dispatch's chunk of segment k of the workgroup's block.
 uint refined_count(uint k) {
-    uint blocks = frame.tiles_x * frame.tiles_y * BLOCKS_PER_TILE;
-    uint block = gl_WorkGroupID.y * frame.tiles_x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
+    uint blocks = f.tiles.x * f.tiles.y * BLOCKS_PER_TILE;
+    uint block = gl_WorkGroupID.y * f.tiles.x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
     return refined_counts[refined_count_index(pc.chunk, k, blocks, block)];
 }
 
@@ -155,11 +188,11 @@ vec3 sum_list(uint kind, uint model, uint k, uint cell, Material m, vec3 p, vec3
     uint slot = cell * CULLED_KINDS + k;
     if (CULLING == CULL_TILED) {
         uvec2 b = gl_WorkGroupID.xy % BLOCKS_PER_SIDE;
-        uint at = refined_begin(offsets[slot], counts[slot], b.y * BLOCKS_PER_SIDE + b.x, pc.chunk_begin);
+        uint at = refined_begin(offset_at(slot), count_at(slot), b.y * BLOCKS_PER_SIDE + b.x, pc.chunk_begin);
         s = sum_shared(FROM_REFINED, kind, model, at, at + refined_count(k), m, p, n, x, y, v);
     } else {
-        uint base = offsets[slot];
-        uint last = min(counts[slot], pc.chunk_end);
+        uint base = offset_at(slot);
+        uint last = min(count_at(slot), pc.chunk_end);
         for (uint j = pc.chunk_begin; j < last; ++j) {
             Light l = fetch_light(light_texels, light_at(FROM_LIST, base + j));
             vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
@@ -184,7 +217,7 @@ float listed(uint cell) {
         return 0.0;
     }
     uint slot = cell * CULLED_KINDS;
-    return float(counts[slot] + counts[slot + 1u] + counts[slot + 2u]);
+    return float(count_at(slot) + count_at(slot + 1u) + count_at(slot + 2u));
 }
 
 vec3 sum_lights(uint model, uint cell, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
@@ -229,8 +262,9 @@ void add_model(uint model, bool shaded, uint cell, Material m, vec3 p, vec3 n, v
 
 void main() {
     // A workgroup is one block, inside one tile (TILE_SIZE is a multiple of its size).
+    load_frame();
     uvec2 tile_xy = gl_WorkGroupID.xy * gl_WorkGroupSize.xy / TILE_SIZE;
-    uint tile = tile_xy.y * frame.tiles_x + tile_xy.x;
+    uint tile = tile_xy.y * f.tiles.x + tile_xy.x;
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     vec3 p, n, x, y, v;
     Material m;
@@ -240,9 +274,9 @@ void main() {
 
     uint cell = tile;
     if (CULLING == CULL_CLUSTERED && shaded) {
-        float z = max(dot(p - frame.eye, frame.forward), 1e-6);
-        uint slice = depth_slice(z, uintBitsToFloat(stats.depth_min), uintBitsToFloat(stats.depth_max), frame.slices);
-        cell = slice * frame.tiles_x * frame.tiles_y + tile;
+        float z = max(dot(p - f.eye, f.forward), 1e-6);
+        uint slice = depth_slice(z, f.depth_min, f.depth_max, f.slices);
+        cell = slice * f.tiles.x * f.tiles.y + tile;
     }
     // Lights summed: the global ones (counted by the first dispatch) and the listed.
     float evaluated = CULLING != CULL_NONE ? listed(cell) : 0.0;

@@ -428,6 +428,8 @@ pub struct CullBuffers {
     pub occupied_view: vk::BufferView,
     /// Per (cell, kind): count.
     pub counts: Buffer,
+    /// `counts` as an index texel buffer, which the shade pass reads.
+    pub counts_view: vk::BufferView,
     /// Per (cell, kind): offset into `list`.
     pub offsets: Buffer,
     /// Light indices; grown when a frame needs more.
@@ -511,6 +513,7 @@ impl CullBuffers {
             occupied,
             occupied_view: vk::BufferView::null(),
             counts,
+            counts_view: vk::BufferView::null(),
             offsets,
             list,
             boxes,
@@ -544,6 +547,7 @@ impl CullBuffers {
         self.tile_boxes_view = ctx.create_texel_view(&self.tile_boxes, "cull.tile_boxes.view")?;
         self.survivors_view = ctx.create_texel_view(&self.survivors, "cull.survivors.view")?;
         self.occupied_view = ctx.create_index_view(&self.occupied, "cull.occupied.view")?;
+        self.counts_view = ctx.create_index_view(&self.counts, "cull.counts.view")?;
         self.candidates_view = ctx.create_texel_view(&self.candidates, "cull.candidates.view")?;
         self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
         Ok(())
@@ -554,6 +558,22 @@ impl CullBuffers {
         Texels {
             buffer: &self.list,
             view: self.index_views.list,
+        }
+    }
+
+    /// The cells' offsets as index texels.
+    pub fn offset_texels(&self) -> Texels<'_> {
+        Texels {
+            buffer: &self.offsets,
+            view: self.index_views.offsets,
+        }
+    }
+
+    /// The cells' counts as index texels.
+    pub fn count_texels(&self) -> Texels<'_> {
+        Texels {
+            buffer: &self.counts,
+            view: self.counts_view,
         }
     }
 
@@ -670,6 +690,7 @@ impl CullBuffers {
             ctx.device.destroy_buffer_view(self.survivors_view, None);
             ctx.device.destroy_buffer_view(self.candidates_view, None);
             ctx.device.destroy_buffer_view(self.occupied_view, None);
+            ctx.device.destroy_buffer_view(self.counts_view, None);
         }
         self.index_views.destroy(ctx);
         for b in [
