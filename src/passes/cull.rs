@@ -191,8 +191,9 @@ impl CullPasses {
     }
 
     /// The first half of the culling, before the host sizes the lists: resets, tile
-    /// bounds, occupancy (clustered), the count pass and the prefix sum; the host may
-    /// read [`CullBuffers::read_stats`] once the submission has finished.
+    /// bounds, occupancy (clustered), the candidates and the count pass over them, and
+    /// the prefix sum; the host may read [`CullBuffers::read_stats`] once the
+    /// submission has finished.
     pub fn count<'a>(&self, rec: &mut Recorder<'a>, f: &CullFrame<'a>) -> Result<()> {
         let cb = f.buffers;
         let slices = f.slices();
