@@ -327,6 +327,10 @@ impl Renderer {
         let cull = culling.mode.resolve(lights, pixels, true) != CullMode::Naive;
         r.write_updates(&self.ctx, cull, culling)?;
         let mode = culling.mode.resolve(lights, pixels, r.far_field_zero);
+        if mode != CullMode::Naive {
+            let max_groups = self.ctx.info().max_compute_work_group_count[0];
+            resident::check_light_dispatch(r.culled_lights(), max_groups)?;
+        }
         let layout = r.gbuffer_layout(settings.read_gbuffer);
         let early_out = !self.ctx.info().is_cpu();
         let constants = r.shade_constants(mode, layout, early_out);

@@ -587,6 +587,23 @@ pub(crate) fn check_texel_buffer(
     Ok(())
 }
 
+/// Invocations per workgroup of the passes that run one invocation per culled light
+/// (`bin.comp`, `tree.comp`).
+const LIGHTS_PER_GROUP: u64 = 64;
+
+/// Whether one dispatch of an invocation per culled light (the binning, the tree
+/// levels) fits a device that dispatches at most `max_groups_x` workgroups across:
+/// beyond, the dispatch would be invalid, not merely slow.
+pub(crate) fn check_light_dispatch(culled: u32, max_groups_x: u32) -> Result<()> {
+    let groups = u64::from(culled).div_ceil(LIGHTS_PER_GROUP);
+    if groups > u64::from(max_groups_x) {
+        return Err(Error::Unsupported(format!(
+            "{culled} culled lights need {groups} workgroups in one dispatch; this device dispatches at most {max_groups_x} (use --culling naive, or fewer lights)"
+        )));
+    }
+    Ok(())
+}
+
 /// Whether `count` materials and the sRGB table after them fit a texel buffer of at
 /// most `max_texels` texels (beyond it every albedo would turn black).
 pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()> {
@@ -647,6 +664,22 @@ mod tests {
         assert!(e.contains("at most 65536"), "{e}");
         check_material_texels(0, 64).unwrap();
         check_material_texels(1, 68).unwrap_err();
+    }
+
+    /// A culled light per invocation, 64 to a workgroup: 65,535 workgroups hold
+    /// 4,194,240 lights, one more is refused with both counts.
+    #[test]
+    fn culled_lights_fit_one_dispatch() {
+        check_light_dispatch(65_535 * 64, 65_535).unwrap();
+        check_light_dispatch(0, 1).unwrap();
+        let e = check_light_dispatch(65_535 * 64 + 1, 65_535)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("4194241 culled lights need 65536 workgroups"),
+            "{e}"
+        );
+        assert!(e.contains("at most 65535"), "{e}");
     }
 
     /// The buffer holds the materials, then the table as the host decodes.
