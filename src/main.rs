@@ -219,8 +219,9 @@ struct RenderArgs {
     /// HDR → LDR operator for PNG output.
     #[arg(long, value_enum, default_value = "clamp")]
     tonemap: ToneArg,
-    /// Render this many frames (the first ones warm up the driver's shader
-    /// compiler and caches) and report the GPU time of the last.
+    /// Render this many frames of the scene, uploaded once (the first frames warm up
+    /// the driver's shader compiler and caches and build the light trees) and report
+    /// the GPU time of the last.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     frames: u32,
     /// Light culling: auto picks naive for few light-pixel pairs, else the
@@ -532,13 +533,18 @@ fn render(cli: &Cli, args: &RenderArgs) -> Result<ExitCode, Error> {
         args.height,
         renderer.device_info().name
     ));
+    // Uploaded once: every frame after the first draws the resident scene, as an
+    // application's frames would (the light trees are built once, the textures
+    // uploaded once), so the GPU time reported is a steady frame's.
+    progress.stage("uploading the scene");
+    renderer.set_scene(&scene)?;
     let mut frame = None;
     for k in 1..=args.frames {
         if interrupt::requested() {
             break;
         }
         progress.frame(k, args.frames);
-        frame = Some(renderer.render(&scene, &settings)?);
+        frame = Some(renderer.draw(&settings)?);
         progress.frame_done(k);
     }
     let frame = match frame {
