@@ -129,7 +129,6 @@ CellRange survivor_range(uvec4 e) {
     return cr;
 }
 
-
 // The cells the sphere of light i may touch; false where it lights nothing on screen.
 bool cell_range(vec3 c, float r, out CellRange cr) {
     cr.t0 = uvec2(0u);
