@@ -136,20 +136,12 @@ bool cell_range(vec3 c, float r, out CellRange cr) {
     cr.s = uvec2(0u);
     float zmin = f.zmin;
     float zmax = f.zmax;
-    vec3 eye = f.eye;
-    vec3 forward = f.forward;
-    vec4 row0 = f.row0;
-    vec4 row1 = f.row1;
-    vec4 row3 = f.row3;
-    vec2 size = f.size;
-    vec2 last = vec2(f.tiles - 1u);
-    uint slices = f.slices;
     if (zmin > zmax) {
         return false; // nothing on screen
     }
 
     // The sphere's view-depth interval; outside the frame's depth range it lights nothing.
-    float zc = dot(c - eye, forward);
+    float zc = dot(c - f.eye, f.forward);
     float z0 = zc - r;
     float z1 = zc + r;
     if (z1 < zmin || z0 > zmax) {
@@ -161,27 +153,28 @@ bool cell_range(vec3 c, float r, out CellRange cr) {
     // Where the sphere reaches behind the camera, the whole screen.
     vec4 sphere = vec4(c, 1.0);
     vec2 lo = vec2(0.0);
-    vec2 hi = size;
-    vec2 xy = vec2(dot(row0, sphere), dot(row1, sphere));
-    vec2 exy = r * vec2(length(row0.xyz), length(row1.xyz));
-    float cw = dot(row3, sphere);
-    float ew = r * length(row3.xyz);
+    vec2 hi = f.size;
+    vec2 xy = vec2(dot(f.row0, sphere), dot(f.row1, sphere));
+    vec2 exy = r * vec2(length(f.row0.xyz), length(f.row1.xyz));
+    float cw = dot(f.row3, sphere);
+    float ew = r * length(f.row3.xyz);
     bool behind = cw - ew <= 1e-6;
     if (!behind) {
         vec2 near_inv = vec2(1.0 / (cw - ew));
         vec2 far_inv = vec2(1.0 / (cw + ew));
         vec2 nlo = min((xy - exy) * near_inv, (xy - exy) * far_inv);
         vec2 nhi = max((xy + exy) * near_inv, (xy + exy) * far_inv);
-        lo = max(lo, (nlo * 0.5 + 0.5) * size);
-        hi = min(hi, (nhi * 0.5 + 0.5) * size);
+        lo = max(lo, (nlo * 0.5 + 0.5) * f.size);
+        hi = min(hi, (nhi * 0.5 + 0.5) * f.size);
         if (lo.x >= hi.x || lo.y >= hi.y) {
             return false; // off screen
         }
     }
+    vec2 last = vec2(f.tiles - 1u);
     cr.t0 = uvec2(clamp(floor(lo / float(TILE_SIZE)), vec2(0.0), last));
     cr.t1 = uvec2(clamp(floor(hi / float(TILE_SIZE)), vec2(0.0), last));
     if (MODE == CULL_CLUSTERED) {
-        cr.s = uvec2(depth_slice(max(z0, zmin), zmin, zmax, slices), depth_slice(min(z1, zmax), zmin, zmax, slices));
+        cr.s = uvec2(depth_slice(max(z0, zmin), zmin, zmax, f.slices), depth_slice(min(z1, zmax), zmin, zmax, f.slices));
     }
     return true;
 }
@@ -196,9 +189,6 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
     uint last = min(cell_count(cr), first + CELLS_PER_INVOCATION);
     uint tiles = f.tiles.x * f.tiles.y;
     vec2 to_ndc = 2.0 / f.size;
-    vec4 row0 = f.row0;
-    vec4 row1 = f.row1;
-    vec4 row3 = f.row3;
     vec4 sphere = vec4(c, 1.0);
     // Cell j of the light's rectangle × slices, stepped rather than divided for
     // (integer division is not vectorised on the CPU).
@@ -223,10 +213,10 @@ uint visit_cells(uint i, vec3 c, float r, CellRange cr, uint chunk) {
             vec2 n1 = vec2(min(float((tx + 1u) * TILE_SIZE), f.size.x), min(float((ty + 1u) * TILE_SIZE), f.size.y)) * to_ndc - 1.0;
             // Written out rather than looped: llvmpipe counts every loop iteration
             // against its limit of 65535 per invocation.
-            vec4 left = row0 - n0.x * row3;
-            vec4 right = n1.x * row3 - row0;
-            vec4 top = row1 - n0.y * row3;
-            vec4 bottom = n1.y * row3 - row1;
+            vec4 left = f.row0 - n0.x * f.row3;
+            vec4 right = n1.x * f.row3 - f.row0;
+            vec4 top = f.row1 - n0.y * f.row3;
+            vec4 bottom = n1.y * f.row3 - f.row1;
             touches = touches && dot(left, sphere) >= -r * length(left.xyz) && dot(right, sphere) >= -r * length(right.xyz)
                 && dot(top, sphere) >= -r * length(top.xyz) && dot(bottom, sphere) >= -r * length(bottom.xyz);
         }

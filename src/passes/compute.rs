@@ -14,6 +14,10 @@ use std::collections::HashMap;
 /// Workgroup edge of the image passes (`local_size_x/y` in the shaders).
 pub const TILE: u32 = 8;
 
+/// Workgroup size of the passes that run one invocation per item of a list
+/// (`local_size_x` of `bin.comp`, `refine.comp`, `tree.comp`).
+pub const LINE: u32 = 64;
+
 // Tiles are made of whole workgroups of the image passes.
 const _: () = assert!(crate::gpu_types::TILE_SIZE % TILE == 0);
 

@@ -9,7 +9,7 @@
 //! statistics (depth range, total entries, longest segment), which the host reads to
 //! size the lists between [`CullPasses::count`] and [`CullPasses::fill`].
 
-use super::compute::ComputePass;
+use super::compute::{ComputePass, LINE};
 use crate::error::Result;
 use crate::gpu::bind::{bindings, Texels};
 use crate::gpu::buffer::TEXEL_BYTES;
@@ -235,15 +235,15 @@ impl CullPasses {
         // The candidates (an invocation per light), then the count pass over them,
         // its workgroups counted by the candidates pass (y: the chunks of cells).
         let variants = &self.bin_variants[usize::from(f.clustered)];
-        let [_, chunks, _] = bin_groups(f.culled, tiles * slices);
+        let [lights_x, chunks, _] = bin_groups(f.culled, tiles * slices);
         rec.update_buffer(
             &cb.candidate_args,
             bytemuck::bytes_of(&[0u32, chunks, 1, 0]),
         );
         let bindings = f.bin_bindings();
-        let groups = [f.culled.div_ceil(64).max(1), 1, 1];
         let candidates = variants[BIN_CANDIDATES as usize];
-        self.bin.dispatch(rec, candidates, &bindings, &[], groups)?;
+        self.bin
+            .dispatch(rec, candidates, &bindings, &[], [lights_x, 1, 1])?;
         let count = variants[BIN_COUNT as usize];
         self.bin
             .dispatch_indirect(rec, count, &bindings, &[], &cb.candidate_args, 0)?;
@@ -290,7 +290,7 @@ impl CullPasses {
             };
             // One invocation per (kind with lights, block) and chunk of the shade
             // dispatches.
-            let x = (cb.blocks * u64::from(f.kinds.count_ones())).div_ceil(64) as u32;
+            let x = (cb.blocks * u64::from(f.kinds.count_ones())).div_ceil(u64::from(LINE)) as u32;
             let push = [super::shade::LIGHTS_PER_DISPATCH, f.kinds];
             let r = &self.refine;
             r.dispatch(
@@ -340,10 +340,7 @@ impl<'a> CullFrame<'a> {
                 view: cb.occupied_view,
             },
             counts: &cb.counts,
-            offset_texels: Texels {
-                buffer: &cb.offsets,
-                view: cb.index_views.offsets,
-            },
+            offset_texels: cb.offset_texels(),
             list: &cb.list,
             stats: &cb.stats,
             frame: &cb.frame,
@@ -374,7 +371,7 @@ const BIN_CANDIDATES: u32 = 2;
 /// them.
 fn bin_groups(lights: u32, cells: u32) -> [u32; 3] {
     [
-        lights.div_ceil(64).max(1),
+        lights.div_ceil(LINE).max(1),
         cells.div_ceil(CELLS_PER_INVOCATION).max(1),
         1,
     ]

@@ -48,7 +48,7 @@ impl TreePass {
             .unwrap_or(0);
         let pass = &self.0;
         for level in (0..depth).rev() {
-            let groups = [(1u32 << level).div_ceil(64), 3, 1];
+            let groups = [(1u32 << level).div_ceil(super::compute::LINE), 3, 1];
             pass.dispatch(
                 rec,
                 pass.pipeline(),

@@ -587,16 +587,13 @@ pub(crate) fn check_texel_buffer(
     Ok(())
 }
 
-/// Invocations per workgroup of the passes that run one invocation per culled light
-/// (`bin.comp`, `tree.comp`).
-const LIGHTS_PER_GROUP: u64 = 64;
-
 /// Whether one dispatch of an invocation per culled light (the binning, the tree
-/// levels) fits a device that dispatches at most `max_groups_x` workgroups across:
-/// beyond, the dispatch would be invalid, not merely slow.
+/// levels, [`LINE`](crate::passes::compute::LINE) to a workgroup) fits a device that
+/// dispatches at most `max_groups_x` workgroups across: beyond, the dispatch would
+/// be invalid, not merely slow.
 pub(crate) fn check_light_dispatch(culled: u32, max_groups_x: u32) -> Result<()> {
-    let groups = u64::from(culled).div_ceil(LIGHTS_PER_GROUP);
-    if groups > u64::from(max_groups_x) {
+    let groups = culled.div_ceil(crate::passes::compute::LINE);
+    if groups > max_groups_x {
         return Err(Error::Unsupported(format!(
             "{culled} culled lights need {groups} workgroups in one dispatch; this device dispatches at most {max_groups_x} (use --culling naive, or fewer lights)"
         )));
