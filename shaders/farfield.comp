@@ -23,12 +23,16 @@
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
+#extension GL_EXT_control_flow_attributes : require
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
 #include "tree.glsl"
 #include "farfield.glsl"
 #include "tonemap.glsl"
+#include "shuffle.glsl"
 
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
 
@@ -42,6 +46,11 @@ layout(constant_id = 2) const bool NEAR_FIELD = false;
 layout(constant_id = 3) const bool BOUND_ONLY = false;
 layout(constant_id = 5) const bool LEAN = false;
 layout(constant_id = 6) const bool PBR = false;
+// BLOCK_CUTS (lightcuts, on devices whose subgroups have at least 8 invocations):
+// Lambert blocks share one cut (below). UNROLL_LANES as in shade.comp: 0, or the
+// subgroup's size, at most 8, to pass the block's cut round with constant lanes.
+layout(constant_id = 8) const bool BLOCK_CUTS = false;
+layout(constant_id = 9) const uint UNROLL_LANES = 0u;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
@@ -293,6 +302,263 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
     }
 }
 
+// Block cuts. A workgroup's pixels (a BLOCK_SIZE² block) whose surfaces are all
+// Lambert, with normals within BLOCK_SPREAD of one axis, share one cut per tree,
+// chosen against the whole block: every node's factor is bounded over the block's
+// box of surface points and cone of normals (farfield.glsl's block_factor), so a
+// node's bound holds at every pixel of the block. The cut is refined breadth first
+// from the root, one level per round, all the block's invocations bounding a round's
+// nodes together: a node is refined while half its bound's width exceeds E·T (for a
+// node across the horizon, HORIZON·E·T), where T is the sum of the lower bounds of
+// the whole cut so far (every tree's, every light's least contribution over the
+// block, so at most any pixel's far field; the ρ_d/π of each pixel cancels). T only
+// grows as nodes are refined, so a node kept once would be kept at the end too. Each
+// pixel then shades the cut's nodes (their summaries at their means) with the
+// certified bound max(hi - estimate, estimate - lo) of its own interval, in one loop
+// without branches that the subgroup shares. A block that is not Lambert, whose
+// normals spread further, or whose cut would pass BLOCK_CAP nodes is cut per pixel as
+// above.
+const uint BLOCK_CAP = 1024u;
+const float BLOCK_SPREAD = 0.5;
+const uint BLOCK_INVOCATIONS = BLOCK_SIZE * BLOCK_SIZE;
+// A node whose children are lights: summed exactly at each pixel.
+const uint EXACT_BIT = 0x80000000u;
+// The rounds of a block cut: one per level (node indices are 32-bit).
+const uint BLOCK_ROUNDS = 33u;
+
+// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and half the
+// bound's width for the criterion (negative across the horizon); the kept nodes
+// first, then the round's frontier.
+shared uvec4 s_entries[BLOCK_CAP];
+// Each entry's min3(I), which scales its share of T.
+shared float s_entry_scale[BLOCK_CAP];
+// The next round's frontier.
+shared uint s_children[BLOCK_CAP];
+// One value per subgroup (gl_NumSubgroups <= 8 <= gl_SubgroupSize: the host turns
+// block cuts on only there).
+shared vec4 s_box[32]; // block_surface's four values per subgroup
+// subgroup_cut's results, for the whole workgroup.
+shared uint s_cut_count;
+shared uint s_cut_done;
+shared float s_cut_total;
+
+// The block's surface, and whether it can share a cut: every covered pixel Lambert
+// (at least one), the normals within BLOCK_SPREAD of an axis. One reduction over the
+// workgroup (one barrier: on llvmpipe a barrier switches between the workgroup's
+// subgroups, which is not cheap): the boxes of the positions and the normals, and
+// whether some pixel is Lambert, some other covered. The axis is the normals' box's
+// middle direction, the spread the distance from it to the box's farthest corner
+// (at least |n - axis| for every normal in the box).
+bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) {
+    bool lambert = shaded && m.model == MODEL_LAMBERT;
+    const float BIG = 3.0e38;
+    // Smallest of (p, n, not Lambert but covered) and of (-p, -n, -Lambert).
+    vec3 p_lo = subgroupMin(lambert ? p : vec3(BIG));
+    vec3 p_hi = subgroupMin(lambert ? -p : vec3(BIG));
+    vec3 n_lo = subgroupMin(lambert ? n : vec3(BIG));
+    vec3 n_hi = subgroupMin(lambert ? -n : vec3(BIG));
+    float other = subgroupMax(shaded && !lambert ? 1.0 : 0.0);
+    float any_lambert = subgroupMax(lambert ? 1.0 : 0.0);
+    if (subgroupElect()) {
+        s_box[gl_SubgroupID] = vec4(p_lo, other);
+        s_box[8u + gl_SubgroupID] = vec4(p_hi, any_lambert);
+        s_box[16u + gl_SubgroupID] = vec4(n_lo, 0.0);
+        s_box[24u + gl_SubgroupID] = vec4(n_hi, 0.0);
+    }
+    memoryBarrierShared();
+    barrier();
+    uint lane = gl_SubgroupInvocationID;
+    bool mine = lane < gl_NumSubgroups;
+    uint at = min(lane, 7u);
+    vec4 r0 = mine ? s_box[at] : vec4(vec3(BIG), 0.0);
+    vec4 r1 = mine ? s_box[8u + at] : vec4(vec3(BIG), 0.0);
+    vec4 r2 = mine ? s_box[16u + at] : vec4(BIG);
+    vec4 r3 = mine ? s_box[24u + at] : vec4(BIG);
+    b.lo = subgroupMin(r0.xyz);
+    b.hi = -subgroupMin(r1.xyz);
+    vec3 normal_lo = subgroupMin(r2.xyz);
+    vec3 normal_hi = -subgroupMin(r3.xyz);
+    bool others = subgroupMax(r0.w) > 0.0;
+    bool lamberts = subgroupMax(r1.w) > 0.0;
+    vec3 middle = 0.5 * (normal_lo + normal_hi);
+    float len = length(middle);
+    b.axis = len > 0.0 ? middle / len : vec3(0.0, 0.0, 1.0);
+    vec3 corner = max(abs(normal_hi - b.axis), abs(normal_lo - b.axis));
+    // Rounded up.
+    b.spread = length(corner) * (1.0 + 1e-5) + 1e-6;
+    return !others && lamberts && b.spread <= BLOCK_SPREAD;
+}
+
+// The block's cut of tree tk, by the workgroup's first subgroup alone (no workgroup
+// barriers between its rounds; on llvmpipe a workgroup's subgroups run one after
+// the other anyway), into s_entries[0, s_cut_count); `total`: T so far.
+void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total) {
+    uint lane = gl_SubgroupInvocationID;
+    uint size = gl_SubgroupSize;
+    if (subgroupElect()) {
+        s_entries[0] = uvec4(1u, 0u, 0u, 0u);
+    }
+    subgroupBarrier();
+    uint kept = 0u;
+    uint front = 1u;
+    bool done = false;
+    for (uint round = 0u; round < BLOCK_ROUNDS; ++round) {
+        // The frontier's bounds.
+        float part = 0.0;
+        for (uint j = lane; j < front; j += size) {
+            uint node = s_entries[kept + j].x;
+            TreeNode t = fetch_bounds(node_texels, tk.node_base + node, false, kind != LIGHT_POINT);
+            Range f = block_factor(t, kind, b);
+            vec3 intensity = node_intensity(t);
+            float width = 0.5 * max3(intensity) * (f.hi - f.lo);
+            bool horizon = f.lo <= 0.0 && f.hi > 0.0;
+            uint exact = t.exact != 0u ? EXACT_BIT : 0u;
+            s_entries[kept + j] = uvec4(node | exact, floatBitsToUint(f.lo), floatBitsToUint(f.hi), floatBitsToUint(horizon ? -width : width));
+            s_entry_scale[kept + j] = min3(intensity);
+            part += min3(intensity) * f.lo;
+        }
+        subgroupBarrier();
+        float target = pc.error * (total + subgroupAdd(part));
+        // Kept nodes join the cut (compacted in place: an entry moves only down, and
+        // a batch's entries are all read before any is written); refined ones leave
+        // their children for the next round. A kept node adds its interval's middle
+        // to T (its width is within the criterion), an exact one its lower end.
+        uint added = 0u;
+        uint refined = 0u;
+        float share = 0.0;
+        for (uint c = 0u; c < front; c += size) {
+            uint j = c + lane;
+            bool valid = j < front;
+            uint at = kept + min(j, front - 1u);
+            uvec4 e = s_entries[at];
+            float scale = s_entry_scale[at];
+            float w = uintBitsToFloat(e.w);
+            float limit = w < 0.0 ? HORIZON * target : target;
+            bool exact = (e.x & EXACT_BIT) != 0u;
+            bool refine = valid && !exact && abs(w) > limit;
+            bool keep = valid && !refine;
+            uint keep_at = kept + added + subgroupExclusiveAdd(keep ? 1u : 0u);
+            uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
+            subgroupBarrier();
+            if (keep) {
+                s_entries[keep_at] = e;
+                s_entry_scale[keep_at] = scale;
+                float lo = uintBitsToFloat(e.y);
+                share += scale * (exact ? lo : 0.5 * (lo + uintBitsToFloat(e.z)));
+            }
+            if (refine && child_at + 1u < BLOCK_CAP) {
+                s_children[child_at] = 2u * e.x;
+                s_children[child_at + 1u] = 2u * e.x + 1u;
+            }
+            added += subgroupAdd(keep ? 1u : 0u);
+            refined += subgroupAdd(refine ? 1u : 0u);
+            subgroupBarrier();
+        }
+        kept += added;
+        total += subgroupAdd(share);
+        front = 2u * refined;
+        if (front == 0u) {
+            done = true;
+            break;
+        }
+        if (kept + front > BLOCK_CAP) {
+            break;
+        }
+        for (uint j = lane; j < front; j += size) {
+            s_entries[kept + j] = uvec4(s_children[j], 0u, 0u, 0u);
+        }
+        subgroupBarrier();
+    }
+    // The curvature of the falloff, once per node for the whole block: the ratio of
+    // the node's sigma-point estimate (child_term) to its estimate at the means, at
+    // the block's middle, replaces the half-width in .w; the pixels scale their
+    // estimates at the means by it (1 for exact nodes).
+    vec3 middle = 0.5 * (b.lo + b.hi);
+    Material unit = Material(vec3(0.0), MODEL_LAMBERT, vec3(0.0), 1.0, vec3(1.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
+    for (uint j = lane; done && j < kept; j += size) {
+        uvec4 e = s_entries[j];
+        TreeNode t = fetch_node(node_texels, tk.node_base + (e.x & ~EXACT_BIT), false, kind != LIGHT_POINT);
+        vec3 n = b.axis;
+        vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, middle, n, n, n, n) + light_term(t.right, kind, MODEL_LAMBERT, unit, middle, n, n, n, n);
+        vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, middle, n, n, n, n) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, middle, n, n, n, n);
+        float ratio = max3(mean) > 0.0 ? clamp(max3(sigma) / max3(mean), 0.5, 2.0) : 1.0;
+        s_entries[j].w = floatBitsToUint((e.x & EXACT_BIT) != 0u ? 1.0 : ratio);
+    }
+    if (subgroupElect()) {
+        s_cut_count = kept;
+        s_cut_done = done ? 1u : 0u;
+        s_cut_total = total;
+    }
+}
+
+// The block's cut of tree tk into s_entries[0, count), with T updated in `total`
+// (every invocation of the workgroup calls it). False where the cut would pass
+// BLOCK_CAP nodes.
+bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, inout float total, out uint count) {
+    barrier(); // the previous tree's entries are read
+    if (gl_SubgroupID == 0u) {
+        subgroup_cut(tk, kind, b, total);
+    }
+    memoryBarrierShared();
+    barrier();
+    count = s_cut_count;
+    total = s_cut_total;
+    return s_cut_done != 0u;
+}
+
+// The block's cut of one tree (s_entries[0, count)) at this pixel: each node's
+// summaries at their means, and the certified bound from the node's block interval.
+// Every invocation of the subgroup runs it (the batches are passed round).
+void block_sum(TreeKind tk, uint kind, uint count, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+    vec3 rho = m.diffuse / PI;
+    for (uint j = 0u; j < count; j += gl_SubgroupSize) {
+        uvec4 own = s_entries[min(j + gl_SubgroupInvocationID, count - 1u)];
+        TreeNode t;
+        fetch_summaries(node_texels, tk.node_base + (own.x & ~EXACT_BIT), t);
+        uint batch = min(gl_SubgroupSize, count - j);
+        uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
+        [[unroll]] for (uint k = 0u; k < terms; ++k) {
+            Light a = shuffle_light(t.left, k);
+            Light c = shuffle_light(t.right, k);
+            uvec4 e = subgroupShuffle(own, k);
+            vec3 est = uintBitsToFloat(e.w) * (light_term(a, kind, MODEL_LAMBERT, m, p, n, x, y, v) + light_term(c, kind, MODEL_LAMBERT, m, p, n, x, y, v));
+            vec3 scale = rho * (a.intensity + c.intensity);
+            vec3 lo = scale * uintBitsToFloat(e.y);
+            vec3 hi = scale * uintBitsToFloat(e.z);
+            vec3 b = (e.x & EXACT_BIT) != 0u ? vec3(0.0) : max(max(hi - est, est - lo), vec3(0.0));
+            bool valid = k < batch;
+            cut.sum += valid ? est : vec3(0.0);
+            cut.bound += valid ? b : vec3(0.0);
+        }
+    }
+    cut.nodes += count;
+}
+
+// Every tree's block cut, added to `cut`; false (and `cut` unchanged) where the
+// block is cut per pixel instead.
+bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+    SurfaceBlock b;
+    if (!block_surface(shaded, m, p, n, b)) {
+        return false;
+    }
+    Cut c = cut;
+    float total = 0.0;
+    uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
+    for (uint k = 0u; k < 3u; ++k) {
+        if (HAS(TREE_KINDS, k)) {
+            uint count;
+            if (!block_cut(tree.kinds[k], kinds[k], b, total, count)) {
+                return false;
+            }
+            block_sum(tree.kinds[k], kinds[k], count, m, p, n, x, y, v, c);
+        }
+    }
+    if (shaded) {
+        cut = c;
+    }
+    return true;
+}
+
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     bool inside = px.x < int(pc.width) && px.y < int(pc.height);
@@ -303,14 +569,17 @@ void main() {
     vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
     // What the shade pass summed is exact: it starts the pixel's estimate.
     Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)), 0u, false);
-    // Written out, so that the model is a constant in each.
-    cut_model(MODEL_PHONG, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_BLINN_PHONG, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_LAMBERT, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_COOK_TORRANCE_GGX, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_WARD, shaded, m, p, n, x, y, v, cut);
-    cut_model(MODEL_GLTF, shaded, m, p, n, x, y, v, cut);
+    bool block = BLOCK_CUTS && HAS(USED_MODELS, MODEL_LAMBERT) && block_cuts(shaded, m, p, n, x, y, v, cut);
+    if (!block) {
+        // Written out, so that the model is a constant in each.
+        cut_model(MODEL_PHONG, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_BLINN_PHONG, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_LAMBERT, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_COOK_TORRANCE_GGX, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_WARD, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_GLTF, shaded, m, p, n, x, y, v, cut);
+    }
     if (inside) {
         uint pixel = uint(px.y) * pc.width + uint(px.x);
         if (shaded) {

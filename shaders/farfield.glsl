@@ -42,17 +42,40 @@ float max3(vec3 v) {
     return max(v.x, max(v.y, v.z));
 }
 
-// Distances from p to the nearest and farthest point of the box [lo, hi].
-Range box_distance(vec3 p, vec3 lo, vec3 hi) {
-    vec3 near = max(max(lo - p, p - hi), vec3(0.0));
-    vec3 far = max(abs(lo - p), abs(hi - p));
+float min3(vec3 v) {
+    return min(v.x, min(v.y, v.z));
+}
+
+// The offsets x - p from the surface points p to the lights x, as a box [lo, hi]:
+// the lights' box less the point (one pixel), or less the points' box (a block of
+// pixels, farfield.comp's block cuts). Every bound below is over such a box, so it
+// holds for every point and every light in it.
+struct Offsets {
+    vec3 lo;
+    vec3 hi;
+};
+
+Offsets point_offsets(vec3 p, vec3 lo, vec3 hi) {
+    return Offsets(lo - p, hi - p);
+}
+
+// Distances from the origin to the nearest and farthest point of the offsets' box:
+// from p to the nearest and farthest point of the lights' box.
+Range offset_distance(Offsets o) {
+    vec3 near = max(max(o.lo, -o.hi), vec3(0.0));
+    vec3 far = max(abs(o.lo), abs(o.hi));
     return Range(length(near), length(far));
 }
 
-// <a, l> over the lights in the box, for a unit axis a; d: box_distance.
-Range cos_range(vec3 a, vec3 p, vec3 lo, vec3 hi, Range d) {
-    vec3 u = a * (lo - p);
-    vec3 w = a * (hi - p);
+Range box_distance(vec3 p, vec3 lo, vec3 hi) {
+    return offset_distance(point_offsets(p, lo, hi));
+}
+
+// <a, l> over the offsets, for an axis a (unit, or the bound scales with |a|);
+// d: offset_distance.
+Range offset_cos_range(vec3 a, Offsets o, Range d) {
+    vec3 u = a * o.lo;
+    vec3 w = a * o.hi;
     vec3 mn = min(u, w);
     vec3 mx = max(u, w);
     float num_lo = mn.x + mn.y + mn.z;
@@ -61,6 +84,11 @@ Range cos_range(vec3 a, vec3 p, vec3 lo, vec3 hi, Range d) {
     float c_lo = num_lo >= 0.0 ? num_lo / d.hi : num_lo / near;
     float c_hi = num_hi >= 0.0 ? num_hi / near : num_hi / d.hi;
     return Range(clamp(c_lo - 1e-6, -1.0, 1.0), clamp(c_hi + 1e-6, -1.0, 1.0));
+}
+
+// <a, l> over the lights in the box [lo, hi] seen from p; d: box_distance.
+Range cos_range(vec3 a, vec3 p, vec3 lo, vec3 hi, Range d) {
+    return offset_cos_range(a, point_offsets(p, lo, hi), d);
 }
 
 // att at distance d for parameters (a1, a2, a3, r_min) and inv_range (lighting.glsl's
@@ -207,13 +235,14 @@ void brdf_range(uint model, Material m, float nv, Range nl, Range lv, out vec3 l
     }
 }
 
-// spot over the node's lights at every position in its box (kind constant).
-Range spot_range(uint kind, TreeNode t, vec3 p, Range d) {
+// spot over the node's lights at every position in its box (kind constant), seen
+// from every point of the offsets o (d: offset_distance).
+Range spot_range(uint kind, TreeNode t, Offsets o, Range d) {
     if (kind == LIGHT_POINT) {
         return Range(1.0, 1.0);
     }
     // <axis, -l>: the cosine between the weighted axis and the direction to p.
-    Range c = cos_range(-t.axis.xyz, p, t.lo, t.hi, d);
+    Range c = offset_cos_range(-t.axis.xyz, o, d);
     float theta_lo = max(acos(c.hi) - t.axis.w, 0.0);
     float theta_hi = min(acos(c.lo) + t.axis.w, PI);
     float cos_hi = cos(theta_lo);
@@ -265,11 +294,42 @@ NodeEval bound_node(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 
     if (nl.lo <= 0.0) {
         e.lo = vec3(0.0); // some lights may face away
     }
-    Range s = spot_range(kind, t, p, d);
+    Range s = spot_range(kind, t, point_offsets(p, t.lo, t.hi), d);
     vec3 intensity = node_intensity(t);
     e.lo = intensity * e.lo * (s.lo * (1.0 - 1e-4));
     e.hi = min(intensity * e.hi * (s.hi * (1.0 + 1e-4)), vec3(1e30));
     return e;
+}
+
+// A block of Lambert surface points (farfield.comp's block cuts): the box of their
+// positions, an axis and the largest distance |n - axis| of their normals from it.
+struct SurfaceBlock {
+    vec3 lo;
+    vec3 hi;
+    vec3 axis;
+    float spread;
+};
+
+// Lambert's factor over the node for every point of the block: each of the node's
+// lights adds I (rho_d / pi) f with f = max(0, <n,l>) att spot in [lo, hi], so the
+// node adds I_node (rho_d / pi) [lo, hi] (per channel, every factor non-negative).
+// <n,l> = <axis,l> + <n - axis,l> lies within the spread of <axis,l>'s range, |l|
+// being 1; distances, attenuation and spot are bounded over the offsets from the
+// points' box to the lights' box. Widened as bound_node is.
+Range block_factor(TreeNode t, uint kind, SurfaceBlock b) {
+    Offsets o = Offsets(t.lo - b.hi, t.hi - b.lo);
+    Range d = offset_distance(o);
+    Range c = offset_cos_range(b.axis, o, d);
+    Range nl = Range(c.lo - b.spread, c.hi + b.spread);
+    if (nl.hi <= 0.0) {
+        return Range(0.0, 0.0);
+    }
+    float att_hi = att_at(t.att_min, t.inv_range_min, d.lo);
+    float att_lo = att_at(t.att_max, t.inv_range_max, d.hi);
+    Range s = spot_range(kind, t, o, d);
+    float lo = max(nl.lo, 0.0) * att_lo * s.lo * (1.0 - 1e-4);
+    float hi = min(min(nl.hi, 1.0) * att_hi * s.hi * (1.0 + 1e-4), 1e30);
+    return Range(lo, hi);
 }
 
 #endif

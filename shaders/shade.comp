@@ -35,6 +35,7 @@
 #include "lighting.glsl"
 #include "cull.glsl"
 #include "tonemap.glsl"
+#include "shuffle.glsl"
 
 // One workgroup per block of BLOCK_SIZE^2 pixels.
 layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
@@ -115,26 +116,6 @@ void load_frame() {
     f.slices = frame.slices;
     f.depth_min = uintBitsToFloat(stats.depth_min);
     f.depth_max = uintBitsToFloat(stats.depth_max);
-}
-
-// Invocation `lane`'s light, in every invocation of the subgroup.
-Light shuffle_light(Light l, uint lane) {
-    Light r;
-    r.position = subgroupShuffle(l.position, lane);
-    r.kind = subgroupShuffle(l.kind, lane);
-    r.direction = subgroupShuffle(l.direction, lane);
-    r.r_min = subgroupShuffle(l.r_min, lane);
-    r.intensity = subgroupShuffle(l.intensity, lane);
-    r.spot_exponent = subgroupShuffle(l.spot_exponent, lane);
-    r.cos_cutoff = subgroupShuffle(l.cos_cutoff, lane);
-    r.a1 = subgroupShuffle(l.a1, lane);
-    r.a2 = subgroupShuffle(l.a2, lane);
-    r.a3 = subgroupShuffle(l.a3, lane);
-    r.cos_inner = subgroupShuffle(l.cos_inner, lane);
-    r.inv_range = subgroupShuffle(l.inv_range, lane);
-    r.range = subgroupShuffle(l.range, lane);
-    r._pad2 = 0.0;
-    return r;
 }
 
 // Where a loop finds its light indices: the light buffer itself, or a list.

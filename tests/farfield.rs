@@ -40,6 +40,13 @@ struct Measured {
     largest_cut: f32,
     /// The mode's list entries (tiled, clustered).
     list_entries: u64,
+    /// Blocks of 8×8 pixels all covered, and those of them whose pixels all report
+    /// one cut size (a shared block cut; a walk per subgroup of 8 pixels gives each
+    /// row its own).
+    full_blocks: usize,
+    shared_blocks: usize,
+    /// Largest |mode − naive| / (bound + tolerance) in the blocks with one cut size.
+    worst_use_in_shared_blocks: f64,
 }
 
 impl Measured {
@@ -129,6 +136,7 @@ fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> 
         largest_cut: bound.iter().map(|b| b[3].abs()).fold(0.0, f32::max),
         ..Measured::default()
     };
+    let mut uses = vec![0.0f64; naive.hdr.len()];
     for i in 0..naive.hdr.len() {
         if gb.position[i][3] == 0.0 {
             assert_eq!(
@@ -140,6 +148,7 @@ fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> 
         }
         let (a, b) = (frame.hdr[i], naive.hdr[i]);
         let mut diff = 0.0f64;
+        let mut use_of_bound = 0.0f64;
         for c in 0..3 {
             let d = f64::from((a[c] - b[c]).abs());
             let allowed = f64::from(bound[i][c])
@@ -155,14 +164,31 @@ fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> 
                 b[c],
                 bound[i][c]
             );
-            m.worst_use_of_bound = m.worst_use_of_bound.max(d / allowed);
+            use_of_bound = use_of_bound.max(d / allowed);
             diff = diff.max(d);
         }
+        uses[i] = use_of_bound;
         let value = f64::from(b[0].max(b[1]).max(b[2]));
         if value > 1e-6 {
             m.errors.push(diff / value);
             let bmax = bound[i][0].max(bound[i][1]).max(bound[i][2]);
             m.bounds.push(f64::from(bmax) / value);
+        }
+    }
+    m.worst_use_of_bound = uses.iter().copied().fold(0.0, f64::max);
+    let (w, h) = (naive.width as usize, naive.height as usize);
+    for (bx, by) in (0..h / 8).flat_map(|by| (0..w / 8).map(move |bx| (bx, by))) {
+        let pixels: Vec<usize> = (0..64)
+            .map(|k| (by * 8 + k / 8) * w + bx * 8 + k % 8)
+            .collect();
+        if pixels.iter().any(|&i| gb.position[i][3] == 0.0) {
+            continue;
+        }
+        m.full_blocks += 1;
+        if pixels.iter().all(|&i| bound[i][3] == bound[pixels[0]][3]) {
+            m.shared_blocks += 1;
+            let worst = pixels.iter().map(|&i| uses[i]).fold(0.0, f64::max);
+            m.worst_use_in_shared_blocks = m.worst_use_in_shared_blocks.max(worst);
         }
     }
     if std::env::var_os("LIGHTSUM_TEST_WORST").is_some() {
@@ -218,6 +244,68 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         // 1.71 %, max 3.40 %, which the tighter limits catch.
         assert!(p99 <= 0.012, "p99 relative error {p99}");
         assert!(max <= 0.025, "max relative error {max}");
+        // The scene is all Lambert: its blocks share a cut but where the sphere's
+        // and the pillar's outlines spread the normals or the depths (12 of the 72
+        // full blocks cut per pixel when written).
+        assert!(
+            m.shared_blocks * 4 >= m.full_blocks * 3,
+            "{} of {} blocks shared a cut",
+            m.shared_blocks,
+            m.full_blocks
+        );
+    });
+}
+
+/// A block cut's bounds hold over the block's surface points and normals, so they
+/// hold at each pixel: on a Lambert stage with the cut held at the root of three
+/// lights (one just above the ground, where the root's summaries miss most of it),
+/// the ground's blocks share the one-node cut and their pixels use most of its
+/// bound (halving the upper end of farfield.glsl's block_factor fails it); on the
+/// ball's blocks too.
+#[test]
+fn lambert_blocks_share_a_certified_cut() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
+        let mut scene = stage(
+            Material::lambert("ground", Vec3::splat(0.6)),
+            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+        );
+        scene.ambient = Vec3::ZERO;
+        let scene = with_lights(scene, vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)]);
+        // A block cut's T is the sum of its lower bounds (here about 10⁻⁶ of the
+        // pixels' values): E = 10¹² holds it at the root.
+        let mut root_only = settings(CullMode::Lightcuts, 64, 48);
+        root_only.culling.error = 1e12;
+        let m = assert_certified_at(r, "block root only", &scene, root_only);
+        assert!(
+            m.shared_blocks > 0,
+            "no block of {} shared a cut",
+            m.full_blocks
+        );
+        assert!(
+            m.worst_use_in_shared_blocks > 0.6,
+            "the block cuts' error uses only {:.3} of their bound",
+            m.worst_use_in_shared_blocks
+        );
+        // On the ball, whose normals turn across a block: three lights on a line
+        // along the normal of the ball's point facing the camera, the nearest bright,
+        // so that the root's box is narrow in direction and its estimate poor.
+        let (centre, n) = (Vec3::Y, Vec3::new(0.0, 0.5, 0.87).normalize());
+        let on_line =
+            |d: f32, i: f32| Light::point(centre + n * (1.0 + d), Vec3::splat(i), inverse);
+        let scene = with_lights(
+            scene,
+            vec![on_line(0.3, 1.0), on_line(3.0, 0.05), on_line(4.0, 0.05)],
+        );
+        let mut root_only = settings(CullMode::Lightcuts, 128, 96);
+        root_only.culling.error = 1e12;
+        let m = assert_certified_at(r, "ball root only", &scene, root_only);
+        assert!(
+            m.shared_blocks > 0,
+            "no block of {} shared a cut",
+            m.full_blocks
+        );
     });
 }
 

@@ -35,6 +35,18 @@ pub const WALK_TAIL: u32 = 3 * 32;
 /// most.
 pub const ESTIMATE_CAP: u32 = 256;
 
+/// Subgroups of at least this many invocations can run block cuts (`farfield.comp`
+/// reduces a workgroup's per-subgroup values with one subgroup operation).
+pub const BLOCK_CUT_MIN_LANES: u32 = 8;
+
+/// Loop iterations one tree's block cut takes at most (`farfield.comp`, subgroups of
+/// at least [`BLOCK_CUT_MIN_LANES`]): 33 rounds (one per tree level); three loops over
+/// the rounds' frontiers, which hold at most twice the cap of 1,024 nodes in all
+/// (every node evaluated is kept or has two children evaluated), 8 at a time, plus
+/// one iteration per round each; and the loops over the cut's nodes for their
+/// curvature and the pixels' sums, 1,024 nodes 8 at a time.
+pub const BLOCK_CUT_LOOPS: u32 = 33 + 3 * (2 * 1024 / 8 + 33) + 2 * (1024 / 8 + 1);
+
 bindings! {
     /// What the far-field pass reads and writes.
     pub struct FarfieldBindings {
@@ -65,6 +77,12 @@ pub struct FarfieldVariant {
     pub lean: bool,
     /// The G-buffer has the optional pbr attachment.
     pub pbr: bool,
+    /// Lambert blocks share a cut (lightcuts, where subgroups have at least
+    /// [`BLOCK_CUT_MIN_LANES`] invocations).
+    pub block_cuts: bool,
+    /// 0, or the subgroup's size (at most 8): the block cuts' batches unrolled, as
+    /// the shade pass's.
+    pub unroll_lanes: u32,
 }
 
 impl FarfieldVariant {
@@ -77,12 +95,20 @@ impl FarfieldVariant {
     /// walk of its own, so the walk budget is shared among them: from 2,720 with all
     /// seven models and three kinds (7 · 3 · (2720 + 256 + 96) = 64512) up to 64,160
     /// with one of each.
+    /// With block cuts, each tree's block cut may first take
+    /// [`BLOCK_CUT_LOOPS`] iterations (a block that falls back to the walks runs both).
     pub fn cut_cap(&self) -> u32 {
-        let walks = self.models.count_ones().max(1) * self.kinds.count_ones().max(1);
-        WALK_BUDGET / walks - ESTIMATE_CAP - WALK_TAIL
+        let trees = self.kinds.count_ones().max(1);
+        let walks = self.models.count_ones().max(1) * trees;
+        let blocks = if self.block_cuts {
+            trees * BLOCK_CUT_LOOPS
+        } else {
+            0
+        };
+        (WALK_BUDGET - blocks) / walks - ESTIMATE_CAP - WALK_TAIL
     }
 
-    fn constants(&self) -> [u32; 8] {
+    fn constants(&self) -> [u32; 10] {
         [
             self.models,
             self.kinds,
@@ -92,6 +118,8 @@ impl FarfieldVariant {
             u32::from(self.lean),
             u32::from(self.pbr),
             ESTIMATE_CAP,
+            u32::from(self.block_cuts),
+            self.unroll_lanes,
         ]
     }
 }

@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 use crate::gpu::timestamps::Timestamps;
 use crate::gpu::{Context, ContextOptions, DeviceInfo, ValidationLog};
 use crate::passes::cull::CullPasses;
-use crate::passes::farfield::{FarfieldPass, FarfieldVariant};
+use crate::passes::farfield::{FarfieldPass, FarfieldVariant, BLOCK_CUT_MIN_LANES};
 use crate::passes::gbuffer::GbufferPass;
 use crate::passes::shade::ShadePass;
 use crate::passes::tonemap::TonemapPass;
@@ -369,6 +369,12 @@ impl Renderer {
                 early_out,
                 lean: layout.lean,
                 pbr: layout.pbr,
+                block_cuts: mode == CullMode::Lightcuts && lanes >= BLOCK_CUT_MIN_LANES,
+                unroll_lanes: if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
+                    lanes
+                } else {
+                    0
+                },
             };
             let pass = self.farfield.as_mut().expect("built");
             let cut = frame::FarfieldPlan {
