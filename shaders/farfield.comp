@@ -305,42 +305,49 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // Block cuts. A workgroup's pixels (a BLOCK_SIZE² block) whose surfaces are all
 // Lambert, with normals within BLOCK_SPREAD of one axis, share one cut per tree,
 // chosen against the whole block: every node's factor is bounded over the block's
-// box of surface points and cone of normals (farfield.glsl's block_factor), so a
-// node's bound holds at every pixel of the block. The cut is refined breadth first
-// from the root, one level per round, all the block's invocations bounding a round's
-// nodes together: a node is refined while half its bound's width exceeds E·T (for a
-// node across the horizon, HORIZON·E·T), where T is the sum of the lower bounds of
-// the whole cut so far (every tree's, every light's least contribution over the
-// block, so at most any pixel's far field; the ρ_d/π of each pixel cancels). T only
-// grows as nodes are refined, so a node kept once would be kept at the end too. Each
-// pixel then shades the cut's nodes (their summaries at their means) with the
-// certified bound max(hi - estimate, estimate - lo) of its own interval, in one loop
-// without branches that the subgroup shares. A block that is not Lambert, whose
-// normals spread further, or whose cut would pass BLOCK_CAP nodes is cut per pixel as
-// above.
+// box of surface points and its normals' spread (farfield.glsl's block_factor), so
+// a node's bound holds at every pixel of the block. A cut is refined breadth first,
+// one level per round, by the workgroup's first subgroup: a node is refined while
+// half its bound's width exceeds E·T (for a node across the horizon, HORIZON·E·T).
+// T is the block's value as far as it is known: the sum of the kept nodes'
+// interval middles (an exact node's lower end) and the frontier's lower bounds, or,
+// where larger, an estimate at the block's centre pixel: a coarse cut (E·COARSE,
+// against that sum alone) shaded there with the summaries' sigma points
+// (child_term). The cut at E resumes from the coarse one (measured on the far-field
+// scene at 960x540: 206 nodes and 2.2 s against 526 nodes and 4.8 s with the sum
+// alone, which is far below the value while the cut is coarse; the ρ_d/π of each
+// pixel cancels in the criterion). Each pixel then shades the cut's nodes, their
+// summaries at their means scaled by the node's curvature ratio (sigma points over
+// means, once per node at the centre), with the certified bound
+// max(hi - estimate, estimate - lo) of its own interval, in one loop without
+// branches that the subgroup shares. A block that is not Lambert, whose normals
+// spread further, or whose cut would pass BLOCK_CAP nodes is cut per pixel as above.
 const uint BLOCK_CAP = 1024u;
 const float BLOCK_SPREAD = 0.5;
 const uint BLOCK_INVOCATIONS = BLOCK_SIZE * BLOCK_SIZE;
+const uint BLOCK_CENTRE = (BLOCK_SIZE / 2u) * BLOCK_SIZE + BLOCK_SIZE / 2u;
 // A node whose children are lights: summed exactly at each pixel.
 const uint EXACT_BIT = 0x80000000u;
 // The rounds of a block cut: one per level (node indices are 32-bit).
 const uint BLOCK_ROUNDS = 33u;
+// The coarse cut's error target, in multiples of E (the far-field scene at 960x540:
+// 4, 16, 64, 256 gave cuts of 296, 222, 200, 196 nodes and errors p99 0.55, 0.58,
+// 0.68, 0.67 %, max 0.82, 0.90, 1.10, 1.71 % at 160x90).
+const float COARSE = 64.0;
 
-// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and half the
-// bound's width for the criterion (negative across the horizon); the kept nodes
-// first, then the round's frontier.
+// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and the curvature
+// ratio that scales the node's estimate (1 for exact nodes).
 shared uvec4 s_entries[BLOCK_CAP];
-// Each entry's min3(I), which scales its share of T.
-shared float s_entry_scale[BLOCK_CAP];
-// The next round's frontier.
-shared uint s_children[BLOCK_CAP];
+// A round's frontier, and the next round's (node indices).
+shared uint s_front[2][BLOCK_CAP];
 // One value per subgroup (gl_NumSubgroups <= 8 <= gl_SubgroupSize: the host turns
 // block cuts on only there).
-shared vec4 s_box[32]; // block_surface's four values per subgroup
+shared vec4 s_box[34]; // block_surface's four values per subgroup, and the centre's
 // subgroup_cut's results, for the whole workgroup.
 shared uint s_cut_count;
 shared uint s_cut_done;
 shared float s_cut_total;
+shared float s_cut_estimate;
 
 // The block's surface, and whether it can share a cut: every covered pixel Lambert
 // (at least one), the normals within BLOCK_SPREAD of an axis. One reduction over the
@@ -365,6 +372,11 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
         s_box[16u + gl_SubgroupID] = vec4(n_lo, 0.0);
         s_box[24u + gl_SubgroupID] = vec4(n_hi, 0.0);
     }
+    // The pixel nearest the block's middle, if Lambert.
+    if (gl_LocalInvocationIndex == BLOCK_CENTRE) {
+        s_box[32] = vec4(p, lambert ? 1.0 : 0.0);
+        s_box[33] = vec4(n, 0.0);
+    }
     memoryBarrierShared();
     barrier();
     uint lane = gl_SubgroupInvocationID;
@@ -386,123 +398,121 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
     vec3 corner = max(abs(normal_hi - b.axis), abs(normal_lo - b.axis));
     // Rounded up.
     b.spread = length(corner) * (1.0 + 1e-5) + 1e-6;
+    vec4 centre = s_box[32];
+    bool on = centre.w > 0.0;
+    b.centre = on ? centre.xyz : 0.5 * (b.lo + b.hi);
+    b.centre_normal = on ? s_box[33].xyz : b.axis;
     return !others && lamberts && b.spread <= BLOCK_SPREAD;
 }
 
 // The block's cut of tree tk, by the workgroup's first subgroup alone (no workgroup
 // barriers between its rounds; on llvmpipe a workgroup's subgroups run one after
 // the other anyway), into s_entries[0, s_cut_count); `total`: T so far.
-void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total) {
+void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float error, float floor, bool resume) {
     uint lane = gl_SubgroupInvocationID;
     uint size = gl_SubgroupSize;
-    if (subgroupElect()) {
-        s_entries[0] = uvec4(1u, 0u, 0u, 0u);
+    // The first frontier: the root, or the coarse cut's nodes.
+    uint front = resume ? s_cut_count : 1u;
+    for (uint j = lane; j < front; j += size) {
+        s_front[0][j] = resume ? s_entries[j].x & ~EXACT_BIT : 1u;
     }
     subgroupBarrier();
     uint kept = 0u;
-    uint front = 1u;
+    uint current = 0u;
+    // The frontier's share of T: its parents' lower bounds (at most its own), or its
+    // own bounded so far where larger.
+    float front_lo = 0.0;
     bool done = false;
     for (uint round = 0u; round < BLOCK_ROUNDS; ++round) {
-        // The frontier's bounds.
-        float part = 0.0;
-        for (uint j = lane; j < front; j += size) {
-            uint node = s_entries[kept + j].x;
-            TreeNode t = fetch_bounds(node_texels, tk.node_base + node, false, kind != LIGHT_POINT);
-            Range f = block_factor(t, kind, b);
-            vec3 intensity = node_intensity(t);
-            float width = 0.5 * max3(intensity) * (f.hi - f.lo);
-            bool horizon = f.lo <= 0.0 && f.hi > 0.0;
-            uint exact = t.exact != 0u ? EXACT_BIT : 0u;
-            s_entries[kept + j] = uvec4(node | exact, floatBitsToUint(f.lo), floatBitsToUint(f.hi), floatBitsToUint(horizon ? -width : width));
-            s_entry_scale[kept + j] = min3(intensity);
-            part += min3(intensity) * f.lo;
-        }
-        subgroupBarrier();
-        float target = pc.error * (total + subgroupAdd(part));
-        // Kept nodes join the cut (compacted in place: an entry moves only down, and
-        // a batch's entries are all read before any is written); refined ones leave
-        // their children for the next round. A kept node adds its interval's middle
-        // to T (its width is within the criterion), an exact one its lower end.
-        uint added = 0u;
+        // The lower bounds of the frontier's nodes bounded so far this round.
+        float round_lo = 0.0;
+        // Each frontier node is bounded and kept or refined in one pass: kept nodes
+        // join the cut, refined ones leave their children for the next round. A
+        // kept node adds its interval's middle to T (its width is within the
+        // criterion), an exact one its lower end.
         uint refined = 0u;
         float share = 0.0;
+        float next_lo = 0.0;
         for (uint c = 0u; c < front; c += size) {
             uint j = c + lane;
             bool valid = j < front;
-            uint at = kept + min(j, front - 1u);
-            uvec4 e = s_entries[at];
-            float scale = s_entry_scale[at];
-            float w = uintBitsToFloat(e.w);
-            float limit = w < 0.0 ? HORIZON * target : target;
-            bool exact = (e.x & EXACT_BIT) != 0u;
-            bool refine = valid && !exact && abs(w) > limit;
+            uint node = s_front[current][min(j, front - 1u)];
+            TreeNode t = fetch_bounds(node_texels, tk.node_base + node, false, kind != LIGHT_POINT);
+            Range f = block_factor(t, kind, b);
+            vec3 intensity = node_intensity(t);
+            float scale = min3(intensity);
+            float width = 0.5 * max3(intensity) * (f.hi - f.lo);
+            bool horizon = f.lo <= 0.0 && f.hi > 0.0;
+            bool exact = t.exact != 0u;
+            round_lo += subgroupAdd(valid ? scale * f.lo : 0.0);
+            float target = error * max(total + max(front_lo, round_lo), floor);
+            float limit = horizon ? HORIZON * target : target;
+            bool refine = valid && !exact && width > limit;
             bool keep = valid && !refine;
-            uint keep_at = kept + added + subgroupExclusiveAdd(keep ? 1u : 0u);
+            uint keep_at = kept + subgroupExclusiveAdd(keep ? 1u : 0u);
             uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
-            subgroupBarrier();
-            if (keep) {
-                s_entries[keep_at] = e;
-                s_entry_scale[keep_at] = scale;
-                float lo = uintBitsToFloat(e.y);
-                share += scale * (exact ? lo : 0.5 * (lo + uintBitsToFloat(e.z)));
+            if (keep && keep_at < BLOCK_CAP) {
+                s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), 0u);
+                share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
             }
             if (refine && child_at + 1u < BLOCK_CAP) {
-                s_children[child_at] = 2u * e.x;
-                s_children[child_at + 1u] = 2u * e.x + 1u;
+                s_front[1u - current][child_at] = 2u * node;
+                s_front[1u - current][child_at + 1u] = 2u * node + 1u;
+                next_lo += scale * f.lo;
             }
-            added += subgroupAdd(keep ? 1u : 0u);
+            kept += subgroupAdd(keep ? 1u : 0u);
             refined += subgroupAdd(refine ? 1u : 0u);
-            subgroupBarrier();
         }
-        kept += added;
+        subgroupBarrier();
         total += subgroupAdd(share);
+        front_lo = subgroupAdd(next_lo);
         front = 2u * refined;
+        current = 1u - current;
         if (front == 0u) {
-            done = true;
+            done = kept <= BLOCK_CAP;
             break;
         }
         if (kept + front > BLOCK_CAP) {
             break;
         }
-        for (uint j = lane; j < front; j += size) {
-            s_entries[kept + j] = uvec4(s_children[j], 0u, 0u, 0u);
-        }
-        subgroupBarrier();
     }
-    // The curvature of the falloff, once per node for the whole block: the ratio of
-    // the node's sigma-point estimate (child_term) to its estimate at the means, at
-    // the block's middle, replaces the half-width in .w; the pixels scale their
-    // estimates at the means by it (1 for exact nodes).
-    vec3 middle = 0.5 * (b.lo + b.hi);
     Material unit = Material(vec3(0.0), MODEL_LAMBERT, vec3(0.0), 1.0, vec3(1.0), 0.5, vec3(0.0), 0.5, 0.0, 0u, 0u, 0u);
+    vec3 c = b.centre;
+    vec3 cn = b.centre_normal;
+    float estimate = 0.0;
     for (uint j = lane; done && j < kept; j += size) {
         uvec4 e = s_entries[j];
         TreeNode t = fetch_node(node_texels, tk.node_base + (e.x & ~EXACT_BIT), false, kind != LIGHT_POINT);
-        vec3 n = b.axis;
-        vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, middle, n, n, n, n) + light_term(t.right, kind, MODEL_LAMBERT, unit, middle, n, n, n, n);
-        vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, middle, n, n, n, n) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, middle, n, n, n, n);
+        vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
+        vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
         float ratio = max3(mean) > 0.0 ? clamp(max3(sigma) / max3(mean), 0.5, 2.0) : 1.0;
         s_entries[j].w = floatBitsToUint((e.x & EXACT_BIT) != 0u ? 1.0 : ratio);
+        estimate += min3(sigma);
     }
+    // The estimate in the factors' units (without the 1/pi of unit's rho_d / pi).
+    estimate = PI * subgroupAdd(estimate);
     if (subgroupElect()) {
         s_cut_count = kept;
         s_cut_done = done ? 1u : 0u;
         s_cut_total = total;
+        s_cut_estimate = estimate;
     }
 }
 
-// The block's cut of tree tk into s_entries[0, count), with T updated in `total`
-// (every invocation of the workgroup calls it). False where the cut would pass
-// BLOCK_CAP nodes.
-bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, inout float total, out uint count) {
+// The block's cut of tree tk into s_entries[0, count) (every invocation of the
+// workgroup calls it): refined against E = error and T at least `floor`; `total`,
+// T's lower part, updated; `estimate`: the cut's estimate at the block's centre.
+// False where the cut would pass BLOCK_CAP nodes.
+bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor, bool resume, inout float total, out float estimate, out uint count) {
     barrier(); // the previous tree's entries are read
     if (gl_SubgroupID == 0u) {
-        subgroup_cut(tk, kind, b, total);
+        subgroup_cut(tk, kind, b, total, error, floor, resume);
     }
     memoryBarrierShared();
     barrier();
     count = s_cut_count;
     total = s_cut_total;
+    estimate = s_cut_estimate;
     return s_cut_done != 0u;
 }
 
@@ -543,13 +553,21 @@ bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v,
     }
     Cut c = cut;
     float total = 0.0;
+    float found = 0.0; // the earlier trees' estimates at the centre
     uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
     for (uint k = 0u; k < 3u; ++k) {
         if (HAS(TREE_KINDS, k)) {
             uint count;
-            if (!block_cut(tree.kinds[k], kinds[k], b, total, count)) {
+            float coarse_total = total;
+            float estimate;
+            if (!block_cut(tree.kinds[k], kinds[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count)) {
                 return false;
             }
+            float floor = found + estimate;
+            if (!block_cut(tree.kinds[k], kinds[k], b, pc.error, floor, true, total, estimate, count)) {
+                return false;
+            }
+            found += estimate;
             block_sum(tree.kinds[k], kinds[k], count, m, p, n, x, y, v, c);
         }
     }

@@ -302,12 +302,16 @@ NodeEval bound_node(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 
 }
 
 // A block of Lambert surface points (farfield.comp's block cuts): the box of their
-// positions, an axis and the largest distance |n - axis| of their normals from it.
+// positions, an axis and the largest distance |n - axis| of their normals from it,
+// and one of the points with its normal, where the criterion estimates the block's
+// value.
 struct SurfaceBlock {
     vec3 lo;
     vec3 hi;
     vec3 axis;
     float spread;
+    vec3 centre;        // a surface point of the block, and its normal
+    vec3 centre_normal;
 };
 
 // Lambert's factor over the node for every point of the block: each of the node's

@@ -39,13 +39,14 @@ pub const ESTIMATE_CAP: u32 = 256;
 /// reduces a workgroup's per-subgroup values with one subgroup operation).
 pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 
-/// Loop iterations one tree's block cut takes at most (`farfield.comp`, subgroups of
-/// at least [`BLOCK_CUT_MIN_LANES`]): 33 rounds (one per tree level); three loops over
-/// the rounds' frontiers, which hold at most twice the cap of 1,024 nodes in all
-/// (every node evaluated is kept or has two children evaluated), 8 at a time, plus
-/// one iteration per round each; and the loops over the cut's nodes for their
-/// curvature and the pixels' sums, 1,024 nodes 8 at a time.
-pub const BLOCK_CUT_LOOPS: u32 = 33 + 3 * (2 * 1024 / 8 + 33) + 2 * (1024 / 8 + 1);
+/// Loop iterations one tree's block cuts take at most (`farfield.comp`, subgroups of
+/// at least [`BLOCK_CUT_MIN_LANES`]): two cuts (the coarse one for the estimate, and
+/// the one it resumes), each of at most 33 rounds (one per tree level) whose loops
+/// over their frontiers, which hold at most twice the cap of 1,024 nodes in all
+/// (every node evaluated is kept or has two children evaluated), take them 8 at a
+/// time with one iteration more per round; the loops over a cut's nodes for the
+/// first frontier and for the curvature; and the pixels' loop over the cut.
+pub const BLOCK_CUT_LOOPS: u32 = 2 * (33 + (2 * 1024 / 8 + 33) + 2 * (1024 / 8 + 1)) + 1024 / 8 + 1;
 
 bindings! {
     /// What the far-field pass reads and writes.
