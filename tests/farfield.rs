@@ -238,10 +238,11 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         let m = assert_certified(r, "far_field", &scene, CullMode::Lightcuts, 96, 54);
         let p99 = Measured::percentile(&m.errors, 0.99);
         let max = m.errors.last().copied().unwrap_or(1.0);
-        // The targets are p99 ≤ 2 % and max ≤ 5 %. With the summaries' spread
-        // (the unscented estimate, four sigma points) this frame measures p99 0.49 %,
-        // max 0.65 % (six points: 0.80 %, 1.44 %); shaded at their means alone, p99
-        // 1.71 %, max 3.40 %, which the tighter limits catch.
+        // The targets are p99 ≤ 2 % and max ≤ 5 %. With block cuts this frame
+        // measures p99 0.72 %, max 1.45 % (per-pixel walks with the summaries' spread,
+        // the unscented estimate of four sigma points: 0.49 %, 0.65 %; six points:
+        // 0.80 %, 1.44 %); shaded at their means alone, p99 1.71 %, max 3.40 %, which
+        // the tighter limits catch.
         assert!(p99 <= 0.012, "p99 relative error {p99}");
         assert!(max <= 0.025, "max relative error {max}");
         // The scene is all Lambert: its blocks share a cut but where the sphere's
@@ -592,9 +593,10 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
         assert!(!m.errors.is_empty(), "nothing was compared");
         let (capped, most) = (m.capped, m.largest_cut);
         assert!(capped > 64, "{capped} of 128 pixels capped");
-        // A capped subgroup spends 64,160 loop iterations (the descent's and the
-        // estimated nodes'); a pixel's cut holds the nodes it accepted, about a third
-        // of them (21,377 when written).
+        // A capped subgroup spends 62,871 loop iterations (the descent's and the
+        // estimated nodes', after the block cut's reserve: its blocks are Lambert,
+        // but their cuts would pass the block cap); a pixel's cut holds the nodes it
+        // accepted, about a third of them (21,377 when written without block cuts).
         assert!(most > 20_000.0, "the largest cut has only {most} nodes");
     });
 }
