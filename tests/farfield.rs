@@ -274,16 +274,20 @@ fn lambert_blocks_share_a_certified_cut() {
         );
         scene.ambient = Vec3::ZERO;
         let scene = with_lights(scene, vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)]);
-        // A block cut's T is the sum of its lower bounds (here about 10⁻⁶ of the
-        // pixels' values): E = 10¹² holds it at the root.
-        let mut root_only = settings(CullMode::Lightcuts, 64, 48);
-        root_only.culling.error = 1e12;
-        let m = assert_certified_at(r, "block root only", &scene, root_only);
-        assert!(
-            m.shared_blocks > 0,
-            "no block of {} shared a cut",
-            m.full_blocks
-        );
+        // E = 10¹² holds each block's cut at the root (T is at most about the
+        // block's value, and every node's half-width is far below 10¹² of it).
+        let mut root_only = |name: &str, scene: &Scene, w: u32, h: u32| {
+            let mut at_root = settings(CullMode::Lightcuts, w, h);
+            at_root.culling.error = 1e12;
+            let m = assert_certified_at(r, name, scene, at_root);
+            assert!(
+                m.shared_blocks > 0,
+                "{name}: no block of {} shared a cut",
+                m.full_blocks
+            );
+            m
+        };
+        let m = root_only("block root only", &scene, 64, 48);
         assert!(
             m.worst_use_in_shared_blocks > 0.6,
             "the block cuts' error uses only {:.3} of their bound",
@@ -299,14 +303,7 @@ fn lambert_blocks_share_a_certified_cut() {
             scene,
             vec![on_line(0.3, 1.0), on_line(3.0, 0.05), on_line(4.0, 0.05)],
         );
-        let mut root_only = settings(CullMode::Lightcuts, 128, 96);
-        root_only.culling.error = 1e12;
-        let m = assert_certified_at(r, "ball root only", &scene, root_only);
-        assert!(
-            m.shared_blocks > 0,
-            "no block of {} shared a cut",
-            m.full_blocks
-        );
+        root_only("ball root only", &scene, 128, 96);
     });
 }
 
