@@ -308,7 +308,8 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // box of surface points and its normals' spread (farfield.glsl's block_factor), so
 // a node's bound holds at every pixel of the block. A cut is refined breadth first,
 // one level per round, by the workgroup's first subgroup: a node is refined while
-// half its bound's width exceeds E·T (for a node across the horizon, HORIZON·E·T).
+// half its bound's width exceeds E·T/(1 + q), q the block's diagonal over the
+// node's nearest distance (for a node across the horizon, HORIZON·E·T/(1 + q)).
 // T is the block's value as far as it is known: the sum of the kept nodes'
 // interval middles (an exact node's lower end) and the frontier's lower bounds, or,
 // where larger, an estimate at the block's centre pixel: a coarse cut (E·COARSE,
@@ -446,7 +447,11 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             bool exact = t.exact != 0u;
             round_lo += subgroupAdd(valid ? scale * f.lo : 0.0);
             float target = error * max(total + max(front_lo, round_lo), floor);
-            float limit = horizon ? HORIZON * target : target;
+            // A node near the block against the block's size is refined further:
+            // its falloff's curvature changes across the block, which one ratio
+            // per node (taken at the centre) does not follow.
+            float near = length(b.hi - b.lo) / max(offset_distance(Offsets(t.lo - b.hi, t.hi - b.lo)).lo, 1e-6);
+            float limit = (horizon ? HORIZON * target : target) / (1.0 + near);
             bool refine = valid && !exact && width > limit;
             bool keep = valid && !refine;
             uint keep_at = kept + subgroupExclusiveAdd(keep ? 1u : 0u);
