@@ -52,6 +52,8 @@ layout(constant_id = 6) const bool PBR = false;
 layout(constant_id = 8) const bool BLOCK_CUTS = false;
 layout(constant_id = 9) const uint UNROLL_LANES = 0u;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
+// The light kind of tree k (TREE_KINDS' bit k).
+const uint TREE_LIGHT_KINDS[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
 
 // Bindings 0-4 of set 0: the G-buffer, declared by surface.glsl.
 layout(std430, set = 0, binding = 5) buffer Hdr { vec4 hdr[]; }; // pixel y * width + x
@@ -281,7 +283,6 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
         return;
     }
     bool mine = shaded && m.model == model;
-    uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
     // The estimate first, over every tree: the criterion compares with the whole.
     // NEAR_FIELD: the lists' exact sum stands for the whole where it is not zero (the
     // lights within range dominate; a smaller T only refines further), and the
@@ -290,14 +291,14 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
     if (estimate) {
         for (uint k = 0u; k < 3u; ++k) {
             if (HAS(TREE_KINDS, k)) {
-                vec3 e = estimate_pass(tree.kinds[k], kinds[k], model, mine, m, p, n, x, y, v);
+                vec3 e = estimate_pass(tree.kinds[k], TREE_LIGHT_KINDS[k], model, mine, m, p, n, x, y, v);
                 cut.estimate += mine ? e : vec3(0.0);
             }
         }
     }
     for (uint k = 0u; k < 3u; ++k) {
         if (HAS(TREE_KINDS, k)) {
-            cut_pass(tree.kinds[k], kinds[k], model, mine, m, p, n, x, y, v, cut);
+            cut_pass(tree.kinds[k], TREE_LIGHT_KINDS[k], model, mine, m, p, n, x, y, v, cut);
         }
     }
 }
@@ -399,6 +400,7 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
     vec3 corner = max(abs(normal_hi - b.axis), abs(normal_lo - b.axis));
     // Rounded up.
     b.spread = length(corner) * (1.0 + 1e-5) + 1e-6;
+    b.diagonal = length(b.hi - b.lo);
     vec4 centre = s_box[32];
     bool on = centre.w > 0.0;
     b.centre = on ? centre.xyz : 0.5 * (b.lo + b.hi);
@@ -439,7 +441,8 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             bool valid = j < front;
             uint node = s_front[current][min(j, front - 1u)];
             TreeNode t = fetch_bounds(node_texels, tk.node_base + node, false, kind != LIGHT_POINT);
-            Range f = block_factor(t, kind, b);
+            float nearest;
+            Range f = block_factor(t, kind, b, nearest);
             vec3 intensity = node_intensity(t);
             float scale = min3(intensity);
             float width = 0.5 * max3(intensity) * (f.hi - f.lo);
@@ -450,13 +453,15 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             // A node near the block against the block's size is refined further:
             // its falloff's curvature changes across the block, which one ratio
             // per node (taken at the centre) does not follow.
-            float near = length(b.hi - b.lo) / max(offset_distance(Offsets(t.lo - b.hi, t.hi - b.lo)).lo, 1e-6);
+            float near = b.diagonal / max(nearest, 1e-6);
             float limit = (horizon ? HORIZON * target : target) / (1.0 + near);
             bool refine = valid && !exact && width > limit;
             bool keep = valid && !refine;
             uint keep_at = kept + subgroupExclusiveAdd(keep ? 1u : 0u);
             uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
-            if (keep && keep_at < BLOCK_CAP) {
+            // (kept + front <= BLOCK_CAP holds at every round's start, so keep_at
+            // stays in the cut; the children may not, and are checked.)
+            if (keep) {
                 s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), 0u);
                 share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
             }
@@ -474,7 +479,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
         front = 2u * refined;
         current = 1u - current;
         if (front == 0u) {
-            done = kept <= BLOCK_CAP;
+            done = true;
             break;
         }
         if (kept + front > BLOCK_CAP) {
@@ -488,11 +493,15 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     for (uint j = lane; done && j < kept; j += size) {
         uvec4 e = s_entries[j];
         TreeNode t = fetch_node(node_texels, tk.node_base + (e.x & ~EXACT_BIT), false, kind != LIGHT_POINT);
-        vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
         vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
-        float ratio = max3(mean) > 0.0 ? clamp(max3(sigma) / max3(mean), 0.5, 2.0) : 1.0;
-        s_entries[j].w = floatBitsToUint((e.x & EXACT_BIT) != 0u ? 1.0 : ratio);
         estimate += min3(sigma);
+        // The ratios only for the cut the pixels shade (resume is a constant at
+        // each call).
+        if (resume) {
+            vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
+            float ratio = max3(mean) > 0.0 ? clamp(max3(sigma) / max3(mean), 0.5, 2.0) : 1.0;
+            s_entries[j].w = floatBitsToUint((e.x & EXACT_BIT) != 0u ? 1.0 : ratio);
+        }
     }
     // The estimate in the factors' units (without the 1/pi of unit's rho_d / pi).
     estimate = PI * subgroupAdd(estimate);
@@ -559,21 +568,20 @@ bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v,
     Cut c = cut;
     float total = 0.0;
     float found = 0.0; // the earlier trees' estimates at the centre
-    uint kinds[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
     for (uint k = 0u; k < 3u; ++k) {
         if (HAS(TREE_KINDS, k)) {
             uint count;
             float coarse_total = total;
             float estimate;
-            if (!block_cut(tree.kinds[k], kinds[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count)) {
+            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count)) {
                 return false;
             }
             float floor = found + estimate;
-            if (!block_cut(tree.kinds[k], kinds[k], b, pc.error, floor, true, total, estimate, count)) {
+            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, pc.error, floor, true, total, estimate, count)) {
                 return false;
             }
             found += estimate;
-            block_sum(tree.kinds[k], kinds[k], count, m, p, n, x, y, v, c);
+            block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], count, m, p, n, x, y, v, c);
         }
     }
     if (shaded) {

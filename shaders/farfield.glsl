@@ -308,6 +308,7 @@ NodeEval bound_node(TreeNode t, uint kind, uint model, Material m, vec3 p, vec3 
 struct SurfaceBlock {
     vec3 lo;
     vec3 hi;
+    float diagonal;     // |hi - lo|
     vec3 axis;
     float spread;
     vec3 centre;        // a surface point of the block, and its normal
@@ -319,10 +320,12 @@ struct SurfaceBlock {
 // node adds I_node (rho_d / pi) [lo, hi] (per channel, every factor non-negative).
 // <n,l> = <axis,l> + <n - axis,l> lies within the spread of <axis,l>'s range, |l|
 // being 1; distances, attenuation and spot are bounded over the offsets from the
-// points' box to the lights' box. Widened as bound_node is.
-Range block_factor(TreeNode t, uint kind, SurfaceBlock b) {
+// points' box to the lights' box. Widened as bound_node is. `nearest`: the
+// distance from the block's box to the node's.
+Range block_factor(TreeNode t, uint kind, SurfaceBlock b, out float nearest) {
     Offsets o = Offsets(t.lo - b.hi, t.hi - b.lo);
     Range d = offset_distance(o);
+    nearest = d.lo;
     Range c = offset_cos_range(b.axis, o, d);
     Range nl = Range(c.lo - b.spread, c.hi + b.spread);
     if (nl.hi <= 0.0) {

@@ -340,7 +340,8 @@ impl Renderer {
         // shared loops' batches unrolled where the loops are long (shade.comp,
         // UNROLL_LANES); both where the count pass decides.
         let lanes = self.ctx.info().subgroup_size;
-        let loops = if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
+        let can_unroll = self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES;
+        let loops = if can_unroll {
             frame::shade_loops(r, mode)
         } else {
             frame::ShadeLoops::Rolled
@@ -370,11 +371,7 @@ impl Renderer {
                 lean: layout.lean,
                 pbr: layout.pbr,
                 block_cuts: mode == CullMode::Lightcuts && lanes >= BLOCK_CUT_MIN_LANES,
-                unroll_lanes: if self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES {
-                    lanes
-                } else {
-                    0
-                },
+                unroll_lanes: if can_unroll { lanes } else { 0 },
             };
             let pass = self.farfield.as_mut().expect("built");
             let cut = frame::FarfieldPlan {
