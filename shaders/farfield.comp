@@ -336,6 +336,10 @@ const uint BLOCK_ROUNDS = 33u;
 // 4, 16, 64, 256 gave cuts of 296, 222, 200, 196 nodes and errors p99 0.55, 0.58,
 // 0.68, 0.67 %, max 0.82, 0.90, 1.10, 1.71 % at 160x90).
 const float COARSE = 64.0;
+// A kept node that lights every point and normal of the block (its factor's lower
+// bound above zero) and lies farther than SMOOTH block diagonals from it is
+// "smooth": its lights' field is interpolated across the block (below).
+const float SMOOTH = 4.0;
 
 // A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and the curvature
 // ratio that scales the node's estimate (1 for exact nodes).
@@ -347,6 +351,13 @@ shared uint s_front[2][BLOCK_CAP];
 shared vec4 s_box[34]; // block_surface's four values per subgroup, and the centre's
 // subgroup_cut's results, for the whole workgroup.
 shared uint s_cut_count;
+shared uint s_cut_listed;
+shared vec3 s_cut_lo;
+shared vec3 s_cut_hi;
+// The smooth nodes' field at the block box's corner k (bit 0: x at hi, 1: y, 2: z),
+// column c for colour channel c: the sum of I_c f l over their lights, f the
+// factor without the cosine and l the direction to the light.
+shared vec3 s_field[12];
 shared uint s_cut_done;
 shared float s_cut_total;
 shared float s_cut_estimate;
@@ -408,6 +419,17 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
     return !others && lamberts && b.spread <= BLOCK_SPREAD;
 }
 
+// The points where the smooth nodes' field is evaluated: the block box's centre,
+// and a step from it along each axis (half the box's side, where it has one).
+vec3 field_step(SurfaceBlock b) {
+    return 0.5 * (b.hi - b.lo);
+}
+vec3 field_point(SurfaceBlock b, uint k) {
+    vec3 c = 0.5 * (b.lo + b.hi);
+    vec3 h = field_step(b);
+    return k == 0u ? c : c + vec3(k == 1u ? h.x : 0.0, k == 2u ? h.y : 0.0, k == 3u ? h.z : 0.0);
+}
+
 // The block's cut of tree tk, by the workgroup's first subgroup alone (no workgroup
 // barriers between its rounds; on llvmpipe a workgroup's subgroups run one after
 // the other anyway), into s_entries[0, s_cut_count); `total`: T so far.
@@ -461,8 +483,9 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
             // (kept + front <= BLOCK_CAP holds at every round's start, so keep_at
             // stays in the cut; the children may not, and are checked.)
+            bool in_field = !exact && f.lo > 0.0 && nearest > SMOOTH * b.diagonal;
             if (keep) {
-                s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), 0u);
+                s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), in_field ? 1u : 0u);
                 share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
             }
             if (refine && child_at + 1u < BLOCK_CAP) {
@@ -490,26 +513,76 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     vec3 c = b.centre;
     vec3 cn = b.centre_normal;
     float estimate = 0.0;
-    for (uint j = lane; done && j < kept; j += size) {
-        uvec4 e = s_entries[j];
+    // resume (a constant at each call): the cut the pixels shade. Its nodes' factor
+    // intervals summed (the non-exact ones), the smooth nodes' field at the box's
+    // corners, and the other nodes listed for the pixels in s_front (node | EXACT_BIT,
+    // and the curvature ratio).
+    vec3 sum_lo = vec3(0.0);
+    vec3 sum_hi = vec3(0.0);
+    mat3 field[4];
+    [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+        field[k] = mat3(0.0);
+    }
+    uint listed = 0u;
+    for (uint at = 0u; done && at < kept; at += size) {
+        uint j = at + lane;
+        bool valid = j < kept;
+        uvec4 e = s_entries[min(j, kept - 1u)];
         TreeNode t = fetch_node(node_texels, tk.node_base + (e.x & ~EXACT_BIT), false, kind != LIGHT_POINT);
         vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
-        estimate += min3(sigma);
-        // The ratios only for the cut the pixels shade (resume is a constant at
-        // each call).
+        estimate += valid ? min3(sigma) : 0.0;
         if (resume) {
+            bool exact = (e.x & EXACT_BIT) != 0u;
             vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
-            float ratio = max3(mean) > 0.0 ? clamp(max3(sigma) / max3(mean), 0.5, 2.0) : 1.0;
-            s_entries[j].w = floatBitsToUint((e.x & EXACT_BIT) != 0u ? 1.0 : ratio);
+            float ratio = exact || max3(mean) <= 0.0 ? 1.0 : clamp(max3(sigma) / max3(mean), 0.5, 2.0);
+            vec3 intensity = valid && !exact ? node_intensity(t) : vec3(0.0);
+            sum_lo += intensity * uintBitsToFloat(e.y);
+            sum_hi += intensity * uintBitsToFloat(e.z);
+            bool in_field = valid && e.w != 0u;
+            bool list = valid && !in_field;
+            uint list_at = listed + subgroupExclusiveAdd(list ? 1u : 0u);
+            if (list) {
+                s_front[0][list_at] = e.x;
+                s_front[1][list_at] = floatBitsToUint(ratio);
+            }
+            listed += subgroupAdd(list ? 1u : 0u);
+            // Each light's term with the normal towards it is its factor without
+            // the cosine; times that direction, its field.
+            float w = in_field ? ratio : 0.0;
+            [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+                vec3 q = field_point(b, k);
+                vec3 dl = normalize(t.left.position - q);
+                vec3 dr = normalize(t.right.position - q);
+                vec3 tl = light_term(t.left, kind, MODEL_LAMBERT, unit, q, dl, dl, dl, dl);
+                vec3 tr = light_term(t.right, kind, MODEL_LAMBERT, unit, q, dr, dr, dr, dr);
+                field[k] += outerProduct(dl, w * tl) + outerProduct(dr, w * tr);
+            }
         }
     }
     // The estimate in the factors' units (without the 1/pi of unit's rho_d / pi).
     estimate = PI * subgroupAdd(estimate);
+    if (resume && done) {
+        sum_lo = subgroupAdd(sum_lo);
+        sum_hi = subgroupAdd(sum_hi);
+        [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+            vec3 c0 = subgroupAdd(field[k][0]);
+            vec3 c1 = subgroupAdd(field[k][1]);
+            vec3 c2 = subgroupAdd(field[k][2]);
+            if (subgroupElect()) {
+                s_field[3u * k] = c0;
+                s_field[3u * k + 1u] = c1;
+                s_field[3u * k + 2u] = c2;
+            }
+        }
+    }
     if (subgroupElect()) {
         s_cut_count = kept;
+        s_cut_listed = listed;
         s_cut_done = done ? 1u : 0u;
         s_cut_total = total;
         s_cut_estimate = estimate;
+        s_cut_lo = sum_lo;
+        s_cut_hi = sum_hi;
     }
 }
 
@@ -517,7 +590,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
 // workgroup calls it): refined against E = error and T at least `floor`; `total`,
 // T's lower part, updated; `estimate`: the cut's estimate at the block's centre.
 // False where the cut would pass BLOCK_CAP nodes.
-bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor, bool resume, inout float total, out float estimate, out uint count) {
+bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor, bool resume, inout float total, out float estimate, out uint count, out uint listed) {
     barrier(); // the previous tree's entries are read
     if (gl_SubgroupID == 0u) {
         subgroup_cut(tk, kind, b, total, error, floor, resume);
@@ -525,36 +598,65 @@ bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor,
     memoryBarrierShared();
     barrier();
     count = s_cut_count;
+    listed = s_cut_listed;
     total = s_cut_total;
     estimate = s_cut_estimate;
     return s_cut_done != 0u;
 }
 
-// The block's cut of one tree (s_entries[0, count)) at this pixel: each node's
-// summaries at their means, and the certified bound from the node's block interval.
-// Every invocation of the subgroup runs it (the batches are passed round).
-void block_sum(TreeKind tk, uint kind, uint count, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+// The block's cut of one tree at this pixel: the listed nodes (s_front, `listed`
+// of them) shaded with their summaries at their means, the smooth nodes' field
+// interpolated trilinearly across the block's box (the field is linear in the
+// normal where no light is below the horizon), and the certified bound of their sum
+// from the cut's summed intervals: the non-exact nodes add up to somewhere in
+// I ρ_d/π [Σ lo, Σ hi] at every pixel of the block, whatever the estimate. Every
+// invocation of the subgroup runs it (the batches are passed round).
+void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
     vec3 rho = m.diffuse / PI;
-    for (uint j = 0u; j < count; j += gl_SubgroupSize) {
-        uvec4 own = s_entries[min(j + gl_SubgroupInvocationID, count - 1u)];
+    vec3 exact_sum = vec3(0.0);
+    vec3 estimate = vec3(0.0); // the non-exact nodes'
+    // The field first (llvmpipe: fewer values live in the loop below).
+    vec3 step = field_step(b);
+    vec3 u = (p - field_point(b, 0u)) / max(step, vec3(1e-30));
+    // The 12 columns read once per subgroup (column i by lane i % 8, eight lanes at
+    // least) and passed round: llvmpipe reads shared memory lane by lane.
+    uint lane = gl_SubgroupInvocationID;
+    vec3 column0 = s_field[min(lane, 11u)];
+    vec3 column1 = s_field[min(lane + 8u, 11u)];
+    mat3 field = mat3(0.0);
+    [[unroll]] for (uint k = 0u; k < 4u; ++k) {
+        // The centre's field, and the differences towards the three others.
+        float w = k == 0u ? 1.0 - u.x - u.y - u.z : u[k - 1u];
+        [[unroll]] for (uint c = 0u; c < 3u; ++c) {
+            uint i = 3u * k + c;
+            field[c] += w * subgroupShuffle(i < 8u ? column0 : column1, i % 8u);
+        }
+    }
+    estimate += m.diffuse * (n * field);
+    for (uint j = 0u; j < listed; j += gl_SubgroupSize) {
+        uint own = min(j + gl_SubgroupInvocationID, listed - 1u);
+        uint node = s_front[0][own];
+        float ratio = uintBitsToFloat(s_front[1][own]);
         TreeNode t;
-        fetch_summaries(node_texels, tk.node_base + (own.x & ~EXACT_BIT), t);
-        uint batch = min(gl_SubgroupSize, count - j);
+        fetch_summaries(node_texels, tk.node_base + (node & ~EXACT_BIT), t);
+        uint batch = min(gl_SubgroupSize, listed - j);
         uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
         [[unroll]] for (uint k = 0u; k < terms; ++k) {
             Light a = shuffle_light(t.left, k);
             Light c = shuffle_light(t.right, k);
-            uvec4 e = subgroupShuffle(own, k);
-            vec3 est = uintBitsToFloat(e.w) * (light_term(a, kind, MODEL_LAMBERT, m, p, n, x, y, v) + light_term(c, kind, MODEL_LAMBERT, m, p, n, x, y, v));
-            vec3 scale = rho * (a.intensity + c.intensity);
-            vec3 lo = scale * uintBitsToFloat(e.y);
-            vec3 hi = scale * uintBitsToFloat(e.z);
-            vec3 b = (e.x & EXACT_BIT) != 0u ? vec3(0.0) : max(max(hi - est, est - lo), vec3(0.0));
+            uint e = subgroupShuffle(node, k);
+            float r = subgroupShuffle(ratio, k);
+            vec3 est = r * (light_term(a, kind, MODEL_LAMBERT, m, p, n, x, y, v) + light_term(c, kind, MODEL_LAMBERT, m, p, n, x, y, v));
             bool valid = k < batch;
-            cut.sum += valid ? est : vec3(0.0);
-            cut.bound += valid ? b : vec3(0.0);
+            bool exact = (e & EXACT_BIT) != 0u;
+            exact_sum += valid && exact ? est : vec3(0.0);
+            estimate += valid && !exact ? est : vec3(0.0);
         }
     }
+    vec3 lo = rho * s_cut_lo;
+    vec3 hi = rho * s_cut_hi;
+    cut.sum += exact_sum + estimate;
+    cut.bound += max(max(hi - estimate, estimate - lo), vec3(0.0));
     cut.nodes += count;
 }
 
@@ -571,17 +673,18 @@ bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v,
     for (uint k = 0u; k < 3u; ++k) {
         if (HAS(TREE_KINDS, k)) {
             uint count;
+            uint listed;
             float coarse_total = total;
             float estimate;
-            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count)) {
+            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count, listed)) {
                 return false;
             }
             float floor = found + estimate;
-            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, pc.error, floor, true, total, estimate, count)) {
+            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, pc.error, floor, true, total, estimate, count, listed)) {
                 return false;
             }
             found += estimate;
-            block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], count, m, p, n, x, y, v, c);
+            block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, c);
         }
     }
     if (shaded) {

@@ -239,7 +239,8 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         let p99 = Measured::percentile(&m.errors, 0.99);
         let max = m.errors.last().copied().unwrap_or(1.0);
         // The targets are p99 ≤ 2 % and max ≤ 5 %. With block cuts this frame
-        // measures p99 0.72 %, max 1.45 % (per-pixel walks with the summaries' spread,
+        // measures p99 0.50 %, max 0.65 % (0.72 %, 1.45 % before far nodes were shaded
+        // by their field and near ones refined further; per-pixel walks with the summaries' spread,
         // the unscented estimate of four sigma points: 0.49 %, 0.65 %; six points:
         // 0.80 %, 1.44 %); shaded at their means alone, p99 1.71 %, max 3.40 %, which
         // the tighter limits catch.
@@ -304,6 +305,37 @@ fn lambert_blocks_share_a_certified_cut() {
             vec![on_line(0.3, 1.0), on_line(3.0, 0.05), on_line(4.0, 0.05)],
         );
         root_only("ball root only", &scene, 128, 96);
+    });
+}
+
+/// Far nodes that light every point and normal of a block are shaded by their field,
+/// interpolated across the block from four points (farfield.comp's block_sum): on a
+/// Lambert stage lit by a sky of coloured lights high above, where the ground's
+/// cuts are mostly such nodes, the image is as close to naive as with every node
+/// shaded per pixel (p99 0.54 %, max 0.65 % when written; per pixel 0.54 %, 0.62 %);
+/// the field's gradient taken the wrong way round measures p99 1.69 %, max 3.34 %.
+#[test]
+fn far_nodes_shade_by_their_field_across_the_block() {
+    with_renderer(|r| {
+        let inverse = Attenuation::InverseSquare { r_min: 0.05 };
+        let sky = in_box(Vec3::new(-30.0, 6.0, -30.0), Vec3::new(30.0, 12.0, 30.0));
+        let mut scene = stage(
+            Material::lambert("ground", Vec3::splat(0.6)),
+            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+        );
+        scene.ambient = Vec3::ZERO;
+        let scene = with_lights(scene, point_lights(4000, 11, &sky, 1.0, inverse));
+        let m = assert_certified(r, "sky", &scene, CullMode::Lightcuts, 128, 96);
+        let p99 = Measured::percentile(&m.errors, 0.99);
+        let max = m.errors.last().copied().unwrap_or(1.0);
+        assert!(
+            m.shared_blocks * 2 >= m.full_blocks,
+            "{} of {} blocks shared a cut",
+            m.shared_blocks,
+            m.full_blocks
+        );
+        assert!(p99 <= 0.008, "p99 relative error {p99}");
+        assert!(max <= 0.012, "max relative error {max}");
     });
 }
 
