@@ -337,8 +337,9 @@ const uint BLOCK_ROUNDS = 33u;
 // 0.68, 0.67 %, max 0.82, 0.90, 1.10, 1.71 % at 160x90).
 const float COARSE = 64.0;
 // A kept node that lights every point and normal of the block (its factor's lower
-// bound above zero) and lies farther than SMOOTH block diagonals from it is
-// "smooth": its lights' field is interpolated across the block (below).
+// bound above zero) and lies farther than SMOOTH block diagonals from it, a node of
+// two lights too, is in the field: its lights' field is interpolated across the
+// block (block_sum), and it is bounded by its interval (an exact node too).
 const float SMOOTH = 4.0;
 
 // A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and the curvature
@@ -483,7 +484,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
             // (kept + front <= BLOCK_CAP holds at every round's start, so keep_at
             // stays in the cut; the children may not, and are checked.)
-            bool in_field = !exact && f.lo > 0.0 && nearest > SMOOTH * b.diagonal;
+            bool in_field = f.lo > 0.0 && nearest > SMOOTH * b.diagonal;
             if (keep) {
                 s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), in_field ? 1u : 0u);
                 share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
@@ -514,7 +515,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     vec3 cn = b.centre_normal;
     float estimate = 0.0;
     // resume (a constant at each call): the cut the pixels shade. Its nodes' factor
-    // intervals summed (the non-exact ones), the smooth nodes' field at the box's
+    // intervals summed (but the listed exact ones), the field nodes' field at the box's
     // corners, and the other nodes listed for the pixels in s_front (node | EXACT_BIT,
     // and the curvature ratio).
     vec3 sum_lo = vec3(0.0);
@@ -535,10 +536,10 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             bool exact = (e.x & EXACT_BIT) != 0u;
             vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
             float ratio = exact || max3(mean) <= 0.0 ? 1.0 : clamp(max3(sigma) / max3(mean), 0.5, 2.0);
-            vec3 intensity = valid && !exact ? node_intensity(t) : vec3(0.0);
+            bool in_field = valid && e.w != 0u;
+            vec3 intensity = valid && (!exact || in_field) ? node_intensity(t) : vec3(0.0);
             sum_lo += intensity * uintBitsToFloat(e.y);
             sum_hi += intensity * uintBitsToFloat(e.z);
-            bool in_field = valid && e.w != 0u;
             bool list = valid && !in_field;
             uint list_at = listed + subgroupExclusiveAdd(list ? 1u : 0u);
             if (list) {
