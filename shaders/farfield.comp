@@ -318,11 +318,13 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // (child_term). The cut at E resumes from the coarse one (measured on the far-field
 // scene at 960x540: 206 nodes and 2.2 s against 526 nodes and 4.8 s with the sum
 // alone, which is far below the value while the cut is coarse; the ρ_d/π of each
-// pixel cancels in the criterion). Each pixel then shades the cut's nodes, their
-// summaries at their means scaled by the node's curvature ratio (sigma points over
-// means, once per node at the centre), with the certified bound
-// max(hi - estimate, estimate - lo) of its own interval, in one loop without
-// branches that the subgroup shares. A block that is not Lambert, whose normals
+// pixel cancels in the criterion). Each pixel then shades the cut's nodes, far
+// nodes that light the whole block by their field (SMOOTH, block_sum), the others
+// with their summaries at their means, each scaled by the node's curvature ratio
+// (sigma points over means, once per node at the centre), in one loop without
+// branches that the subgroup shares, with the certified bound
+// max(Σ hi - estimate, estimate - Σ lo) of the cut's summed intervals at the
+// pixel. A block that is not Lambert, whose normals
 // spread further, or whose cut would pass BLOCK_CAP nodes is cut per pixel as above.
 const uint BLOCK_CAP = 1024u;
 const float BLOCK_SPREAD = 0.5;
@@ -337,13 +339,15 @@ const uint BLOCK_ROUNDS = 33u;
 // 0.68, 0.67 %, max 0.82, 0.90, 1.10, 1.71 % at 160x90).
 const float COARSE = 64.0;
 // A kept node that lights every point and normal of the block (its factor's lower
-// bound above zero) and lies farther than SMOOTH block diagonals from it, a node of
-// two lights too, is in the field: its lights' field is interpolated across the
-// block (block_sum), and it is bounded by its interval (an exact node too).
+// bound above zero) and lies farther than SMOOTH block diagonals from it is in the
+// field: its lights' field is interpolated across the block (block_sum), and it is
+// bounded by its interval. A node of two lights (exact where a pixel shades it)
+// joins only where its interval also meets the criterion, as other kept nodes'
+// do (docs/performance.md: the certificate grows less).
 const float SMOOTH = 4.0;
 
-// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and the curvature
-// ratio that scales the node's estimate (1 for exact nodes).
+// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and whether the
+// node is in the field (1) or listed for the pixels (0).
 shared uvec4 s_entries[BLOCK_CAP];
 // A round's frontier, and the next round's (node indices).
 shared uint s_front[2][BLOCK_CAP];
@@ -355,9 +359,9 @@ shared uint s_cut_count;
 shared uint s_cut_listed;
 shared vec3 s_cut_lo;
 shared vec3 s_cut_hi;
-// The smooth nodes' field at the block box's corner k (bit 0: x at hi, 1: y, 2: z),
-// column c for colour channel c: the sum of I_c f l over their lights, f the
-// factor without the cosine and l the direction to the light.
+// The field nodes' field at field_point k, column c for colour channel c: the sum
+// of I_c f l / pi over their lights, f the factor without the cosine and l the
+// direction to the light.
 shared vec3 s_field[12];
 shared uint s_cut_done;
 shared float s_cut_total;
@@ -420,7 +424,7 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
     return !others && lamberts && b.spread <= BLOCK_SPREAD;
 }
 
-// The points where the smooth nodes' field is evaluated: the block box's centre,
+// The points where the field nodes' field is evaluated: the block box's centre,
 // and a step from it along each axis (half the box's side, where it has one).
 vec3 field_step(SurfaceBlock b) {
     return 0.5 * (b.hi - b.lo);
@@ -484,7 +488,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
             // (kept + front <= BLOCK_CAP holds at every round's start, so keep_at
             // stays in the cut; the children may not, and are checked.)
-            bool in_field = f.lo > 0.0 && nearest > SMOOTH * b.diagonal;
+            bool in_field = f.lo > 0.0 && nearest > SMOOTH * b.diagonal && (!exact || width <= limit);
             if (keep) {
                 s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), in_field ? 1u : 0u);
                 share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
@@ -515,9 +519,9 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     vec3 cn = b.centre_normal;
     float estimate = 0.0;
     // resume (a constant at each call): the cut the pixels shade. Its nodes' factor
-    // intervals summed (but the listed exact ones), the field nodes' field at the box's
-    // corners, and the other nodes listed for the pixels in s_front (node | EXACT_BIT,
-    // and the curvature ratio).
+    // intervals summed (but the listed exact ones), the field nodes' field at the
+    // four field points, and the other nodes listed for the pixels in s_front
+    // (node | EXACT_BIT, and the curvature ratio).
     vec3 sum_lo = vec3(0.0);
     vec3 sum_hi = vec3(0.0);
     mat3 field[4];
@@ -606,16 +610,17 @@ bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor,
 }
 
 // The block's cut of one tree at this pixel: the listed nodes (s_front, `listed`
-// of them) shaded with their summaries at their means, the smooth nodes' field
-// interpolated trilinearly across the block's box (the field is linear in the
-// normal where no light is below the horizon), and the certified bound of their sum
-// from the cut's summed intervals: the non-exact nodes add up to somewhere in
-// I ρ_d/π [Σ lo, Σ hi] at every pixel of the block, whatever the estimate. Every
-// invocation of the subgroup runs it (the batches are passed round).
+// of them) shaded with their summaries at their means, the field nodes' field
+// interpolated linearly across the block's box from the four field points (the
+// field is linear in the normal where no light is below the horizon), and the
+// certified bound of their sum from the cut's summed intervals: the nodes but the
+// listed exact ones add up to somewhere in ρ_d/π [Σ I lo, Σ I hi] at every pixel of
+// the block, whatever the estimate. Every invocation of the subgroup runs it (the
+// batches are passed round).
 void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
     vec3 rho = m.diffuse / PI;
     vec3 exact_sum = vec3(0.0);
-    vec3 estimate = vec3(0.0); // the non-exact nodes'
+    vec3 estimate = vec3(0.0); // the other nodes'
     // The field first (llvmpipe: fewer values live in the loop below).
     vec3 step = field_step(b);
     vec3 u = (p - field_point(b, 0u)) / max(step, vec3(1e-30));
