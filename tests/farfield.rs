@@ -226,6 +226,17 @@ fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> 
     m
 }
 
+/// The common stage with Lambert ground and ball and no ambient: every pixel's value
+/// is the far field's.
+fn lambert_stage() -> Scene {
+    let mut scene = stage(
+        Material::lambert("ground", Vec3::splat(0.6)),
+        Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+    );
+    scene.ambient = Vec3::ZERO;
+    scene
+}
+
 fn far_field_scene() -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/far_field.toml");
     load_file(&path, &LoadOptions::default()).expect("the far-field scene")
@@ -269,12 +280,10 @@ fn lambert_blocks_share_a_certified_cut() {
     with_renderer(|r| {
         let inverse = Attenuation::InverseSquare { r_min: 0.05 };
         let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
-        let mut scene = stage(
-            Material::lambert("ground", Vec3::splat(0.6)),
-            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+        let scene = with_lights(
+            lambert_stage(),
+            vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)],
         );
-        scene.ambient = Vec3::ZERO;
-        let scene = with_lights(scene, vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)]);
         // E = 10¹² holds each block's cut at the root (T is at most about the
         // block's value, and every node's half-width is far below 10¹² of it).
         let mut root_only = |name: &str, scene: &Scene, w: u32, h: u32| {
@@ -319,12 +328,7 @@ fn far_nodes_shade_by_their_field_across_the_block() {
     with_renderer(|r| {
         let inverse = Attenuation::InverseSquare { r_min: 0.05 };
         let sky = in_box(Vec3::new(-30.0, 6.0, -30.0), Vec3::new(30.0, 12.0, 30.0));
-        let mut scene = stage(
-            Material::lambert("ground", Vec3::splat(0.6)),
-            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
-        );
-        scene.ambient = Vec3::ZERO;
-        let scene = with_lights(scene, point_lights(4000, 11, &sky, 1.0, inverse));
+        let scene = with_lights(lambert_stage(), point_lights(4000, 11, &sky, 1.0, inverse));
         let m = assert_certified(r, "sky", &scene, CullMode::Lightcuts, 128, 96);
         let p99 = Measured::percentile(&m.errors, 0.99);
         let max = m.errors.last().copied().unwrap_or(1.0);
@@ -610,12 +614,10 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
     with_renderer(|r| {
         let inverse = Attenuation::InverseSquare { r_min: 0.05 };
         let place = in_box(Vec3::new(-6.0, 0.2, -6.0), Vec3::new(6.0, 4.0, 6.0));
-        let mut scene = stage(
-            Material::lambert("ground", Vec3::splat(0.6)),
-            Material::lambert("ball", Vec3::new(0.8, 0.4, 0.2)),
+        let scene = with_lights(
+            lambert_stage(),
+            point_lights(150_000, 5, &place, 1e-3, inverse),
         );
-        scene.ambient = Vec3::ZERO;
-        let scene = with_lights(scene, point_lights(150_000, 5, &place, 1e-3, inverse));
         let mut exacting = settings(CullMode::Lightcuts, 16, 8);
         exacting.culling.error = 1e-6;
         let m = assert_certified_at(r, "capped", &scene, exacting);
