@@ -274,7 +274,7 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
 /// lights (one just above the ground, where the root's summaries miss most of it),
 /// the ground's blocks share the one-node cut and their pixels use most of its
 /// bound (halving the upper end of farfield.glsl's block_factor fails it); on the
-/// ball's blocks too.
+/// ball's blocks too, where leaving out the normals' spread fails it.
 #[test]
 fn lambert_blocks_share_a_certified_cut() {
     with_renderer(|r| {
@@ -314,6 +314,19 @@ fn lambert_blocks_share_a_certified_cut() {
             vec![on_line(0.3, 1.0), on_line(3.0, 0.05), on_line(4.0, 0.05)],
         );
         root_only("ball root only", &scene, 128, 96);
+        // A bright light beside the ball, which its blocks see at a slant: pixels whose
+        // normals turn towards it get more of it than the block's axis does, so the
+        // normals' spread must widen ⟨n,l⟩ (bounded over the axis alone, this fails:
+        // found among 24 random placements, 3 of which failed so).
+        let scene = with_lights(
+            scene,
+            vec![
+                Light::point(Vec3::new(0.91, 1.45, 1.01), Vec3::ONE, inverse),
+                Light::point(Vec3::new(17.0, 48.8, -13.1), Vec3::splat(0.05), inverse),
+                Light::point(Vec3::new(22.0, 58.8, -13.1), Vec3::splat(1e-3), inverse),
+            ],
+        );
+        root_only("ball beside", &scene, 128, 96);
     });
 }
 
