@@ -25,6 +25,7 @@
 #extension GL_KHR_shader_subgroup_vote : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_EXT_control_flow_attributes : require
 #include "types.glsl"
 #include "lighting.glsl"
@@ -484,8 +485,12 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             float limit = (horizon ? HORIZON * target : target) / (1.0 + near);
             bool refine = valid && !exact && width > limit;
             bool keep = valid && !refine;
-            uint keep_at = kept + subgroupExclusiveAdd(keep ? 1u : 0u);
-            uint child_at = 2u * (refined + subgroupExclusiveAdd(refine ? 1u : 0u));
+            // Counted by ballots (llvmpipe: a bit count, where an exclusive add of
+            // ones is a scan over the lanes; docs/performance.md).
+            uvec4 keeps = subgroupBallot(keep);
+            uvec4 refines = subgroupBallot(refine);
+            uint keep_at = kept + subgroupBallotExclusiveBitCount(keeps);
+            uint child_at = 2u * (refined + subgroupBallotExclusiveBitCount(refines));
             // (kept + front <= BLOCK_CAP holds at every round's start, so keep_at
             // stays in the cut; the children may not, and are checked.)
             bool in_field = f.lo > 0.0 && nearest > SMOOTH * b.diagonal && (!exact || width <= limit);
@@ -498,8 +503,8 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
                 s_front[1u - current][child_at + 1u] = 2u * node + 1u;
                 next_lo += scale * f.lo;
             }
-            kept += subgroupAdd(keep ? 1u : 0u);
-            refined += subgroupAdd(refine ? 1u : 0u);
+            kept += subgroupBallotBitCount(keeps);
+            refined += subgroupBallotBitCount(refines);
         }
         subgroupBarrier();
         total += subgroupAdd(share);
@@ -545,12 +550,13 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             sum_lo += intensity * uintBitsToFloat(e.y);
             sum_hi += intensity * uintBitsToFloat(e.z);
             bool list = valid && !in_field;
-            uint list_at = listed + subgroupExclusiveAdd(list ? 1u : 0u);
+            uvec4 lists = subgroupBallot(list);
+            uint list_at = listed + subgroupBallotExclusiveBitCount(lists);
             if (list) {
                 s_front[0][list_at] = e.x;
                 s_front[1][list_at] = floatBitsToUint(ratio);
             }
-            listed += subgroupAdd(list ? 1u : 0u);
+            listed += subgroupBallotBitCount(lists);
             // Each light's term with the normal towards it is its factor without
             // the cosine; times that direction, its field.
             float w = in_field ? ratio : 0.0;

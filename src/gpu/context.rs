@@ -619,7 +619,8 @@ fn type_rank(t: vk::PhysicalDeviceType) -> u32 {
 }
 
 /// What lightsum needs of subgroups and this device lacks, if anything: vote,
-/// shuffle (the shade pass) and arithmetic (the tile bounds) in compute shaders, and
+/// shuffle (the shade pass), arithmetic (the tile bounds) and ballot (the far
+/// field's block cuts) in compute shaders, and
 /// subgroups that tile the shade pass's 64-invocation workgroups exactly (so every
 /// subgroup is full).
 fn missing_subgroup_support(
@@ -632,7 +633,8 @@ fn missing_subgroup_support(
     let needed = vk::SubgroupFeatureFlags::BASIC
         | vk::SubgroupFeatureFlags::VOTE
         | vk::SubgroupFeatureFlags::SHUFFLE
-        | vk::SubgroupFeatureFlags::ARITHMETIC;
+        | vk::SubgroupFeatureFlags::ARITHMETIC
+        | vk::SubgroupFeatureFlags::BALLOT;
     if !subgroup
         .supported_stages
         .contains(vk::ShaderStageFlags::COMPUTE)
