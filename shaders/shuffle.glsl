@@ -4,24 +4,12 @@
 #define LIGHTSUM_SHUFFLE_GLSL
 #include "types.glsl"
 
-// Invocation `lane`'s light, in every invocation of the subgroup.
+// Invocation `lane`'s light, in every invocation of the subgroup: its texels
+// (types.glsl's encode_light) passed round and decoded.
 Light shuffle_light(Light l, uint lane) {
-    Light r;
-    r.position = subgroupShuffle(l.position, lane);
-    r.kind = subgroupShuffle(l.kind, lane);
-    r.direction = subgroupShuffle(l.direction, lane);
-    r.r_min = subgroupShuffle(l.r_min, lane);
-    r.intensity = subgroupShuffle(l.intensity, lane);
-    r.spot_exponent = subgroupShuffle(l.spot_exponent, lane);
-    r.cos_cutoff = subgroupShuffle(l.cos_cutoff, lane);
-    r.a1 = subgroupShuffle(l.a1, lane);
-    r.a2 = subgroupShuffle(l.a2, lane);
-    r.a3 = subgroupShuffle(l.a3, lane);
-    r.cos_inner = subgroupShuffle(l.cos_inner, lane);
-    r.inv_range = subgroupShuffle(l.inv_range, lane);
-    r.range = subgroupShuffle(l.range, lane);
-    r._pad2 = 0.0;
-    return r;
+    uvec4 w[LIGHT_TEXELS] = encode_light(l);
+    return decode_light(subgroupShuffle(w[0], lane), subgroupShuffle(w[1], lane), subgroupShuffle(w[2], lane),
+                        subgroupShuffle(w[3], lane), subgroupShuffle(w[4], lane));
 }
 
 #endif

@@ -237,6 +237,13 @@ fn lambert_stage() -> Scene {
     scene
 }
 
+/// Three lights whose tree's root estimates them poorly: a bright one just above the
+/// ground, a dim one far above it and a faint one higher still.
+fn lights_the_root_misses(attenuation: Attenuation) -> Vec<Light> {
+    let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), attenuation);
+    vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)]
+}
+
 fn far_field_scene() -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/far_field.toml");
     load_file(&path, &LoadOptions::default()).expect("the far-field scene")
@@ -279,11 +286,7 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
 fn lambert_blocks_share_a_certified_cut() {
     with_renderer(|r| {
         let inverse = Attenuation::InverseSquare { r_min: 0.05 };
-        let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
-        let scene = with_lights(
-            lambert_stage(),
-            vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)],
-        );
+        let scene = with_lights(lambert_stage(), lights_the_root_misses(inverse));
         // E = 10¹² holds each block's cut at the root (T is at most about the
         // block's value, and every node's half-width is far below 10¹² of it).
         let mut root_only = |name: &str, scene: &Scene, w: u32, h: u32| {
@@ -601,11 +604,7 @@ fn the_bound_holds_for_every_reflection_model() {
 fn a_root_only_cut_uses_most_of_its_bound() {
     with_renderer(|r| {
         let inverse = Attenuation::InverseSquare { r_min: 0.05 };
-        let at = |y: f32, i: f32| Light::point(Vec3::new(2.0, y, 1.5), Vec3::splat(i), inverse);
-        let scene = with_lights(
-            matte_stage(),
-            vec![at(0.3, 1.0), at(60.0, 0.05), at(80.0, 1e-3)],
-        );
+        let scene = with_lights(matte_stage(), lights_the_root_misses(inverse));
         let mut root_only = settings(CullMode::Lightcuts, W, H);
         root_only.culling.error = 1e6;
         let m = assert_certified_at(r, "root only", &scene, root_only);
