@@ -48,10 +48,17 @@ layout(constant_id = 3) const bool BOUND_ONLY = false;
 layout(constant_id = 5) const bool LEAN = false;
 layout(constant_id = 6) const bool PBR = false;
 // BLOCK_CUTS (lightcuts, on devices whose subgroups have at least 8 invocations):
-// Lambert blocks share one cut (below). UNROLL_LANES as in shade.comp: 0, or the
-// subgroup's size, at most 8, to pass the block's cut round with constant lanes.
+// the block pass, in which Lambert blocks share one cut (below) and every other
+// block is appended to the fallback list, its pixels left alone. FALLBACK_BLOCKS:
+// the pass after it, one workgroup per listed block, whose Lambert pixels share a
+// cut per group of normals (normal_group) where the group can, the other pixels
+// each cut on their own. The two are separate pipelines because llvmpipe runs
+// every loop's body at least once and both sides of every branch (under a mask):
+// the fallback's code compiled into the block pass would cost every block. UNROLL_LANES as in shade.comp: 0, or the subgroup's
+// size, at most 8, to pass the block's cut round with constant lanes.
 layout(constant_id = 8) const bool BLOCK_CUTS = false;
 layout(constant_id = 9) const uint UNROLL_LANES = 0u;
+layout(constant_id = 10) const bool FALLBACK_BLOCKS = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 // The light kind of tree k (TREE_KINDS' bit k).
 const uint TREE_LIGHT_KINDS[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
@@ -63,6 +70,13 @@ layout(set = 0, binding = 7) uniform utextureBuffer material_texels; // fetch_ma
 layout(set = 0, binding = 8) uniform utextureBuffer node_texels;     // fetch_node
 layout(std430, set = 0, binding = 9) readonly buffer Tree { TreeInfo tree; };
 layout(std430, set = 0, binding = 10) writeonly buffer Ldr { uint ldr[]; }; // pc.tonemap; RGBA8
+// The blocks the block pass leaves to the fallback pass: a VkDispatchIndirectCommand
+// whose x counts them (the host sets it to (0, 1, 1)), then each block's workgroup
+// ID, x | y << 16.
+layout(std430, set = 0, binding = 11) buffer Fallback {
+    uvec4 fallback_groups;
+    uint fallback_blocks[];
+};
 
 layout(push_constant) uniform Push { FarfieldPush pc; };
 
@@ -325,8 +339,11 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // (sigma points over means, once per node at the centre), in one loop without
 // branches that the subgroup shares, with the certified bound
 // max(Σ hi - estimate, estimate - Σ lo) of the cut's summed intervals at the
-// pixel. A block that is not Lambert, whose normals
-// spread further, or whose cut would pass BLOCK_CAP nodes is cut per pixel as above.
+// pixel. A block that is not all Lambert, whose normals spread further, or whose
+// cut would pass BLOCK_CAP nodes goes to the fallback pass (FALLBACK_BLOCKS): there
+// its Lambert pixels, grouped by their normals' main axis, share a cut per group
+// where the group passes the same tests, and the other pixels are cut per pixel as
+// above.
 const uint BLOCK_CAP = 1024u;
 const float BLOCK_SPREAD = 0.5;
 const uint BLOCK_INVOCATIONS = BLOCK_SIZE * BLOCK_SIZE;
@@ -357,6 +374,7 @@ shared uint s_front[2][BLOCK_CAP];
 shared vec4 s_box[34]; // block_surface's four values per subgroup, and the centre's
 // subgroup_cut's results, for the whole workgroup.
 shared uint s_cut_count;
+shared uint s_groups; // group_cuts: the groups present
 shared uint s_cut_listed;
 shared vec3 s_cut_lo;
 shared vec3 s_cut_hi;
@@ -368,22 +386,23 @@ shared uint s_cut_done;
 shared float s_cut_total;
 shared float s_cut_estimate;
 
-// The block's surface, and whether it can share a cut: every covered pixel Lambert
-// (at least one), the normals within BLOCK_SPREAD of an axis. One reduction over the
-// workgroup (one barrier: on llvmpipe a barrier switches between the workgroup's
-// subgroups, which is not cheap): the boxes of the positions and the normals, and
-// whether some pixel is Lambert, some other covered. The axis is the normals' box's
-// middle direction, the spread the distance from it to the box's farthest corner
-// (at least |n - axis| for every normal in the box).
-bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) {
-    bool lambert = shaded && m.model == MODEL_LAMBERT;
+// The surface of the block's members (Lambert pixels that would share the cut),
+// and whether they can share a cut: at least one member, no `other` pixel (one
+// that must not be left out), the members' normals within BLOCK_SPREAD of an axis.
+// One reduction over the workgroup (one barrier: on llvmpipe a barrier switches
+// between the workgroup's subgroups, which is not cheap): the boxes of the
+// positions and the normals, and whether some pixel is a member, some other. The
+// axis is the normals' box's middle direction, the spread the distance from it to
+// the box's farthest corner (at least |n - axis| for every normal in the box).
+bool block_surface(bool member, bool other_pixel, vec3 p, vec3 n, out SurfaceBlock b) {
+    bool lambert = member;
     const float BIG = 3.0e38;
-    // Smallest of (p, n, not Lambert but covered) and of (-p, -n, -Lambert).
+    // Smallest of (p, n, other) and of (-p, -n, -member).
     vec3 p_lo = subgroupMin(lambert ? p : vec3(BIG));
     vec3 p_hi = subgroupMin(lambert ? -p : vec3(BIG));
     vec3 n_lo = subgroupMin(lambert ? n : vec3(BIG));
     vec3 n_hi = subgroupMin(lambert ? -n : vec3(BIG));
-    float other = subgroupMax(shaded && !lambert ? 1.0 : 0.0);
+    float other = subgroupMax(other_pixel ? 1.0 : 0.0);
     float any_lambert = subgroupMax(lambert ? 1.0 : 0.0);
     if (subgroupElect()) {
         s_box[gl_SubgroupID] = vec4(p_lo, other);
@@ -391,7 +410,7 @@ bool block_surface(bool shaded, Material m, vec3 p, vec3 n, out SurfaceBlock b) 
         s_box[16u + gl_SubgroupID] = vec4(n_lo, 0.0);
         s_box[24u + gl_SubgroupID] = vec4(n_hi, 0.0);
     }
-    // The pixel nearest the block's middle, if Lambert.
+    // The pixel nearest the block's middle, if a member.
     if (gl_LocalInvocationIndex == BLOCK_CENTRE) {
         s_box[32] = vec4(p, lambert ? 1.0 : 0.0);
         s_box[33] = vec4(n, 0.0);
@@ -672,11 +691,11 @@ void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, 
     cut.nodes += count;
 }
 
-// Every tree's block cut, added to `cut`; false (and `cut` unchanged) where the
-// block is cut per pixel instead.
-bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+// Every tree's block cut over the block's members (block_surface), added to their
+// `cut`; false (and `cut` unchanged) where they cannot share one.
+bool block_cuts(bool member, bool other, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
     SurfaceBlock b;
-    if (!block_surface(shaded, m, p, n, b)) {
+    if (!block_surface(member, other, p, n, b)) {
         return false;
     }
     Cut c = cut;
@@ -699,14 +718,56 @@ bool block_cuts(bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v,
             block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, c);
         }
     }
-    if (shaded) {
+    if (member) {
         cut = c;
     }
     return true;
 }
 
+// Block cuts of each group of the workgroup's candidates (keys below 6), over the
+// groups present only (llvmpipe runs a function's body under a mask where it
+// returns early, so an absent group would cost its whole cut); true where the
+// pixel's group shared one.
+bool group_cuts(bool candidate, uint key, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
+    if (gl_LocalInvocationIndex == 0u) {
+        s_groups = 0u;
+    }
+    memoryBarrierShared();
+    barrier();
+    uint mine = subgroupOr(candidate ? 1u << key : 0u);
+    if (subgroupElect()) {
+        atomicOr(s_groups, mine);
+    }
+    memoryBarrierShared();
+    barrier();
+    uint present = s_groups;
+    bool shared_cut = false;
+    while (present != 0u) {
+        uint k = findLSB(present);
+        present &= present - 1u;
+        bool member = candidate && key == k;
+        if (block_cuts(member, false, m, p, n, x, y, v, cut)) {
+            shared_cut = shared_cut || member;
+        }
+    }
+    return shared_cut;
+}
+
+// The group of a fallback block's Lambert pixel: its normal's largest component
+// (x, y, z) and that component's sign.
+uint normal_group(vec3 n) {
+    vec3 a = abs(n);
+    uint axis = a.x >= a.y && a.x >= a.z ? 0u : (a.y >= a.z ? 1u : 2u);
+    return 2u * axis + (n[axis] < 0.0 ? 1u : 0u);
+}
+
 void main() {
-    ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+    uvec2 group = gl_WorkGroupID.xy;
+    if (FALLBACK_BLOCKS) {
+        uint id = fallback_blocks[gl_WorkGroupID.x];
+        group = uvec2(id & 0xffffu, id >> 16);
+    }
+    ivec2 px = ivec2(group * BLOCK_SIZE + gl_LocalInvocationID.xy);
     bool inside = px.x < int(pc.width) && px.y < int(pc.height);
     vec3 p, n, x, y, v;
     Material m;
@@ -715,16 +776,31 @@ void main() {
     vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
     // What the shade pass summed is exact: it starts the pixel's estimate.
     Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)), 0u, false);
-    bool block = BLOCK_CUTS && HAS(USED_MODELS, MODEL_LAMBERT) && block_cuts(shaded, m, p, n, x, y, v, cut);
-    if (!block) {
+    bool lambert = shaded && m.model == MODEL_LAMBERT;
+    if (BLOCK_CUTS && !block_cuts(lambert, shaded && !lambert, m, p, n, x, y, v, cut)) {
+        // (Uniform over the workgroup.) Left to the fallback pass.
+        if (gl_LocalInvocationIndex == 0u) {
+            uint at = atomicAdd(fallback_groups.x, 1u);
+            fallback_blocks[at] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16);
+        }
+        return;
+    }
+    // The fallback pass: each group of the block's Lambert pixels shares a cut where
+    // it can (the host's NORMAL_GROUPS); the pixels of no such group are cut alone.
+    bool grouped = false;
+    if (FALLBACK_BLOCKS) {
+        grouped = group_cuts(lambert, normal_group(n), m, p, n, x, y, v, cut);
+    }
+    if (!BLOCK_CUTS) {
+        bool alone = shaded && !grouped;
         // Written out, so that the model is a constant in each.
-        cut_model(MODEL_PHONG, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_BLINN_PHONG, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_LAMBERT, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_COOK_TORRANCE_GGX, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_COOK_TORRANCE_BECKMANN, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_WARD, shaded, m, p, n, x, y, v, cut);
-        cut_model(MODEL_GLTF, shaded, m, p, n, x, y, v, cut);
+        cut_model(MODEL_PHONG, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_BLINN_PHONG, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_LAMBERT, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_COOK_TORRANCE_GGX, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_COOK_TORRANCE_BECKMANN, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_WARD, alone, m, p, n, x, y, v, cut);
+        cut_model(MODEL_GLTF, alone, m, p, n, x, y, v, cut);
     }
     if (inside) {
         uint pixel = uint(px.y) * pc.width + uint(px.x);

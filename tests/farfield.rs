@@ -45,8 +45,25 @@ struct Measured {
     /// row its own).
     full_blocks: usize,
     shared_blocks: usize,
+    /// Full blocks without one cut size whose pixels, grouped by their normal's
+    /// largest component and its sign (farfield.comp's fallback pass), report one
+    /// cut size per group of more than one row, in at least one such group.
+    grouped_blocks: usize,
     /// Largest |mode − naive| / (bound + tolerance) in the blocks with one cut size.
     worst_use_in_shared_blocks: f64,
+}
+
+/// farfield.comp's normal_group: the normal's largest component and its sign.
+fn normal_group(n: [f32; 4]) -> usize {
+    let a = [n[0].abs(), n[1].abs(), n[2].abs()];
+    let axis = if a[0] >= a[1] && a[0] >= a[2] {
+        0
+    } else if a[1] >= a[2] {
+        1
+    } else {
+        2
+    };
+    2 * axis + usize::from(n[axis] < 0.0)
 }
 
 impl Measured {
@@ -189,6 +206,18 @@ fn compare(name: &str, naive: &Frame, frame: &Frame, tolerance: &[[f32; 3]]) -> 
             m.shared_blocks += 1;
             let worst = pixels.iter().map(|&i| uses[i]).fold(0.0, f64::max);
             m.worst_use_in_shared_blocks = m.worst_use_in_shared_blocks.max(worst);
+        } else if (0..6).any(|g| {
+            let members: Vec<usize> = pixels
+                .iter()
+                .copied()
+                .filter(|&i| normal_group(gb.normal[i]) == g)
+                .collect();
+            let rows = |k: &usize| k / w;
+            members.len() > 1
+                && members.iter().any(|k| rows(k) != rows(&members[0]))
+                && members.iter().all(|&i| bound[i][3] == bound[members[0]][3])
+        }) {
+            m.grouped_blocks += 1;
         }
     }
     if std::env::var_os("LIGHTSUM_TEST_WORST").is_some() {
@@ -266,12 +295,18 @@ fn lightcuts_meets_the_error_targets_on_the_far_field_scene() {
         assert!(max <= 0.025, "max relative error {max}");
         // The scene is all Lambert: its blocks share a cut but where the sphere's
         // and the pillar's outlines spread the normals or the depths (12 of the 72
-        // full blocks cut per pixel when written).
+        // full blocks cut per pixel when written); there the fallback pass gives
+        // the pixels of each of the blocks' faces a cut of their own.
         assert!(
             m.shared_blocks * 4 >= m.full_blocks * 3,
             "{} of {} blocks shared a cut",
             m.shared_blocks,
             m.full_blocks
+        );
+        assert!(
+            m.grouped_blocks > 0,
+            "none of the {} other full blocks shared a cut per normal group",
+            m.full_blocks - m.shared_blocks
         );
     });
 }
@@ -636,11 +671,12 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
         assert!(!m.errors.is_empty(), "nothing was compared");
         let (capped, most) = (m.capped, m.largest_cut);
         assert!(capped > 64, "{capped} of 128 pixels capped");
-        // A capped subgroup spends 62,871 loop iterations (the descent's and the
-        // estimated nodes', after the block cut's reserve: its blocks are Lambert,
-        // but their cuts would pass the block cap); a pixel's cut holds the nodes it
-        // accepted, about a third of them (21,377 when written without block cuts).
-        assert!(most > 20_000.0, "the largest cut has only {most} nodes");
+        // A capped subgroup spends 56,426 loop iterations (the descent's and the
+        // estimated nodes', after the reserve of the fallback pass's six group cuts:
+        // its blocks are Lambert, but their cuts would pass the block cap); a pixel's
+        // cut holds the nodes it accepted, about a third of them (18,810; 21,377
+        // when written without block cuts, with the whole budget).
+        assert!(most > 18_000.0, "the largest cut has only {most} nodes");
     });
 }
 

@@ -48,6 +48,16 @@ pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 /// first frontier and for the curvature; and the pixels' loop over the cut.
 pub const BLOCK_CUT_LOOPS: u32 = 2 * (33 + (2 * 1024 / 8 + 33) + 2 * (1024 / 8 + 1)) + 1024 / 8 + 1;
 
+/// The groups a fallback block's Lambert pixels fall into: by their normal's
+/// largest component and its sign (`farfield.comp`'s `normal_group`).
+pub const NORMAL_GROUPS: u32 = 6;
+
+// The fallback pass's group cuts leave the pixels' walks a cap of at least 1,024
+// nodes with every model and kind in use.
+const _: () = assert!(
+    (WALK_BUDGET - 3 * NORMAL_GROUPS * BLOCK_CUT_LOOPS) / 21 >= 1024 + ESTIMATE_CAP + WALK_TAIL
+);
+
 bindings! {
     /// What the far-field pass reads and writes.
     pub struct FarfieldBindings {
@@ -58,7 +68,16 @@ bindings! {
         node_texels: texels,
         tree: buffer,
         ldr: buffer,
+        fallback: buffer,
     }
+}
+
+/// Bytes of the fallback list for an image of `width` × `height` pixels: the
+/// `VkDispatchIndirectCommand` (padded to 16 bytes) and a block ID per block.
+pub fn fallback_bytes(width: u32, height: u32) -> u64 {
+    let blocks =
+        u64::from(group_count(width, BLOCK_SIZE)) * u64::from(group_count(height, BLOCK_SIZE));
+    16 + 4 * blocks
 }
 
 /// How a frame's far field is cut (`farfield.comp`'s specialization constants).
@@ -78,9 +97,14 @@ pub struct FarfieldVariant {
     pub lean: bool,
     /// The G-buffer has the optional pbr attachment.
     pub pbr: bool,
-    /// Lambert blocks share a cut (lightcuts, where subgroups have at least
-    /// [`BLOCK_CUT_MIN_LANES`] invocations).
+    /// The block pass: Lambert blocks share a cut (lightcuts, where subgroups have
+    /// at least [`BLOCK_CUT_MIN_LANES`] invocations), the other blocks are listed
+    /// for the [`fallback`](Self::fallback) pass.
     pub block_cuts: bool,
+    /// The fallback pass: the blocks the block pass listed, their Lambert pixels
+    /// grouped by their normals' main axis ([`NORMAL_GROUPS`]), each group sharing
+    /// a cut where it can, the other pixels cut on their own.
+    pub fallback: bool,
     /// 0, or the subgroup's size (at most 8): the block cuts' batches unrolled, as
     /// the shade pass's.
     pub unroll_lanes: u32,
@@ -96,20 +120,20 @@ impl FarfieldVariant {
     /// walk of its own, so the walk budget is shared among them: from 2,720 with all
     /// seven models and three kinds (7 · 3 · (2720 + 256 + 96) = 64512) up to 64,160
     /// with one of each.
-    /// With block cuts, each tree's block cut may first take
-    /// [`BLOCK_CUT_LOOPS`] iterations (a block that falls back to the walks runs both).
+    /// In the fallback pass, each group's block cut of each tree may first take
+    /// [`BLOCK_CUT_LOOPS`] iterations. (The block pass walks no pixel's cut.)
     pub fn cut_cap(&self) -> u32 {
         let trees = self.kinds.count_ones().max(1);
         let walks = self.models.count_ones().max(1) * trees;
-        let blocks = if self.block_cuts {
-            trees * BLOCK_CUT_LOOPS
+        let blocks = if self.fallback {
+            NORMAL_GROUPS * trees * BLOCK_CUT_LOOPS
         } else {
             0
         };
         (WALK_BUDGET - blocks) / walks - ESTIMATE_CAP - WALK_TAIL
     }
 
-    fn constants(&self) -> [u32; 10] {
+    fn constants(&self) -> [u32; 11] {
         [
             self.models,
             self.kinds,
@@ -121,6 +145,7 @@ impl FarfieldVariant {
             ESTIMATE_CAP,
             u32::from(self.block_cuts),
             self.unroll_lanes,
+            u32::from(self.fallback),
         ]
     }
 }
@@ -140,11 +165,24 @@ impl FarfieldPass {
         self.0.variant(ctx, &variant.constants())
     }
 
-    /// Records the pass over the whole image.
+    /// The pipelines of two variants (a block pass and its fallback pass), neither
+    /// evicting the other from the cache.
+    pub fn variants(
+        &mut self,
+        ctx: &Context,
+        variants: [&FarfieldVariant; 2],
+    ) -> Result<[vk::Pipeline; 2]> {
+        let [a, b] = variants.map(FarfieldVariant::constants);
+        self.0.variants(ctx, [&a, &b])
+    }
+
+    /// Records the pass over the whole image: `pipeline`, a workgroup per block,
+    /// then, where it is a block pass, `fallback` over the blocks it listed.
     pub fn record<'a>(
         &self,
         rec: &mut Recorder<'a>,
         pipeline: vk::Pipeline,
+        fallback: Option<vk::Pipeline>,
         bindings: &FarfieldBindings<'a>,
         push: &FarfieldPush,
     ) -> Result<()> {
@@ -153,8 +191,16 @@ impl FarfieldPass {
             group_count(push.height, BLOCK_SIZE),
             1,
         ];
-        self.0
-            .dispatch(rec, pipeline, bindings, bytemuck::bytes_of(push), groups)
+        let push = bytemuck::bytes_of(push);
+        if fallback.is_some() {
+            rec.update_buffer(bindings.fallback, bytemuck::bytes_of(&[0u32, 1, 1, 0]));
+        }
+        self.0.dispatch(rec, pipeline, bindings, push, groups)?;
+        if let Some(fallback) = fallback {
+            self.0
+                .dispatch_indirect(rec, fallback, bindings, push, bindings.fallback, 0)?;
+        }
+        Ok(())
     }
 
     /// Destroys the pipelines.

@@ -173,8 +173,10 @@ pub(super) struct FramePlan {
 /// How a frame cuts the light trees.
 #[derive(Clone, Copy)]
 pub(super) struct FarfieldPlan {
-    /// The far-field pipeline's variant.
+    /// The far-field pipeline's variant (a block pass where `fallback` is given).
     pub pipeline: vk::Pipeline,
+    /// The block pass's fallback pass: per-pixel cuts of the blocks it lists.
+    pub fallback: Option<vk::Pipeline>,
     /// Nodes a subgroup visits per tree before it stops refining
     /// ([`FarfieldVariant::cut_cap`](crate::passes::farfield::FarfieldVariant::cut_cap)).
     pub cut_cap: u32,
@@ -342,6 +344,7 @@ fn far_field<'a>(
         node_texels: tree.node_texels(),
         tree: &tree.info,
         ldr: &t.ldr,
+        fallback: t.fallback.as_ref().expect("made with the bound"),
     };
     let camera = &r.scene.camera;
     let push = FarfieldPush {
@@ -355,7 +358,8 @@ fn far_field<'a>(
         cap: cut.cut_cap,
         tonemap,
     };
-    p.farfield.record(rec, cut.pipeline, &bindings, &push)
+    p.farfield
+        .record(rec, cut.pipeline, cut.fallback, &bindings, &push)
 }
 
 const TOP: vk::PipelineStageFlags = vk::PipelineStageFlags::TOP_OF_PIPE;

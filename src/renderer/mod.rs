@@ -370,13 +370,36 @@ impl Renderer {
                 early_out,
                 lean: layout.lean,
                 pbr: layout.pbr,
-                block_cuts: mode == CullMode::Lightcuts && lanes >= BLOCK_CUT_MIN_LANES,
+                block_cuts: false,
+                fallback: false,
                 unroll_lanes: if can_unroll { lanes } else { 0 },
             };
             let pass = self.farfield.as_mut().expect("built");
-            let cut = frame::FarfieldPlan {
-                pipeline: pass.variant(&self.ctx, &variant)?,
-                cut_cap: variant.cut_cap(),
+            // Block cuts where the subgroups are wide enough and some surface is
+            // Lambert: the block pass, and the per-pixel cuts of the blocks it
+            // leaves as the fallback pass.
+            let lambert = variant.models & (1 << crate::gpu_types::MODEL_LAMBERT) != 0;
+            let cut = if mode == CullMode::Lightcuts && lanes >= BLOCK_CUT_MIN_LANES && lambert {
+                let blocks = FarfieldVariant {
+                    block_cuts: true,
+                    ..variant
+                };
+                let fallback = FarfieldVariant {
+                    fallback: true,
+                    ..variant
+                };
+                let [b, f] = pass.variants(&self.ctx, [&blocks, &fallback])?;
+                frame::FarfieldPlan {
+                    pipeline: b,
+                    fallback: Some(f),
+                    cut_cap: fallback.cut_cap(),
+                }
+            } else {
+                frame::FarfieldPlan {
+                    pipeline: pass.variant(&self.ctx, &variant)?,
+                    fallback: None,
+                    cut_cap: variant.cut_cap(),
+                }
             };
             (Some(cut), build)
         } else {

@@ -54,6 +54,9 @@ pub struct Targets {
     /// The error-bound image and its readback buffer, made on the first frame of a
     /// mode other than naive.
     pub bound: Option<(Image, Buffer)>,
+    /// The far field's fallback list ([`farfield::fallback_bytes`]), made with the
+    /// error-bound image.
+    pub fallback: Option<Buffer>,
 }
 
 /// Host-visible copies of the results, each made on the first frame that reads it.
@@ -126,6 +129,7 @@ impl Targets {
             cull,
             readback: Readback::default(),
             bound: None,
+            fallback: None,
         };
         for layout in [GbufferLayout::LEAN, GbufferLayout::FULL] {
             if let Err(e) = t.ensure_layout(ctx, pass, layout) {
@@ -194,8 +198,17 @@ impl Targets {
         Ok(())
     }
 
-    /// Makes the error-bound image and its readback buffer, once.
+    /// Makes the error-bound image and its readback buffer, and the far field's
+    /// fallback list, once.
     pub fn ensure_bound(&mut self, ctx: &Context) -> Result<()> {
+        if self.fallback.is_none() {
+            let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::INDIRECT_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST;
+            let bytes = farfield::fallback_bytes(self.width, self.height);
+            let desc = BufferDesc::gpu_only(bytes, usage);
+            self.fallback = Some(ctx.create_buffer(desc, "farfield.fallback")?);
+        }
         if self.bound.is_some() {
             return Ok(());
         }
@@ -262,6 +275,9 @@ impl Targets {
         self.cull.destroy(ctx);
         if let Some((image, buffer)) = self.bound {
             ctx.destroy_image(image);
+            ctx.destroy_buffer(buffer);
+        }
+        if let Some(buffer) = self.fallback {
             ctx.destroy_buffer(buffer);
         }
         let r = self.readback;
