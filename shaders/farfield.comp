@@ -35,7 +35,7 @@
 #include "tonemap.glsl"
 #include "shuffle.glsl"
 
-layout(local_size_x = BLOCK_SIZE, local_size_y = BLOCK_SIZE, local_size_z = 1) in;
+layout(local_size_x = BLOCK_SIZE, local_size_y_id = 11, local_size_z = 1) in;
 
 // Bit m of USED_MODELS: model m is in use; bit k of TREE_KINDS: culled kind k (point,
 // spot, smooth spot) has lights. constant_id 4 is lighting.glsl's EARLY_OUT; LEAN and PBR
@@ -59,6 +59,10 @@ layout(constant_id = 6) const bool PBR = false;
 layout(constant_id = 8) const bool BLOCK_CUTS = false;
 layout(constant_id = 9) const uint UNROLL_LANES = 0u;
 layout(constant_id = 10) const bool FALLBACK_BLOCKS = false;
+// The workgroup's rows: BLOCK_SIZE, or 1 for a block pass whose one subgroup (of
+// BLOCK_SIZE invocations, a column of the block each) does the whole block (CPU
+// devices: the other subgroups of a block would run its cut masked).
+layout(constant_id = 11) const uint ROWS = BLOCK_SIZE;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 // The light kind of tree k (TREE_KINDS' bit k).
 const uint TREE_LIGHT_KINDS[3] = uint[3](LIGHT_POINT, LIGHT_SPOT, LIGHT_SPOT_SMOOTH);
@@ -386,14 +390,32 @@ shared uint s_cut_done;
 shared float s_cut_total;
 shared float s_cut_estimate;
 
+// The block from its members' boxes of positions [lo, hi] and normals [n_lo, n_hi],
+// and its centre pixel (where `on`, a member). The axis is the normals' box's middle
+// direction, the spread the distance from it to the box's farthest corner (at least
+// |n - axis| for every normal in the box).
+SurfaceBlock surface_block(vec3 lo, vec3 hi, vec3 n_lo, vec3 n_hi, bool on, vec3 centre, vec3 centre_normal) {
+    SurfaceBlock b;
+    b.lo = lo;
+    b.hi = hi;
+    vec3 middle = 0.5 * (n_lo + n_hi);
+    float len = length(middle);
+    b.axis = len > 0.0 ? middle / len : vec3(0.0, 0.0, 1.0);
+    vec3 corner = max(abs(n_hi - b.axis), abs(n_lo - b.axis));
+    // Rounded up.
+    b.spread = length(corner) * (1.0 + 1e-5) + 1e-6;
+    b.diagonal = length(hi - lo);
+    b.centre = on ? centre : 0.5 * (lo + hi);
+    b.centre_normal = on ? centre_normal : b.axis;
+    return b;
+}
+
 // The surface of the block's members (Lambert pixels that would share the cut),
 // and whether they can share a cut: at least one member, no `other` pixel (one
 // that must not be left out), the members' normals within BLOCK_SPREAD of an axis.
 // One reduction over the workgroup (one barrier: on llvmpipe a barrier switches
 // between the workgroup's subgroups, which is not cheap): the boxes of the
-// positions and the normals, and whether some pixel is a member, some other. The
-// axis is the normals' box's middle direction, the spread the distance from it to
-// the box's farthest corner (at least |n - axis| for every normal in the box).
+// positions and the normals, and whether some pixel is a member, some other.
 bool block_surface(bool member, bool other_pixel, vec3 p, vec3 n, out SurfaceBlock b) {
     bool lambert = member;
     const float BIG = 3.0e38;
@@ -424,23 +446,10 @@ bool block_surface(bool member, bool other_pixel, vec3 p, vec3 n, out SurfaceBlo
     vec4 r1 = mine ? s_box[8u + at] : vec4(vec3(BIG), 0.0);
     vec4 r2 = mine ? s_box[16u + at] : vec4(BIG);
     vec4 r3 = mine ? s_box[24u + at] : vec4(BIG);
-    b.lo = subgroupMin(r0.xyz);
-    b.hi = -subgroupMin(r1.xyz);
-    vec3 normal_lo = subgroupMin(r2.xyz);
-    vec3 normal_hi = -subgroupMin(r3.xyz);
     bool others = subgroupMax(r0.w) > 0.0;
     bool lamberts = subgroupMax(r1.w) > 0.0;
-    vec3 middle = 0.5 * (normal_lo + normal_hi);
-    float len = length(middle);
-    b.axis = len > 0.0 ? middle / len : vec3(0.0, 0.0, 1.0);
-    vec3 corner = max(abs(normal_hi - b.axis), abs(normal_lo - b.axis));
-    // Rounded up.
-    b.spread = length(corner) * (1.0 + 1e-5) + 1e-6;
-    b.diagonal = length(b.hi - b.lo);
     vec4 centre = s_box[32];
-    bool on = centre.w > 0.0;
-    b.centre = on ? centre.xyz : 0.5 * (b.lo + b.hi);
-    b.centre_normal = on ? s_box[33].xyz : b.axis;
+    b = surface_block(subgroupMin(r0.xyz), -subgroupMin(r1.xyz), subgroupMin(r2.xyz), -subgroupMin(r3.xyz), centre.w > 0.0, centre.xyz, s_box[33].xyz);
     return !others && lamberts && b.spread <= BLOCK_SPREAD;
 }
 
@@ -691,6 +700,24 @@ void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, 
     cut.nodes += count;
 }
 
+// The block's cut of tree k in s_entries (every invocation of the workgroup calls
+// it): a coarse cut for the estimate at the centre, then the cut at E resumed from
+// it. `total`: T's lower part; `found`: the earlier trees' estimates at the centre.
+// False where a cut would pass BLOCK_CAP nodes.
+bool tree_cut(uint k, SurfaceBlock b, inout float total, inout float found, out uint count, out uint listed) {
+    float coarse_total = total;
+    float estimate;
+    if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count, listed)) {
+        return false;
+    }
+    float floor = found + estimate;
+    if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, pc.error, floor, true, total, estimate, count, listed)) {
+        return false;
+    }
+    found += estimate;
+    return true;
+}
+
 // Every tree's block cut over the block's members (block_surface), added to their
 // `cut`; false (and `cut` unchanged) where they cannot share one.
 bool block_cuts(bool member, bool other, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v, inout Cut cut) {
@@ -700,21 +727,14 @@ bool block_cuts(bool member, bool other, Material m, vec3 p, vec3 n, vec3 x, vec
     }
     Cut c = cut;
     float total = 0.0;
-    float found = 0.0; // the earlier trees' estimates at the centre
+    float found = 0.0;
     for (uint k = 0u; k < 3u; ++k) {
         if (HAS(TREE_KINDS, k)) {
             uint count;
             uint listed;
-            float coarse_total = total;
-            float estimate;
-            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, COARSE * pc.error, 0.0, false, coarse_total, estimate, count, listed)) {
+            if (!tree_cut(k, b, total, found, count, listed)) {
                 return false;
             }
-            float floor = found + estimate;
-            if (!block_cut(tree.kinds[k], TREE_LIGHT_KINDS[k], b, pc.error, floor, true, total, estimate, count, listed)) {
-                return false;
-            }
-            found += estimate;
             block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, c);
         }
     }
@@ -761,7 +781,106 @@ uint normal_group(vec3 n) {
     return 2u * axis + (n[axis] < 0.0 ? 1u : 0u);
 }
 
+// The pixel's sum, bound and (in the frame's last pass) 8-bit value.
+void store(ivec2 px, bool inside, bool shaded, vec4 previous, Cut cut) {
+    if (inside) {
+        uint pixel = uint(px.y) * pc.width + uint(px.x);
+        if (shaded) {
+            hdr[pixel] = vec4(previous.rgb + cut.sum, previous.a + float(cut.nodes));
+        }
+        float nodes = float(cut.nodes);
+        imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
+        if (pc.tonemap.mode != TONEMAP_NONE) {
+            ldr[pixel] = packUnorm4x8(tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
+        }
+    }
+}
+
+// Appends the workgroup's block to the fallback list (one invocation calls it).
+void list_for_fallback(uvec2 block) {
+    uint at = atomicAdd(fallback_groups.x, 1u);
+    fallback_blocks[at] = block.x | (block.y << 16);
+}
+
+// The block pass with one subgroup per block (ROWS = 1): invocation i takes the
+// block's column i, a pixel per row, the same cut as block_cuts' and the same sums
+// at each pixel, with no workgroup reduction and no subgroup left idle.
+void subgroup_block_pass() {
+    uint lane = gl_SubgroupInvocationID;
+    uvec2 origin = gl_WorkGroupID.xy * BLOCK_SIZE;
+    const float BIG = 3.0e38;
+    vec3 p_lo = vec3(BIG);
+    vec3 p_hi = vec3(-BIG);
+    vec3 n_lo = vec3(BIG);
+    vec3 n_hi = vec3(-BIG);
+    bool other = false;
+    bool some = false;
+    uint shaded_rows = 0u;
+    // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
+    vec4 centre = vec4(0.0);
+    vec3 centre_normal = vec3(0.0);
+    for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        ivec2 px = ivec2(origin + uvec2(lane, r));
+        bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+        vec3 p, n, x, y, v;
+        Material m;
+        bool shaded = load_surface(px, inside, p, n, x, y, v, m);
+        bool lambert = shaded && m.model == MODEL_LAMBERT;
+        p_lo = lambert ? min(p_lo, p) : p_lo;
+        p_hi = lambert ? max(p_hi, p) : p_hi;
+        n_lo = lambert ? min(n_lo, n) : n_lo;
+        n_hi = lambert ? max(n_hi, n) : n_hi;
+        other = other || (shaded && !lambert);
+        some = some || lambert;
+        shaded_rows |= shaded ? 1u << r : 0u;
+        bool middle = r == BLOCK_SIZE / 2u;
+        centre = middle ? vec4(p, lambert ? 1.0 : 0.0) : centre;
+        centre_normal = middle ? n : centre_normal;
+    }
+    centre = subgroupShuffle(centre, BLOCK_SIZE / 2u);
+    SurfaceBlock b = surface_block(subgroupMin(p_lo), subgroupMax(p_hi), subgroupMin(n_lo), subgroupMax(n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(centre_normal, BLOCK_SIZE / 2u));
+    bool ok = !subgroupAny(other) && subgroupAny(some) && b.spread <= BLOCK_SPREAD;
+    Cut rows[BLOCK_SIZE];
+    [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        rows[r] = Cut(vec3(0.0), vec3(0.0), vec3(0.0), 0u, false);
+    }
+    float total = 0.0;
+    float found = 0.0;
+    for (uint k = 0u; ok && k < 3u; ++k) {
+        if (HAS(TREE_KINDS, k)) {
+            uint count;
+            uint listed;
+            ok = tree_cut(k, b, total, found, count, listed);
+            [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+                ivec2 px = ivec2(origin + uvec2(lane, r));
+                bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+                vec3 p, n, x, y, v;
+                Material m;
+                load_surface(px, inside, p, n, x, y, v, m);
+                block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, rows[r]);
+            }
+        }
+    }
+    if (!ok) {
+        if (lane == 0u) {
+            list_for_fallback(gl_WorkGroupID.xy);
+        }
+        return;
+    }
+    [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        ivec2 px = ivec2(origin + uvec2(lane, r));
+        bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+        ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
+        vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
+        store(px, inside, (shaded_rows & (1u << r)) != 0u, previous, rows[r]);
+    }
+}
+
 void main() {
+    if (BLOCK_CUTS && ROWS == 1u) {
+        subgroup_block_pass();
+        return;
+    }
     uvec2 group = gl_WorkGroupID.xy;
     if (FALLBACK_BLOCKS) {
         uint id = fallback_blocks[gl_WorkGroupID.x];
@@ -780,8 +899,7 @@ void main() {
     if (BLOCK_CUTS && !block_cuts(lambert, shaded && !lambert, m, p, n, x, y, v, cut)) {
         // (Uniform over the workgroup.) Left to the fallback pass.
         if (gl_LocalInvocationIndex == 0u) {
-            uint at = atomicAdd(fallback_groups.x, 1u);
-            fallback_blocks[at] = gl_WorkGroupID.x | (gl_WorkGroupID.y << 16);
+            list_for_fallback(gl_WorkGroupID.xy);
         }
         return;
     }
@@ -802,15 +920,5 @@ void main() {
         cut_model(MODEL_WARD, alone, m, p, n, x, y, v, cut);
         cut_model(MODEL_GLTF, alone, m, p, n, x, y, v, cut);
     }
-    if (inside) {
-        uint pixel = uint(px.y) * pc.width + uint(px.x);
-        if (shaded) {
-            hdr[pixel] = vec4(previous.rgb + cut.sum, previous.a + float(cut.nodes));
-        }
-        float nodes = float(cut.nodes);
-        imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
-        if (pc.tonemap.mode != TONEMAP_NONE) {
-            ldr[pixel] = packUnorm4x8(tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
-        }
-    }
+    store(px, inside, shaded, previous, cut);
 }

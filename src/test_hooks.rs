@@ -15,6 +15,10 @@
 //! `LIGHTSUM_TEST_SHADE_LOOPS=rolled|unrolled` makes every frame take that variant of
 //! the shade pass's shared loops where the device has both, whatever their length
 //! (`tests/cli.rs` renders the same frames both ways).
+//!
+//! `LIGHTSUM_TEST_WORKGROUP_BLOCKS=1` makes the far field's block pass run a
+//! workgroup of 8×8 invocations per block, as on GPUs, instead of one subgroup per
+//! block on CPU devices (`tests/cli.rs` compares the two).
 
 use std::sync::OnceLock;
 
@@ -39,6 +43,14 @@ pub(crate) fn shared_tile_bounds() -> bool {
     static SHARED: OnceLock<bool> = OnceLock::new();
     *SHARED
         .get_or_init(|| std::env::var_os("LIGHTSUM_TEST_SHARED_BOUNDS").is_some_and(|v| v == "1"))
+}
+
+/// Whether the far field's block pass is to run 8×8 workgroups on any device.
+pub(crate) fn workgroup_blocks() -> bool {
+    static WORKGROUP: OnceLock<bool> = OnceLock::new();
+    *WORKGROUP.get_or_init(|| {
+        std::env::var_os("LIGHTSUM_TEST_WORKGROUP_BLOCKS").is_some_and(|v| v == "1")
+    })
 }
 
 /// The shade loops' variant forced by `LIGHTSUM_TEST_SHADE_LOOPS`: `Some(true)`

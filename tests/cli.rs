@@ -482,3 +482,50 @@ fn unrolled_and_rolled_shade_loops_render_the_same_image() {
         }
     }
 }
+
+/// The far field's block pass runs one subgroup per block on CPU devices (each
+/// invocation a column of the block) and an 8×8 workgroup per block elsewhere; the
+/// test hook forces the workgroup form. Both cut the same block against the same box
+/// and centre and sum the same terms at each pixel: the far-field scene's lightcuts
+/// frame and its error bound are the same images both ways, bit for bit.
+#[test]
+fn subgroup_and_workgroup_block_passes_render_the_same_image() {
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/scenes/far_field.toml"
+    );
+    let render = |workgroup: &str, view: &str| {
+        let out = tmp(&format!("blocks-{workgroup}-{view}.exr"));
+        let o = common::lightsum_with(
+            &[
+                "render",
+                scene,
+                "--culling",
+                "lightcuts",
+                "--view",
+                view,
+                "-o",
+                out.to_str().unwrap(),
+                "--width",
+                "160",
+                "--height",
+                "90",
+            ],
+            &[("LIGHTSUM_TEST_WORKGROUP_BLOCKS", workgroup)],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("validation"), "{}", stderr(&o));
+        image::open(&out).unwrap().to_rgba32f()
+    };
+    for view in ["final", "error-bound"] {
+        let (subgroup, workgroup) = (render("0", view), render("1", view));
+        let lit = subgroup
+            .pixels()
+            .filter(|p| p.0[0] + p.0[1] + p.0[2] > 0.0)
+            .count();
+        assert!(lit > 160 * 90 / 2, "{view}: {lit} non-zero pixels");
+        for (i, (a, b)) in subgroup.pixels().zip(workgroup.pixels()).enumerate() {
+            assert_eq!(a, b, "{view}: pixel {i}");
+        }
+    }
+}

@@ -32,6 +32,7 @@ mod op {
     pub const CONSTANT_TRUE: u32 = 41;
     pub const CONSTANT_FALSE: u32 = 42;
     pub const CONSTANT: u32 = 43;
+    pub const CONSTANT_COMPOSITE: u32 = 44;
     pub const SPEC_CONSTANT_TRUE: u32 = 48;
     pub const SPEC_CONSTANT_FALSE: u32 = 49;
     pub const SPEC_CONSTANT: u32 = 50;
@@ -132,9 +133,14 @@ pub fn specialize(words: &[u32], values: &[u32]) -> Option<(Vec<u32>, Specialize
     }
     let mut stats = Specialized::default();
     let mut known: HashMap<u32, u32> = HashMap::new();
+    // Every constant's result (a composite of them can be frozen too).
+    let mut constants: HashSet<u32> = HashSet::new();
     let mut new_globals: Vec<Inst> = Vec::with_capacity(globals.len());
     for i in globals {
         let code = opcode(i);
+        if (op::CONSTANT_TRUE..=op::SPEC_CONSTANT_OP).contains(&code) && i.len() >= 3 {
+            constants.insert(i[2]);
+        }
         match code {
             op::DECORATE if i.len() >= 4 && i[2] == op::DECORATION_SPEC_ID => continue,
             op::CONSTANT_TRUE | op::CONSTANT_FALSE if bools.contains(&i[1]) => {
@@ -175,7 +181,16 @@ pub fn specialize(words: &[u32], values: &[u32]) -> Option<(Vec<u32>, Specialize
                 });
                 continue;
             }
-            op::SPEC_CONSTANT_COMPOSITE | op::GROUP_DECORATE => return None,
+            // A composite of constants (the workgroup size with a spec constant in it):
+            // a constant composite once they are frozen.
+            op::SPEC_CONSTANT_COMPOSITE => {
+                if i.len() < 4 || !i[3..].iter().all(|c| constants.contains(c)) {
+                    return None;
+                }
+                new_globals.push(instruction(op::CONSTANT_COMPOSITE, &i[1..]));
+                continue;
+            }
+            op::GROUP_DECORATE => return None,
             _ => {}
         }
         new_globals.push(i.clone());
@@ -609,6 +624,12 @@ mod tests {
         let (out, stats) = specialize(&far, &[1, 3, 1, 0, 0, 1, 0, 256]).unwrap();
         assert_frozen(&out);
         assert!(stats.folded > 0 && out.len() < far.len(), "{stats:?}");
+        // The block pass with one subgroup per block: its workgroup size, a
+        // composite with a spec constant in it, is frozen too.
+        let blocks = [4, 1, 0, 0, 0, 1, 0, 256, 1, 8, 0, 1];
+        let (out, stats) = specialize(&far, &blocks).unwrap();
+        assert_frozen(&out);
+        assert!(stats.folded > 0 && out.len() < far.len(), "{stats:?}");
     }
 
     #[test]
@@ -649,11 +670,13 @@ mod tests {
         shade[0] = 0;
         assert!(specialize(&shade, &[]).is_none(), "not SPIR-V");
         let mut shade = words(SHADE_COMP.spirv);
-        // Turn the first OpSpecConstant into an OpSpecConstantComposite.
+        // Turn the first OpSpecConstant into an OpSpecConstantComposite of an id no
+        // constant has (the module's bound).
         let mut at = 5;
         loop {
             if shade[at] & 0xffff == op::SPEC_CONSTANT {
                 shade[at] = (shade[at] & !0xffff) | op::SPEC_CONSTANT_COMPOSITE;
+                shade[at + 3] = shade[3];
                 break;
             }
             at += (shade[at] >> 16) as usize;

@@ -101,6 +101,11 @@ pub struct FarfieldVariant {
     /// at least [`BLOCK_CUT_MIN_LANES`] invocations), the other blocks are listed
     /// for the [`fallback`](Self::fallback) pass.
     pub block_cuts: bool,
+    /// The block pass with one subgroup per block, each invocation a column of it
+    /// (CPU devices with subgroups of a block's width): the other subgroups of an
+    /// 8×8 workgroup would run its cut masked, which costs llvmpipe a third of the
+    /// far field.
+    pub subgroup_blocks: bool,
     /// The fallback pass: the blocks the block pass listed, their Lambert pixels
     /// grouped by their normals' main axis ([`NORMAL_GROUPS`]), each group sharing
     /// a cut where it can, the other pixels cut on their own.
@@ -133,7 +138,7 @@ impl FarfieldVariant {
         (WALK_BUDGET - blocks) / walks - ESTIMATE_CAP - WALK_TAIL
     }
 
-    fn constants(&self) -> [u32; 11] {
+    fn constants(&self) -> [u32; 12] {
         [
             self.models,
             self.kinds,
@@ -146,6 +151,7 @@ impl FarfieldVariant {
             u32::from(self.block_cuts),
             self.unroll_lanes,
             u32::from(self.fallback),
+            if self.subgroup_blocks { 1 } else { BLOCK_SIZE },
         ]
     }
 }

@@ -372,6 +372,7 @@ impl Renderer {
                 pbr: layout.pbr,
                 block_cuts: false,
                 fallback: false,
+                subgroup_blocks: false,
                 unroll_lanes: if can_unroll { lanes } else { 0 },
             };
             let pass = self.farfield.as_mut().expect("built");
@@ -382,6 +383,9 @@ impl Renderer {
             let cut = if mode == CullMode::Lightcuts && lanes >= BLOCK_CUT_MIN_LANES && lambert {
                 let blocks = FarfieldVariant {
                     block_cuts: true,
+                    subgroup_blocks: self.ctx.info().is_cpu()
+                        && lanes == crate::gpu_types::BLOCK_SIZE
+                        && !crate::test_hooks::workgroup_blocks(),
                     ..variant
                 };
                 let fallback = FarfieldVariant {
