@@ -348,12 +348,15 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // its Lambert pixels, grouped by their normals' main axis, share a cut per group
 // where the group passes the same tests, and the other pixels are cut per pixel as
 // above.
-const uint BLOCK_CAP = 1024u;
+const uint BLOCK_CAP = 2048u;
 const float BLOCK_SPREAD = 0.5;
 const uint BLOCK_INVOCATIONS = BLOCK_SIZE * BLOCK_SIZE;
 const uint BLOCK_CENTRE = (BLOCK_SIZE / 2u) * BLOCK_SIZE + BLOCK_SIZE / 2u;
 // A node whose children are lights: summed exactly at each pixel.
 const uint EXACT_BIT = 0x80000000u;
+// A node of a block cut shaded by its field (s_entries), and the bits of its index.
+const uint FIELD_BIT = 0x40000000u;
+const uint NODE_BITS = 0x3fffffffu;
 // The rounds of a block cut: one per level (node indices are 32-bit).
 const uint BLOCK_ROUNDS = 33u;
 // The coarse cut's error target, in multiples of E (the far-field scene at 960x540:
@@ -368,9 +371,10 @@ const float COARSE = 64.0;
 // do (docs/performance.md: the certificate grows less).
 const float SMOOTH = 4.0;
 
-// A block cut's nodes: node | EXACT_BIT, the factor's lo and hi, and whether the
-// node is in the field (1) or listed for the pixels (0).
-shared uvec4 s_entries[BLOCK_CAP];
+// A block cut's nodes: node | EXACT_BIT | FIELD_BIT (in the field, else listed for
+// the pixels). 4 bytes a node, so that the cap of 2,048 fits llvmpipe's 32 KiB of
+// shared memory (the factor's interval is computed again where the cut is summed).
+shared uint s_entries[BLOCK_CAP];
 // A round's frontier, and the next round's (node indices).
 shared uint s_front[2][BLOCK_CAP];
 // One value per subgroup (gl_NumSubgroups <= 8 <= gl_SubgroupSize: the host turns
@@ -473,7 +477,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     // The first frontier: the root, or the coarse cut's nodes.
     uint front = resume ? s_cut_count : 1u;
     for (uint j = lane; j < front; j += size) {
-        s_front[0][j] = resume ? s_entries[j].x & ~EXACT_BIT : 1u;
+        s_front[0][j] = resume ? s_entries[j] & NODE_BITS : 1u;
     }
     subgroupBarrier();
     uint kept = 0u;
@@ -523,7 +527,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             // stays in the cut; the children may not, and are checked.)
             bool in_field = f.lo > 0.0 && nearest > SMOOTH * b.diagonal && (!exact || width <= limit);
             if (keep) {
-                s_entries[keep_at] = uvec4(node | (exact ? EXACT_BIT : 0u), floatBitsToUint(f.lo), floatBitsToUint(f.hi), in_field ? 1u : 0u);
+                s_entries[keep_at] = node | (exact ? EXACT_BIT : 0u) | (in_field ? FIELD_BIT : 0u);
                 share += scale * (exact ? f.lo : 0.5 * (f.lo + f.hi));
             }
             if (refine && child_at + 1u < BLOCK_CAP) {
@@ -565,23 +569,26 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     for (uint at = 0u; done && at < kept; at += size) {
         uint j = at + lane;
         bool valid = j < kept;
-        uvec4 e = s_entries[min(j, kept - 1u)];
-        TreeNode t = fetch_node(node_texels, tk.node_base + (e.x & ~EXACT_BIT), false, kind != LIGHT_POINT);
+        uint e = s_entries[min(j, kept - 1u)];
+        TreeNode t = fetch_node(node_texels, tk.node_base + (e & NODE_BITS), false, kind != LIGHT_POINT);
         vec3 sigma = child_term(t.left, t.spread_left, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + child_term(t.right, t.spread_right, t.lo, t.hi, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
         estimate += valid ? min3(sigma) : 0.0;
         if (resume) {
-            bool exact = (e.x & EXACT_BIT) != 0u;
+            bool exact = (e & EXACT_BIT) != 0u;
             vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
             float ratio = exact || max3(mean) <= 0.0 ? 1.0 : clamp(max3(sigma) / max3(mean), 0.5, 2.0);
-            bool in_field = valid && e.w != 0u;
+            bool in_field = valid && (e & FIELD_BIT) != 0u;
             vec3 intensity = valid && (!exact || in_field) ? node_intensity(t) : vec3(0.0);
-            sum_lo += intensity * uintBitsToFloat(e.y);
-            sum_hi += intensity * uintBitsToFloat(e.z);
+            // The factor's interval again (as the refinement computed it).
+            float nearest;
+            Range f = block_factor(t, kind, b, nearest);
+            sum_lo += intensity * f.lo;
+            sum_hi += intensity * f.hi;
             bool list = valid && !in_field;
             uvec4 lists = subgroupBallot(list);
             uint list_at = listed + subgroupBallotExclusiveBitCount(lists);
             if (list) {
-                s_front[0][list_at] = e.x;
+                s_front[0][list_at] = e;
                 s_front[1][list_at] = floatBitsToUint(ratio);
             }
             listed += subgroupBallotBitCount(lists);
@@ -744,6 +751,10 @@ bool block_cuts(bool member, bool other, Material m, vec3 p, vec3 n, vec3 x, vec
     return true;
 }
 
+// The trees' cuts a fallback block's groups may take in all (the host's
+// GROUP_TREE_CUTS, which its loop budget reserves).
+const uint GROUP_TREE_CUTS = 6u;
+
 // Block cuts of each group of the workgroup's candidates (keys below 6), over the
 // groups present only (llvmpipe runs a function's body under a mask where it
 // returns early, so an absent group would cost its whole cut); true where the
@@ -762,7 +773,8 @@ bool group_cuts(bool candidate, uint key, Material m, vec3 p, vec3 n, vec3 x, ve
     barrier();
     uint present = s_groups;
     bool shared_cut = false;
-    while (present != 0u) {
+    // At most GROUP_TREE_CUTS trees' cuts in all (the host's loop budget).
+    for (uint g = 0u; present != 0u && g < GROUP_TREE_CUTS / uint(bitCount(TREE_KINDS)); ++g) {
         uint k = findLSB(present);
         present &= present - 1u;
         bool member = candidate && key == k;

@@ -42,21 +42,29 @@ pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 /// Loop iterations one tree's block cuts take at most (`farfield.comp`, subgroups of
 /// at least [`BLOCK_CUT_MIN_LANES`]): two cuts (the coarse one for the estimate, and
 /// the one it resumes), each of at most 33 rounds (one per tree level) whose loops
-/// over their frontiers, which hold at most twice the cap of 1,024 nodes in all
+/// over their frontiers, which hold at most twice the cap of 2,048 nodes in all
 /// (every node evaluated is kept or has two children evaluated), take them 8 at a
 /// time with one iteration more per round; the loops over a cut's nodes for the
 /// first frontier and for the curvature; and the pixels' loop over the cut.
-pub const BLOCK_CUT_LOOPS: u32 = 2 * (33 + (2 * 1024 / 8 + 33) + 2 * (1024 / 8 + 1)) + 1024 / 8 + 1;
+pub const BLOCK_CUT_LOOPS: u32 = 2 * (33 + (2 * 2048 / 8 + 33) + 2 * (2048 / 8 + 1)) + 2048 / 8 + 1;
 
 /// The groups a fallback block's Lambert pixels fall into: by their normal's
 /// largest component and its sign (`farfield.comp`'s `normal_group`).
 pub const NORMAL_GROUPS: u32 = 6;
 
+/// The trees' block cuts a fallback block's groups take at most, in all
+/// (`farfield.comp`'s GROUP_TREE_CUTS): every group present with one tree in use,
+/// three with two, two with three.
+pub const GROUP_TREE_CUTS: u32 = 6;
+
 // The fallback pass's group cuts leave the pixels' walks a cap of at least 1,024
-// nodes with every model and kind in use.
+// nodes with every model and kind in use; the block pass's cuts of three trees fit.
 const _: () = assert!(
-    (WALK_BUDGET - 3 * NORMAL_GROUPS * BLOCK_CUT_LOOPS) / 21 >= 1024 + ESTIMATE_CAP + WALK_TAIL
+    (WALK_BUDGET - GROUP_TREE_CUTS * BLOCK_CUT_LOOPS) / 21 >= 1024 + ESTIMATE_CAP + WALK_TAIL
 );
+const _: () = assert!(3 * BLOCK_CUT_LOOPS <= WALK_BUDGET);
+// With one tree every group present can share a cut.
+const _: () = assert!(GROUP_TREE_CUTS >= NORMAL_GROUPS);
 
 bindings! {
     /// What the far-field pass reads and writes.
@@ -125,13 +133,14 @@ impl FarfieldVariant {
     /// walk of its own, so the walk budget is shared among them: from 2,720 with all
     /// seven models and three kinds (7 · 3 · (2720 + 256 + 96) = 64512) up to 64,160
     /// with one of each.
-    /// In the fallback pass, each group's block cut of each tree may first take
-    /// [`BLOCK_CUT_LOOPS`] iterations. (The block pass walks no pixel's cut.)
+    /// In the fallback pass, the groups' block cuts may first take
+    /// [`GROUP_TREE_CUTS`] · [`BLOCK_CUT_LOOPS`] iterations. (The block pass walks no
+    /// pixel's cut.)
     pub fn cut_cap(&self) -> u32 {
         let trees = self.kinds.count_ones().max(1);
         let walks = self.models.count_ones().max(1) * trees;
         let blocks = if self.fallback {
-            NORMAL_GROUPS * trees * BLOCK_CUT_LOOPS
+            GROUP_TREE_CUTS * BLOCK_CUT_LOOPS
         } else {
             0
         };
