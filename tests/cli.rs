@@ -433,6 +433,18 @@ fn progress_on_a_terminal_and_quiet_otherwise() {
     assert!(stderr(&o).contains("rendering `sphere`"), "{}", stderr(&o));
 }
 
+/// `args` rendered at 160×90 into `out` (an EXR) with the test hook `hook` set,
+/// without a validation message; the image read back.
+fn render_160x90(args: &[&str], out: &Path, hook: (&str, &str)) -> image::Rgba32FImage {
+    let out_arg = out.to_str().unwrap();
+    let size = ["-o", out_arg, "--width", "160", "--height", "90"];
+    let all: Vec<&str> = args.iter().copied().chain(size).collect();
+    let o = common::lightsum_with(&all, &[hook]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("validation"), "{}", stderr(&o));
+    image::open(out).unwrap().to_rgba32f()
+}
+
 /// The shade pass's shared loops have a variant with their batches unrolled, which
 /// frames with long loops take on CPU devices; the test hook forces either. Both sum
 /// the same terms in the same order: naive and tiled frames of the default scene
@@ -443,24 +455,8 @@ fn unrolled_and_rolled_shade_loops_render_the_same_image() {
     for culling in ["naive", "tiled"] {
         let render = |loops: &str| {
             let out = tmp(&format!("loops-{culling}-{loops}.exr"));
-            let o = common::lightsum_with(
-                &[
-                    "render",
-                    "default",
-                    "--culling",
-                    culling,
-                    "-o",
-                    out.to_str().unwrap(),
-                    "--width",
-                    "160",
-                    "--height",
-                    "90",
-                ],
-                &[("LIGHTSUM_TEST_SHADE_LOOPS", loops)],
-            );
-            assert!(o.status.success(), "{}", stderr(&o));
-            assert!(!stderr(&o).contains("validation"), "{}", stderr(&o));
-            image::open(&out).unwrap().to_rgba32f()
+            let args = ["render", "default", "--culling", culling];
+            render_160x90(&args, &out, ("LIGHTSUM_TEST_SHADE_LOOPS", loops))
         };
         let (rolled, unrolled) = (render("rolled"), render("unrolled"));
         let lit = rolled
@@ -496,26 +492,8 @@ fn subgroup_and_workgroup_block_passes_render_the_same_image() {
     );
     let render = |workgroup: &str, view: &str| {
         let out = tmp(&format!("blocks-{workgroup}-{view}.exr"));
-        let o = common::lightsum_with(
-            &[
-                "render",
-                scene,
-                "--culling",
-                "lightcuts",
-                "--view",
-                view,
-                "-o",
-                out.to_str().unwrap(),
-                "--width",
-                "160",
-                "--height",
-                "90",
-            ],
-            &[("LIGHTSUM_TEST_WORKGROUP_BLOCKS", workgroup)],
-        );
-        assert!(o.status.success(), "{}", stderr(&o));
-        assert!(!stderr(&o).contains("validation"), "{}", stderr(&o));
-        image::open(&out).unwrap().to_rgba32f()
+        let args = ["render", scene, "--culling", "lightcuts", "--view", view];
+        render_160x90(&args, &out, ("LIGHTSUM_TEST_WORKGROUP_BLOCKS", workgroup))
     };
     for view in ["final", "error-bound"] {
         let (subgroup, workgroup) = (render("0", view), render("1", view));
