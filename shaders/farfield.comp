@@ -350,7 +350,6 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // above.
 const uint BLOCK_CAP = 2048u;
 const float BLOCK_SPREAD = 0.5;
-const uint BLOCK_INVOCATIONS = BLOCK_SIZE * BLOCK_SIZE;
 const uint BLOCK_CENTRE = (BLOCK_SIZE / 2u) * BLOCK_SIZE + BLOCK_SIZE / 2u;
 // A node whose children are lights: summed exactly at each pixel.
 const uint EXACT_BIT = 0x80000000u;
@@ -421,24 +420,23 @@ SurfaceBlock surface_block(vec3 lo, vec3 hi, vec3 n_lo, vec3 n_hi, bool on, vec3
 // between the workgroup's subgroups, which is not cheap): the boxes of the
 // positions and the normals, and whether some pixel is a member, some other.
 bool block_surface(bool member, bool other_pixel, vec3 p, vec3 n, out SurfaceBlock b) {
-    bool lambert = member;
     const float BIG = 3.0e38;
     // Smallest of (p, n, other) and of (-p, -n, -member).
-    vec3 p_lo = subgroupMin(lambert ? p : vec3(BIG));
-    vec3 p_hi = subgroupMin(lambert ? -p : vec3(BIG));
-    vec3 n_lo = subgroupMin(lambert ? n : vec3(BIG));
-    vec3 n_hi = subgroupMin(lambert ? -n : vec3(BIG));
+    vec3 p_lo = subgroupMin(member ? p : vec3(BIG));
+    vec3 p_hi = subgroupMin(member ? -p : vec3(BIG));
+    vec3 n_lo = subgroupMin(member ? n : vec3(BIG));
+    vec3 n_hi = subgroupMin(member ? -n : vec3(BIG));
     float other = subgroupMax(other_pixel ? 1.0 : 0.0);
-    float any_lambert = subgroupMax(lambert ? 1.0 : 0.0);
+    float any_member = subgroupMax(member ? 1.0 : 0.0);
     if (subgroupElect()) {
         s_box[gl_SubgroupID] = vec4(p_lo, other);
-        s_box[8u + gl_SubgroupID] = vec4(p_hi, any_lambert);
+        s_box[8u + gl_SubgroupID] = vec4(p_hi, any_member);
         s_box[16u + gl_SubgroupID] = vec4(n_lo, 0.0);
         s_box[24u + gl_SubgroupID] = vec4(n_hi, 0.0);
     }
     // The pixel nearest the block's middle, if a member.
     if (gl_LocalInvocationIndex == BLOCK_CENTRE) {
-        s_box[32] = vec4(p, lambert ? 1.0 : 0.0);
+        s_box[32] = vec4(p, member ? 1.0 : 0.0);
         s_box[33] = vec4(n, 0.0);
     }
     memoryBarrierShared();
@@ -451,10 +449,10 @@ bool block_surface(bool member, bool other_pixel, vec3 p, vec3 n, out SurfaceBlo
     vec4 r2 = mine ? s_box[16u + at] : vec4(BIG);
     vec4 r3 = mine ? s_box[24u + at] : vec4(BIG);
     bool others = subgroupMax(r0.w) > 0.0;
-    bool lamberts = subgroupMax(r1.w) > 0.0;
+    bool members = subgroupMax(r1.w) > 0.0;
     vec4 centre = s_box[32];
     b = surface_block(subgroupMin(r0.xyz), -subgroupMin(r1.xyz), subgroupMin(r2.xyz), -subgroupMin(r3.xyz), centre.w > 0.0, centre.xyz, s_box[33].xyz);
-    return !others && lamberts && b.spread <= BLOCK_SPREAD;
+    return !others && members && b.spread <= BLOCK_SPREAD;
 }
 
 // The points where the field nodes' field is evaluated: the block box's centre,
@@ -793,6 +791,19 @@ uint normal_group(vec3 n) {
     return 2u * axis + (n[axis] < 0.0 ? 1u : 0u);
 }
 
+// Pixel `at` of block `block`, and whether it is inside the image.
+ivec2 block_pixel(uvec2 block, uvec2 at, out bool inside) {
+    ivec2 px = ivec2(block * BLOCK_SIZE + at);
+    inside = px.x < int(pc.width) && px.y < int(pc.height);
+    return px;
+}
+
+// What the shade pass wrote at px (clamped into the image).
+vec4 previous_at(ivec2 px) {
+    ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
+    return hdr[uint(at.y) * pc.width + uint(at.x)];
+}
+
 // The pixel's sum, bound and (in the frame's last pass) 8-bit value.
 void store(ivec2 px, bool inside, bool shaded, vec4 previous, Cut cut) {
     if (inside) {
@@ -819,7 +830,6 @@ void list_for_fallback(uvec2 block) {
 // at each pixel, with no workgroup reduction and no subgroup left idle.
 void subgroup_block_pass() {
     uint lane = gl_SubgroupInvocationID;
-    uvec2 origin = gl_WorkGroupID.xy * BLOCK_SIZE;
     const float BIG = 3.0e38;
     vec3 p_lo = vec3(BIG);
     vec3 p_hi = vec3(-BIG);
@@ -832,8 +842,8 @@ void subgroup_block_pass() {
     vec4 centre = vec4(0.0);
     vec3 centre_normal = vec3(0.0);
     for (uint r = 0u; r < BLOCK_SIZE; ++r) {
-        ivec2 px = ivec2(origin + uvec2(lane, r));
-        bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+        bool inside;
+        ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
         vec3 p, n, x, y, v;
         Material m;
         bool shaded = load_surface(px, inside, p, n, x, y, v, m);
@@ -863,9 +873,12 @@ void subgroup_block_pass() {
             uint count;
             uint listed;
             ok = tree_cut(k, b, total, found, count, listed);
+            if (!ok) {
+                break;
+            }
             [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
-                ivec2 px = ivec2(origin + uvec2(lane, r));
-                bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+                bool inside;
+                ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
                 vec3 p, n, x, y, v;
                 Material m;
                 load_surface(px, inside, p, n, x, y, v, m);
@@ -880,11 +893,9 @@ void subgroup_block_pass() {
         return;
     }
     [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
-        ivec2 px = ivec2(origin + uvec2(lane, r));
-        bool inside = px.x < int(pc.width) && px.y < int(pc.height);
-        ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
-        vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
-        store(px, inside, (shaded_rows & (1u << r)) != 0u, previous, rows[r]);
+        bool inside;
+        ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
+        store(px, inside, (shaded_rows & (1u << r)) != 0u, previous_at(px), rows[r]);
     }
 }
 
@@ -898,13 +909,12 @@ void main() {
         uint id = fallback_blocks[gl_WorkGroupID.x];
         group = uvec2(id & 0xffffu, id >> 16);
     }
-    ivec2 px = ivec2(group * BLOCK_SIZE + gl_LocalInvocationID.xy);
-    bool inside = px.x < int(pc.width) && px.y < int(pc.height);
+    bool inside;
+    ivec2 px = block_pixel(group, gl_LocalInvocationID.xy, inside);
     vec3 p, n, x, y, v;
     Material m;
     bool shaded = load_surface(px, inside, p, n, x, y, v, m);
-    ivec2 at = min(px, ivec2(int(pc.width) - 1, int(pc.height) - 1));
-    vec4 previous = hdr[uint(at.y) * pc.width + uint(at.x)];
+    vec4 previous = previous_at(px);
     // What the shade pass summed is exact: it starts the pixel's estimate.
     Cut cut = Cut(vec3(0.0), vec3(0.0), max(previous.rgb, vec3(0.0)), 0u, false);
     bool lambert = shaded && m.model == MODEL_LAMBERT;

@@ -42,11 +42,15 @@ pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 /// Loop iterations one tree's block cuts take at most (`farfield.comp`, subgroups of
 /// at least [`BLOCK_CUT_MIN_LANES`]): two cuts (the coarse one for the estimate, and
 /// the one it resumes), each of at most 33 rounds (one per tree level) whose loops
-/// over their frontiers, which hold at most twice the cap of 2,048 nodes in all
+/// over their frontiers, which hold at most twice [`BLOCK_CAP`] nodes in all
 /// (every node evaluated is kept or has two children evaluated), take them 8 at a
 /// time with one iteration more per round; the loops over a cut's nodes for the
 /// first frontier and for the curvature; and the pixels' loop over the cut.
-pub const BLOCK_CUT_LOOPS: u32 = 2 * (33 + (2 * 2048 / 8 + 33) + 2 * (2048 / 8 + 1)) + 2048 / 8 + 1;
+pub const BLOCK_CUT_LOOPS: u32 =
+    2 * (33 + (2 * BLOCK_CAP / 8 + 33) + 2 * (BLOCK_CAP / 8 + 1)) + BLOCK_CAP / 8 + 1;
+
+/// Nodes a block cut holds at most (`farfield.comp`'s BLOCK_CAP).
+pub const BLOCK_CAP: u32 = 2048;
 
 /// The groups a fallback block's Lambert pixels fall into: by their normal's
 /// largest component and its sign (`farfield.comp`'s `normal_group`).

@@ -175,7 +175,8 @@ pub(super) struct FramePlan {
 pub(super) struct FarfieldPlan {
     /// The far-field pipeline's variant (a block pass where `fallback` is given).
     pub pipeline: vk::Pipeline,
-    /// The block pass's fallback pass: per-pixel cuts of the blocks it lists.
+    /// The block pass's fallback pass over the blocks it lists (group cuts, then
+    /// per-pixel cuts).
     pub fallback: Option<vk::Pipeline>,
     /// Nodes a subgroup visits per tree before it stops refining
     /// ([`FarfieldVariant::cut_cap`](crate::passes::farfield::FarfieldVariant::cut_cap)).
