@@ -339,9 +339,10 @@ void cut_model(uint model, bool shaded, Material m, vec3 p, vec3 n, vec3 x, vec3
 // alone, which is far below the value while the cut is coarse; the ρ_d/π of each
 // pixel cancels in the criterion). Each pixel then shades the cut's nodes, far
 // nodes that light the whole block by their field (SMOOTH, block_sum), the others
-// with their summaries at their means, each scaled by the node's curvature ratio
-// (sigma points over means, once per node at the centre), in one loop without
-// branches that the subgroup shares, with the certified bound
+// listed: a node of two lights exactly, any other as one light (its summaries
+// combined, as its parent holds it) scaled by the node's curvature ratio (sigma
+// points over that light, once per node at the centre), in loops without branches
+// that the subgroup shares, with the certified bound
 // max(Σ hi - estimate, estimate - Σ lo) of the cut's summed intervals at the
 // pixel. A block that is not all Lambert, whose normals spread further, or whose
 // cut would pass BLOCK_CAP nodes goes to the fallback pass (FALLBACK_BLOCKS): there
@@ -556,14 +557,17 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     // resume (a constant at each call): the cut the pixels shade. Its nodes' factor
     // intervals summed (but the listed exact ones), the field nodes' field at the
     // four field points, and the other nodes listed for the pixels in s_front
-    // (node | EXACT_BIT, and the curvature ratio).
+    // (node | EXACT_BIT, and the curvature ratio): the exact ones from the front, the
+    // others, which the pixels shade as one light (the two summaries combined),
+    // from the back.
     vec3 sum_lo = vec3(0.0);
     vec3 sum_hi = vec3(0.0);
     mat3 field[4];
     [[unroll]] for (uint k = 0u; k < 4u; ++k) {
         field[k] = mat3(0.0);
     }
-    uint listed = 0u;
+    uint listed_exact = 0u;
+    uint listed_one = 0u;
     for (uint at = 0u; done && at < kept; at += size) {
         uint j = at + lane;
         bool valid = j < kept;
@@ -573,8 +577,14 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
         estimate += valid ? min3(sigma) : 0.0;
         if (resume) {
             bool exact = (e & EXACT_BIT) != 0u;
+            // The curvature ratios at the centre: sigma points over the summaries at
+            // their means (the field's terms), and over the one combined light (a
+            // listed node's).
             vec3 mean = light_term(t.left, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn) + light_term(t.right, kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
             float ratio = exact || max3(mean) <= 0.0 ? 1.0 : clamp(max3(sigma) / max3(mean), 0.5, 2.0);
+            float fa;
+            vec3 one = light_term(combine(t.left, t.right, fa), kind, MODEL_LAMBERT, unit, c, cn, cn, cn, cn);
+            float ratio_one = exact || max3(one) <= 0.0 ? 1.0 : clamp(max3(sigma) / max3(one), 0.5, 2.0);
             bool in_field = valid && (e & FIELD_BIT) != 0u;
             vec3 intensity = valid && (!exact || in_field) ? node_intensity(t) : vec3(0.0);
             // The factor's interval again (as the refinement computed it).
@@ -582,14 +592,19 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
             Range f = block_factor(t, kind, b, nearest);
             sum_lo += intensity * f.lo;
             sum_hi += intensity * f.hi;
-            bool list = valid && !in_field;
-            uvec4 lists = subgroupBallot(list);
-            uint list_at = listed + subgroupBallotExclusiveBitCount(lists);
-            if (list) {
+            // (The root has no parent to hold its combined light: listed with the
+            // exact ones.)
+            bool list_one = valid && !in_field && !exact && (e & NODE_BITS) > 1u;
+            bool list_exact = valid && !in_field && !list_one;
+            uvec4 exacts = subgroupBallot(list_exact);
+            uvec4 ones = subgroupBallot(list_one);
+            uint list_at = list_exact ? listed_exact + subgroupBallotExclusiveBitCount(exacts) : BLOCK_CAP - 1u - (listed_one + subgroupBallotExclusiveBitCount(ones));
+            if (list_exact || list_one) {
                 s_front[0][list_at] = e;
-                s_front[1][list_at] = floatBitsToUint(ratio);
+                s_front[1][list_at] = floatBitsToUint(list_one ? ratio_one : ratio);
             }
-            listed += subgroupBallotBitCount(lists);
+            listed_exact += subgroupBallotBitCount(exacts);
+            listed_one += subgroupBallotBitCount(ones);
             // Each light's term with the normal towards it is its factor without
             // the cosine; times that direction, its field.
             float w = in_field ? ratio : 0.0;
@@ -621,7 +636,7 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     }
     if (subgroupElect()) {
         s_cut_count = kept;
-        s_cut_listed = listed;
+        s_cut_listed = listed_exact | (listed_one << 16);
         s_cut_done = done ? 1u : 0u;
         s_cut_total = total;
         s_cut_estimate = estimate;
@@ -648,8 +663,8 @@ bool block_cut(TreeKind tk, uint kind, SurfaceBlock b, float error, float floor,
     return s_cut_done != 0u;
 }
 
-// The block's cut of one tree at this pixel: the listed nodes (s_front, `listed`
-// of them) shaded with their summaries at their means, the field nodes' field
+// The block's cut of one tree at this pixel: the listed nodes (s_front; `listed`:
+// the exact ones' count | the others' << 16) shaded, the field nodes' field
 // interpolated linearly across the block's box from the four field points (the
 // field is linear in the normal where no light is below the horizon), and the
 // certified bound of their sum from the cut's summed intervals: the nodes but the
@@ -678,13 +693,15 @@ void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, 
         }
     }
     estimate += m.diffuse * (n * field);
-    for (uint j = 0u; j < listed; j += gl_SubgroupSize) {
-        uint own = min(j + gl_SubgroupInvocationID, listed - 1u);
+    // The listed exact nodes (and a listed root): both summaries.
+    uint exact_count = listed & 0xffffu;
+    for (uint j = 0u; j < exact_count; j += gl_SubgroupSize) {
+        uint own = min(j + gl_SubgroupInvocationID, exact_count - 1u);
         uint node = s_front[0][own];
         float ratio = uintBitsToFloat(s_front[1][own]);
         TreeNode t;
-        fetch_summaries(node_texels, tk.node_base + (node & ~EXACT_BIT), t);
-        uint batch = min(gl_SubgroupSize, listed - j);
+        fetch_summaries(node_texels, tk.node_base + (node & NODE_BITS), t);
+        uint batch = min(gl_SubgroupSize, exact_count - j);
         uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
         [[unroll]] for (uint k = 0u; k < terms; ++k) {
             Light a = shuffle_light(t.left, k);
@@ -696,6 +713,26 @@ void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, 
             bool exact = (e & EXACT_BIT) != 0u;
             exact_sum += valid && exact ? est : vec3(0.0);
             estimate += valid && !exact ? est : vec3(0.0);
+        }
+    }
+    // The others: one light for the node, its summaries combined (as its parent
+    // holds it: tree.comp's summarize), times the node's curvature ratio: half the
+    // terms and texels of both summaries (the bound covers any estimate).
+    uint one_count = listed >> 16;
+    for (uint j = 0u; j < one_count; j += gl_SubgroupSize) {
+        uint own = BLOCK_CAP - 1u - min(j + gl_SubgroupInvocationID, one_count - 1u);
+        uint node = s_front[0][own];
+        float ratio = uintBitsToFloat(s_front[1][own]);
+        uint i = node & NODE_BITS;
+        int at = int((tk.node_base + (i >> 1u)) * NODE_TEXELS + NODE_HEAD_TEXELS + (i & 1u) * LIGHT_TEXELS);
+        Light one = decode_light(texelFetch(node_texels, at), texelFetch(node_texels, at + 1), texelFetch(node_texels, at + 2), texelFetch(node_texels, at + 3), texelFetch(node_texels, at + 4));
+        uint batch = min(gl_SubgroupSize, one_count - j);
+        uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
+        [[unroll]] for (uint k = 0u; k < terms; ++k) {
+            Light a = shuffle_light(one, k);
+            float r = subgroupShuffle(ratio, k);
+            vec3 est = r * light_term(a, kind, MODEL_LAMBERT, m, p, n, x, y, v);
+            estimate += k < batch ? est : vec3(0.0);
         }
     }
     vec3 lo = rho * s_cut_lo;

@@ -61,36 +61,13 @@ Child light_child(uint k, TreeKind t, uint j) {
     return c;
 }
 
-float weight(vec3 intensity) {
-    return intensity.r + intensity.g + intensity.b;
-}
-
-// One light standing for two, a and b, whose lights spread about them by sa and sb:
-// at their intensity-weighted mean position (halfway where both are dark), with their
-// summed intensity and weighted parameters; `spread` is the spread of all their
-// lights about that position, each part's own plus its squared offset from it (the
-// parallel-axis rule).
+// One light standing for two, a and b, whose lights spread about them by sa and sb
+// (tree.glsl's combine); `spread` is the spread of all their lights about its
+// position, each part's own plus its squared offset from it (the parallel-axis rule).
 Light summarize(Light a, vec3 sa, Light b, vec3 sb, out vec3 spread) {
-    float wa = weight(a.intensity);
-    float wb = weight(b.intensity);
-    float fa = wa + wb > 0.0 ? wa / (wa + wb) : 0.5;
+    float fa;
+    Light s = combine(a, b, fa);
     float fb = 1.0 - fa;
-    Light s;
-    s.position = fa * a.position + fb * b.position;
-    s.kind = a.kind;
-    vec3 axis = fa * a.direction + fb * b.direction;
-    s.direction = length(axis) > 1e-6 ? normalize(axis) : a.direction;
-    s.r_min = fa * a.r_min + fb * b.r_min;
-    s.intensity = a.intensity + b.intensity;
-    s.spot_exponent = fa * a.spot_exponent + fb * b.spot_exponent;
-    s.cos_cutoff = fa * a.cos_cutoff + fb * b.cos_cutoff;
-    s.a1 = fa * a.a1 + fb * b.a1;
-    s.a2 = fa * a.a2 + fb * b.a2;
-    s.a3 = fa * a.a3 + fb * b.a3;
-    s.cos_inner = fa * a.cos_inner + fb * b.cos_inner;
-    s.inv_range = fa * a.inv_range + fb * b.inv_range;
-    s.range = max(a.range, b.range);
-    s._pad2 = 0.0;
     vec3 da = a.position - s.position;
     vec3 db = b.position - s.position;
     spread = fa * (sa + da * da) + fb * (sb + db * db);

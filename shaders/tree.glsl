@@ -56,6 +56,38 @@ struct TreeInfo {
     TreeKind kinds[3];
 };
 
+float weight(vec3 intensity) {
+    return intensity.r + intensity.g + intensity.b;
+}
+
+// One light standing for two, a and b: at their intensity-weighted mean position
+// (halfway where both are dark), with their summed intensity and weighted
+// parameters; fa: a's share of the weight. tree.comp summarizes a node's children
+// with it, and farfield.comp's block cuts a node's two summaries.
+Light combine(Light a, Light b, out float fa) {
+    float wa = weight(a.intensity);
+    float wb = weight(b.intensity);
+    fa = wa + wb > 0.0 ? wa / (wa + wb) : 0.5;
+    float fb = 1.0 - fa;
+    Light s;
+    s.position = fa * a.position + fb * b.position;
+    s.kind = a.kind;
+    vec3 axis = fa * a.direction + fb * b.direction;
+    s.direction = length(axis) > 1e-6 ? normalize(axis) : a.direction;
+    s.r_min = fa * a.r_min + fb * b.r_min;
+    s.intensity = a.intensity + b.intensity;
+    s.spot_exponent = fa * a.spot_exponent + fb * b.spot_exponent;
+    s.cos_cutoff = fa * a.cos_cutoff + fb * b.cos_cutoff;
+    s.a1 = fa * a.a1 + fb * b.a1;
+    s.a2 = fa * a.a2 + fb * b.a2;
+    s.a3 = fa * a.a3 + fb * b.a3;
+    s.cos_inner = fa * a.cos_inner + fb * b.cos_inner;
+    s.inv_range = fa * a.inv_range + fb * b.inv_range;
+    s.range = max(a.range, b.range);
+    s._pad2 = 0.0;
+    return s;
+}
+
 vec3 node_intensity(TreeNode t) {
     return vec3(t.intensity_r, t.intensity_g, t.intensity_b);
 }

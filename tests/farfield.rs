@@ -671,7 +671,7 @@ fn a_capped_cut_spends_the_whole_loop_budget_and_stays_certified() {
         assert!(!m.errors.is_empty(), "nothing was compared");
         let (capped, most) = (m.capped, m.largest_cut);
         assert!(capped > 64, "{capped} of 128 pixels capped");
-        // A capped subgroup spends 49,514 loop iterations (the descent's and the
+        // A capped subgroup spends 49,508 loop iterations (the descent's and the
         // estimated nodes', after the reserve of the fallback pass's group cuts, six
         // trees' cuts of up to 2,048 nodes: its blocks are Lambert, but their cuts
         // would pass the block cap); a pixel's cut holds the nodes it accepted, about

@@ -45,9 +45,10 @@ pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 /// over their frontiers, which hold at most twice [`BLOCK_CAP`] nodes in all
 /// (every node evaluated is kept or has two children evaluated), take them 8 at a
 /// time with one iteration more per round; the loops over a cut's nodes for the
-/// first frontier and for the curvature; and the pixels' loop over the cut.
+/// first frontier and for the curvature; and the pixels' two loops over the cut's
+/// listed nodes (the exact ones, and the others).
 pub const BLOCK_CUT_LOOPS: u32 =
-    2 * (33 + (2 * BLOCK_CAP / 8 + 33) + 2 * (BLOCK_CAP / 8 + 1)) + BLOCK_CAP / 8 + 1;
+    2 * (33 + (2 * BLOCK_CAP / 8 + 33) + 2 * (BLOCK_CAP / 8 + 1)) + BLOCK_CAP / 8 + 2;
 
 /// Nodes a block cut holds at most (`farfield.comp`'s BLOCK_CAP).
 pub const BLOCK_CAP: u32 = 2048;
