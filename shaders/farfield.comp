@@ -862,9 +862,83 @@ void list_for_fallback(uvec2 block) {
     fallback_blocks[at] = block.x | (block.y << 16);
 }
 
+// The surface of the column's member rows (bit r of `members`: this invocation's
+// pixel in row r), reduced across the subgroup: the subgroup block pass's
+// block_surface. False where the members cannot share a cut (none in the block,
+// or their normals spread past BLOCK_SPREAD).
+bool column_surface(uint members, out SurfaceBlock b) {
+    uint lane = gl_SubgroupInvocationID;
+    const float BIG = 3.0e38;
+    vec3 p_lo = vec3(BIG);
+    vec3 p_hi = vec3(-BIG);
+    vec3 n_lo = vec3(BIG);
+    vec3 n_hi = vec3(-BIG);
+    // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
+    vec4 centre = vec4(0.0);
+    vec3 centre_normal = vec3(0.0);
+    for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        bool inside;
+        ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
+        vec3 p, n, x, y, v;
+        Material m;
+        load_surface(px, inside, p, n, x, y, v, m);
+        bool member = ((members >> r) & 1u) != 0u;
+        p_lo = member ? min(p_lo, p) : p_lo;
+        p_hi = member ? max(p_hi, p) : p_hi;
+        n_lo = member ? min(n_lo, n) : n_lo;
+        n_hi = member ? max(n_hi, n) : n_hi;
+        bool middle = r == BLOCK_SIZE / 2u;
+        centre = middle ? vec4(p, member ? 1.0 : 0.0) : centre;
+        centre_normal = middle ? n : centre_normal;
+    }
+    centre = subgroupShuffle(centre, BLOCK_SIZE / 2u);
+    b = surface_block(subgroupMin(p_lo), subgroupMax(p_hi), subgroupMin(n_lo), subgroupMax(n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(centre_normal, BLOCK_SIZE / 2u));
+    return subgroupAny(members != 0u) && b.spread <= BLOCK_SPREAD;
+}
+
+// Every tree's cut over the block `b`, its sums at the member rows (as
+// `members` in column_surface) set in `rows`, the others' left as they are: the
+// subgroup block pass's block_cuts. False (and `rows` unchanged) where a cut would
+// pass BLOCK_CAP nodes.
+bool column_cuts(SurfaceBlock b, uint members, inout Cut rows[BLOCK_SIZE]) {
+    uint lane = gl_SubgroupInvocationID;
+    Cut sums[BLOCK_SIZE];
+    [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        sums[r] = Cut(vec3(0.0), vec3(0.0), vec3(0.0), 0u, false);
+    }
+    float total = 0.0;
+    float found = 0.0;
+    for (uint k = 0u; k < 3u; ++k) {
+        if (HAS(TREE_KINDS, k)) {
+            uint count;
+            uint listed;
+            if (!tree_cut(k, b, total, found, count, listed)) {
+                return false;
+            }
+            [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+                bool inside;
+                ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
+                vec3 p, n, x, y, v;
+                Material m;
+                load_surface(px, inside, p, n, x, y, v, m);
+                block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, sums[r]);
+            }
+        }
+    }
+    [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+        rows[r] = ((members >> r) & 1u) != 0u ? sums[r] : rows[r];
+    }
+    return true;
+}
+
 // The block pass with one subgroup per block (ROWS = 1): invocation i takes the
 // block's column i, a pixel per row, the same cut as block_cuts' and the same sums
-// at each pixel, with no workgroup reduction and no subgroup left idle.
+// at each pixel, with no workgroup reduction and no subgroup left idle. A block
+// whose Lambert pixels cannot share one cut, but no other model's, tries the
+// fallback pass's group cuts here (the same cuts in the same order: group_cuts);
+// where every group present shares one, the block is done, else it is listed for
+// the fallback pass, which computes the same groups' cuts again and cuts the
+// pixels of no group alone.
 void subgroup_block_pass() {
     uint lane = gl_SubgroupInvocationID;
     const float BIG = 3.0e38;
@@ -873,8 +947,10 @@ void subgroup_block_pass() {
     vec3 n_lo = vec3(BIG);
     vec3 n_hi = vec3(-BIG);
     bool other = false;
-    bool some = false;
+    uint lambert_rows = 0u;
     uint shaded_rows = 0u;
+    // Per row, 3 bits: the pixel's normal group (normal_group) where it is Lambert.
+    uint keys = 0u;
     // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
     vec4 centre = vec4(0.0);
     vec3 centre_normal = vec3(0.0);
@@ -890,38 +966,41 @@ void subgroup_block_pass() {
         n_lo = lambert ? min(n_lo, n) : n_lo;
         n_hi = lambert ? max(n_hi, n) : n_hi;
         other = other || (shaded && !lambert);
-        some = some || lambert;
+        lambert_rows |= lambert ? 1u << r : 0u;
         shaded_rows |= shaded ? 1u << r : 0u;
+        keys |= normal_group(n) << (3u * r);
         bool middle = r == BLOCK_SIZE / 2u;
         centre = middle ? vec4(p, lambert ? 1.0 : 0.0) : centre;
         centre_normal = middle ? n : centre_normal;
     }
     centre = subgroupShuffle(centre, BLOCK_SIZE / 2u);
     SurfaceBlock b = surface_block(subgroupMin(p_lo), subgroupMax(p_hi), subgroupMin(n_lo), subgroupMax(n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(centre_normal, BLOCK_SIZE / 2u));
-    bool ok = !subgroupAny(other) && subgroupAny(some) && b.spread <= BLOCK_SPREAD;
+    bool others = subgroupAny(other);
+    bool ok = !others && subgroupAny(lambert_rows != 0u) && b.spread <= BLOCK_SPREAD;
     Cut rows[BLOCK_SIZE];
     [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
         rows[r] = Cut(vec3(0.0), vec3(0.0), vec3(0.0), 0u, false);
     }
-    float total = 0.0;
-    float found = 0.0;
-    for (uint k = 0u; ok && k < 3u; ++k) {
-        if (HAS(TREE_KINDS, k)) {
-            uint count;
-            uint listed;
-            ok = tree_cut(k, b, total, found, count, listed);
-            if (!ok) {
-                break;
-            }
-            [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
-                bool inside;
-                ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
-                vec3 p, n, x, y, v;
-                Material m;
-                load_surface(px, inside, p, n, x, y, v, m);
-                block_sum(tree.kinds[k], TREE_LIGHT_KINDS[k], b, count, listed, m, p, n, x, y, v, rows[r]);
-            }
+    ok = ok && column_cuts(b, lambert_rows, rows);
+    if (!ok && !others) {
+        // The groups present, as group_cuts takes them.
+        uint mine = 0u;
+        for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+            mine |= ((lambert_rows >> r) & 1u) != 0u ? 1u << ((keys >> (3u * r)) & 7u) : 0u;
         }
+        uint present = subgroupOr(mine);
+        ok = true;
+        for (uint g = 0u; ok && present != 0u && g < GROUP_TREE_CUTS / uint(bitCount(TREE_KINDS)); ++g) {
+            uint key = findLSB(present);
+            present &= present - 1u;
+            uint members = 0u;
+            for (uint r = 0u; r < BLOCK_SIZE; ++r) {
+                members |= ((lambert_rows >> r) & 1u) != 0u && ((keys >> (3u * r)) & 7u) == key ? 1u << r : 0u;
+            }
+            SurfaceBlock gb;
+            ok = column_surface(members, gb) && column_cuts(gb, members, rows);
+        }
+        ok = ok && present == 0u;
     }
     if (!ok) {
         if (lane == 0u) {

@@ -68,6 +68,13 @@ const _: () = assert!(
     (WALK_BUDGET - GROUP_TREE_CUTS * BLOCK_CUT_LOOPS) / 21 >= 1024 + ESTIMATE_CAP + WALK_TAIL
 );
 const _: () = assert!(3 * BLOCK_CUT_LOOPS <= WALK_BUDGET);
+// The subgroup block pass (one subgroup per block) sums each cut at its eight rows,
+// and may take the fallback's group cuts after the whole block's three trees failed.
+const _: () = assert!(
+    (3 + GROUP_TREE_CUTS) * (BLOCK_CUT_LOOPS + (BLOCK_SIZE - 1) * (BLOCK_CAP / 8 + 2))
+        + 4 * BLOCK_SIZE
+        <= WALK_BUDGET
+);
 // With one tree every group present can share a cut.
 const _: () = assert!(GROUP_TREE_CUTS >= NORMAL_GROUPS);
 
