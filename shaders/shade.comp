@@ -65,6 +65,12 @@ layout(constant_id = 7) const bool EMISSIVE = false;
 // the loops are long: an unrolled batch costs all its terms even where it holds one
 // light (frame.rs, `shade_loops`).
 layout(constant_id = 8) const uint UNROLL_LANES = 0u;
+// DIRECT_ROLLED: where the batches are not unrolled, each invocation loads every
+// light itself, its index the same in all of them, instead of one light per lane
+// passed round: on CPU devices a shuffle by a variable lane is a loop over the lanes
+// for every 32-bit value of the light, where the load is a gather (the host asks
+// for it there; the loop holds fewer lights than UNROLL_LANES pays for).
+layout(constant_id = 9) const bool DIRECT_ROLLED = false;
 #define HAS(mask, bit) ((((mask) >> (bit)) & 1u) != 0u)
 
 // Bindings 0-4 and 16 of set 0: the G-buffer, declared by surface.glsl.
@@ -134,6 +140,15 @@ uint light_at(uint from, uint j) {
 // same in every invocation of the subgroup, and every invocation must be active.
 vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material m, vec3 p, vec3 n, vec3 x, vec3 y, vec3 v) {
     vec3 s = vec3(0.0);
+    if (UNROLL_LANES == 0u && DIRECT_ROLLED) {
+        // The same terms in the same order as the batches'.
+        for (uint j = begin; j < end; ++j) {
+            Light l = fetch_light(light_texels, light_at(from, j));
+            vec3 t = light_term(l, kind, model, m, p, n, x, y, v);
+            s += from == FROM_LIGHTS || within_range(l, p) ? t : vec3(0.0);
+        }
+        return s;
+    }
     for (uint j = begin; j < end; j += gl_SubgroupSize) {
         Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
         uint batch = min(gl_SubgroupSize, end - j);

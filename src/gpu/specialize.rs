@@ -599,15 +599,15 @@ mod tests {
     fn the_big_shaders_lose_what_their_constants_rule_out() {
         let shade = words(SHADE_COMP.spirv);
         // One model, point lights in the global loop, every kind in the lists,
-        // tiled, lean, loops rolled: a default-scene frame.
-        let (one, stats) = specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0]).unwrap();
+        // tiled, lean, loops rolled with direct loads: a default-scene frame on a CPU.
+        let (one, stats) = specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0, 1]).unwrap();
         assert_frozen(&one);
         assert_eq!(
-            specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0]).unwrap().0,
+            specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0, 1]).unwrap().0,
             one,
             "the same module every time (Mesa's disk cache is keyed by it)"
         );
-        assert_eq!(stats.constants, 9);
+        assert_eq!(stats.constants, 10);
         assert!(stats.folded > 10 && stats.removed_blocks > 100, "{stats:?}");
         assert!(
             one.len() * 2 < shade.len(),
@@ -616,7 +616,7 @@ mod tests {
             shade.len()
         );
         // Every model: more stays, still less than the whole.
-        let (all, _) = specialize(&shade, &[0x7f, 2, 3, 1, 0, 1, 0, 0, 0]).unwrap();
+        let (all, _) = specialize(&shade, &[0x7f, 2, 3, 1, 0, 1, 0, 0, 0, 1]).unwrap();
         assert!(one.len() < all.len() && all.len() < shade.len());
         assert!(all[3] >= shade[3], "the id bound only grows");
 

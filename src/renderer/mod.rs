@@ -335,7 +335,9 @@ impl Renderer {
         let early_out = !self.ctx.info().is_cpu();
         let constants = r.shade_constants(mode, layout, early_out);
         let pass = self.shade.as_mut().expect("built");
-        let with_lanes = |lanes: u32| [&constants[..], &[lanes]].concat();
+        // Rolled loops load their lights directly on CPU devices (DIRECT_ROLLED).
+        let direct = u32::from(self.ctx.info().is_cpu());
+        let with_lanes = |lanes: u32| [&constants[..], &[lanes, direct]].concat();
         // On a CPU device whose subgroups have at most 8 lanes, the variant with the
         // shared loops' batches unrolled where the loops are long (shade.comp,
         // UNROLL_LANES); both where the count pass decides.
