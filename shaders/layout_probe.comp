@@ -39,7 +39,7 @@ void main() {
     put(gbuffer_push.view_proj); put(gbuffer_push.object);
     put(tonemap_push.exposure); put(tonemap_push.mode); put(tonemap_push.width); put(tonemap_push.height);
     put(pc.camera_position); put(pc.chunk_end); put(pc.ambient); put(pc.material_count);
-    put(pc.background); put(pc.width); put(pc.height); put(pc.chunk_begin); put(pc.chunk);
+    put(pc.background); put(pc.width); put(pc.height); put(pc.chunk_begin); put(pc.chunk); put(pc.store_hdr);
     put(pc.kind_end.x); put(pc.kind_end.y); put(pc.kind_end.z); put(pc.kind_end.w);
     put(pc.view_direction); put(pc.orthographic);
     put(pc.tonemap.exposure); put(pc.tonemap.mode); put(pc.tonemap.width); put(pc.tonemap.height);

@@ -291,8 +291,9 @@ void main() {
     add_model(MODEL_GLTF, shaded, cell, m, p, n, x, y, v, sum);
     // One store for both cases. The outputs are storage buffers rather than images:
     // llvmpipe writes an RGBA32F texel as four lane-by-lane loops, one per channel,
-    // at every imageStore in the code, and a buffer's vec4 in one.
-    if (inside && (shaded || pc.chunk_begin == 0u)) {
+    // at every imageStore in the code, and a buffer's vec4 in one. None where nothing
+    // reads the HDR image after this dispatch (pc.store_hdr).
+    if (pc.store_hdr != 0u && inside && (shaded || pc.chunk_begin == 0u)) {
         hdr[pixel] = shaded ? vec4(sum, previous.a + evaluated) : vec4(pc.background, 0.0);
     }
     // The frame's last dispatch tonemaps as it stores (tonemap.glsl).

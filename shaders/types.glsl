@@ -202,7 +202,7 @@ struct ShadePush {
     uint height;
     uint chunk_begin;    // 0 also writes I_e + rho_a I_a (later dispatches add to it)
     uint chunk;          // this dispatch's index: chunk_begin = chunk * (chunk_end - chunk_begin)
-    uint _pad0;
+    uint store_hdr;      // 0: nothing reads the HDR image after this dispatch (it writes only the 8-bit one)
     uvec4 kind_end;      // one past the last light of each kind
     vec3 view_direction; // unit, camera to target
     uint orthographic;   // 1: v = -view_direction everywhere; 0: v = normalize(camera - p)

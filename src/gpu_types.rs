@@ -169,7 +169,9 @@ pub struct ShadePush {
     pub height: u32,
     pub chunk_begin: u32,
     pub chunk: u32,
-    pub _pad: u32,
+    /// 1: the dispatch writes the HDR image; 0 where nothing reads it after (the
+    /// frame's last dispatch, with no far field, HDR readback or tonemap pass).
+    pub store_hdr: u32,
     pub kind_end: [u32; 4],
     pub view_direction: [f32; 3],
     pub orthographic: u32,
@@ -538,7 +540,7 @@ mod layout_probe {
             height: seq.u(),
             chunk_begin: seq.u(),
             chunk: seq.u(),
-            _pad: u32::MAX,
+            store_hdr: seq.u(),
             kind_end: [seq.u(), seq.u(), seq.u(), seq.u()],
             view_direction: seq.v3(),
             orthographic: seq.u(),
@@ -694,6 +696,7 @@ mod layout_probe {
             shade_push.height,
             shade_push.chunk_begin,
             shade_push.chunk,
+            shade_push.store_hdr,
         ]);
         expected.extend(shade_push.kind_end);
         put_f(expected, &shade_push.view_direction);

@@ -603,7 +603,9 @@ mod tests {
         let (one, stats) = specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0, 1]).unwrap();
         assert_frozen(&one);
         assert_eq!(
-            specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0, 1]).unwrap().0,
+            specialize(&shade, &[1, 2, 3, 1, 0, 1, 0, 0, 0, 1])
+                .unwrap()
+                .0,
             one,
             "the same module every time (Mesa's disk cache is keyed by it)"
         );

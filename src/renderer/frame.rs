@@ -234,13 +234,21 @@ pub(super) fn draw(
             mode: TONEMAP_NONE,
             ..tonemap
         };
-        let push = |k| ShadePush {
-            tonemap: if fold && !by_far_field && k + 1 == dispatches {
-                tonemap
-            } else {
-                none
-            },
-            ..shade_push(r, t.width, t.height, k)
+        // The HDR image is read after the last dispatch by the far field, the
+        // readback or the tonemap pass only: where none follows, that dispatch
+        // writes the 8-bit image alone.
+        let hdr_read = plan.farfield.is_some() || outputs.hdr || (outputs.ldr && !fold);
+        let push = |k| {
+            let last = k + 1 == dispatches;
+            ShadePush {
+                tonemap: if fold && !by_far_field && last {
+                    tonemap
+                } else {
+                    none
+                },
+                store_hdr: u32::from(!last || hdr_read),
+                ..shade_push(r, t.width, t.height, k)
+            }
         };
         let bindings = shade_bindings(t, r, plan.layout);
         p.shade.record(
@@ -535,7 +543,7 @@ fn shade_push(r: &Resident, width: u32, height: u32, k: u32) -> ShadePush {
         height,
         chunk_begin: k * shade::LIGHTS_PER_DISPATCH,
         chunk: k,
-        _pad: 0,
+        store_hdr: 1,
         kind_end: r.kind_end,
         view_direction: (camera.target - camera.position).normalize().to_array(),
         orthographic: u32::from(camera.orthographic.is_some()),
