@@ -782,6 +782,37 @@ fn the_trees_follow_lights_updated_every_frame() {
     });
 }
 
+/// Lists shorter than eight lights a tile, which the shade pass sums in its rolled
+/// loops (on CPU devices each light loaded directly), leave the far field what lies
+/// beyond their ranges as long lists do: a listed light is summed only where the
+/// pixel is within its range.
+#[test]
+fn short_tiled_lists_leave_the_rest_to_the_far_field() {
+    with_renderer(|r| {
+        let scene = with_lights(
+            matte_stage(),
+            mixed_lights(
+                40,
+                11,
+                in_box(Vec3::new(-20.0, 0.3, -20.0), Vec3::new(20.0, 5.0, 20.0)),
+            ),
+        );
+        let naive = Naive::render(r, &scene, W, H);
+        let m = assert_certified_against(
+            r,
+            "tiled, short lists",
+            &naive,
+            settings(CullMode::Tiled, W, H),
+        );
+        let tiles = u64::from(W.div_ceil(16) * H.div_ceil(16));
+        assert!(
+            m.list_entries > 0 && m.list_entries < 8 * tiles,
+            "{} list entries in {tiles} tiles: not the rolled loops",
+            m.list_entries
+        );
+    });
+}
+
 #[test]
 fn tiled_and_clustered_take_what_their_lists_leave_from_the_far_field() {
     with_renderer(|r| {
