@@ -557,9 +557,9 @@ void subgroup_cut(TreeKind tk, uint kind, SurfaceBlock b, float total, float err
     // resume (a constant at each call): the cut the pixels shade. Its nodes' factor
     // intervals summed (but the listed exact ones), the field nodes' field at the
     // four field points, and the other nodes listed for the pixels in s_front
-    // (node | EXACT_BIT, and the curvature ratio): the exact ones from the front, the
-    // others, which the pixels shade as one light (the two summaries combined),
-    // from the back.
+    // (node | EXACT_BIT, and the curvature ratio): the exact ones (and a listed root)
+    // from the front, the others, which the pixels shade as one light (the two
+    // summaries combined), from the back.
     vec3 sum_lo = vec3(0.0);
     vec3 sum_hi = vec3(0.0);
     mat3 field[4];
@@ -949,7 +949,8 @@ void subgroup_block_pass() {
     bool other = false;
     uint lambert_rows = 0u;
     uint shaded_rows = 0u;
-    // Per row, 3 bits: the pixel's normal group (normal_group) where it is Lambert.
+    // Per row, 3 bits: the pixel's normal group (normal_group; read where it is
+    // Lambert).
     uint keys = 0u;
     // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
     vec4 centre = vec4(0.0);
