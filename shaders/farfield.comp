@@ -723,9 +723,7 @@ void block_sum(TreeKind tk, uint kind, SurfaceBlock b, uint count, uint listed, 
         uint own = BLOCK_CAP - 1u - min(j + gl_SubgroupInvocationID, one_count - 1u);
         uint node = s_front[0][own];
         float ratio = uintBitsToFloat(s_front[1][own]);
-        uint i = node & NODE_BITS;
-        int at = int((tk.node_base + (i >> 1u)) * NODE_TEXELS + NODE_HEAD_TEXELS + (i & 1u) * LIGHT_TEXELS);
-        Light one = decode_light(texelFetch(node_texels, at), texelFetch(node_texels, at + 1), texelFetch(node_texels, at + 2), texelFetch(node_texels, at + 3), texelFetch(node_texels, at + 4));
+        Light one = fetch_summary(node_texels, tk.node_base, node & NODE_BITS);
         uint batch = min(gl_SubgroupSize, one_count - j);
         uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;
         [[unroll]] for (uint k = 0u; k < terms; ++k) {
@@ -862,38 +860,56 @@ void list_for_fallback(uvec2 block) {
     fallback_blocks[at] = block.x | (block.y << 16);
 }
 
-// The surface of the column's member rows (bit r of `members`: this invocation's
-// pixel in row r), reduced across the subgroup: the subgroup block pass's
-// block_surface. False where the members cannot share a cut (none in the block,
-// or their normals spread past BLOCK_SPREAD).
-bool column_surface(uint members, out SurfaceBlock b) {
-    uint lane = gl_SubgroupInvocationID;
+// A column's share of a block's surface (the subgroup block pass: invocation i
+// takes column i): the box of its members' positions and normals, and the centre
+// pixel (BLOCK_CENTRE's: column and row BLOCK_SIZE / 2), whether a member or not.
+struct ColumnBox {
+    vec3 p_lo;
+    vec3 p_hi;
+    vec3 n_lo;
+    vec3 n_hi;
+    vec4 centre; // position, and 1 where a member
+    vec3 centre_normal;
+};
+
+ColumnBox empty_column() {
     const float BIG = 3.0e38;
-    vec3 p_lo = vec3(BIG);
-    vec3 p_hi = vec3(-BIG);
-    vec3 n_lo = vec3(BIG);
-    vec3 n_hi = vec3(-BIG);
-    // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
-    vec4 centre = vec4(0.0);
-    vec3 centre_normal = vec3(0.0);
+    return ColumnBox(vec3(BIG), vec3(-BIG), vec3(BIG), vec3(-BIG), vec4(0.0), vec3(0.0));
+}
+
+// Adds row r's pixel (p, n; `member` where it shares the cut) to the column's box.
+void add_row(inout ColumnBox c, uint r, bool member, vec3 p, vec3 n) {
+    c.p_lo = member ? min(c.p_lo, p) : c.p_lo;
+    c.p_hi = member ? max(c.p_hi, p) : c.p_hi;
+    c.n_lo = member ? min(c.n_lo, n) : c.n_lo;
+    c.n_hi = member ? max(c.n_hi, n) : c.n_hi;
+    bool middle = r == BLOCK_SIZE / 2u;
+    c.centre = middle ? vec4(p, member ? 1.0 : 0.0) : c.centre;
+    c.centre_normal = middle ? n : c.centre_normal;
+}
+
+// The block from its columns' boxes, reduced across the subgroup (block_surface's
+// reduction); false where no column has a member (`some`) or the normals spread
+// past BLOCK_SPREAD.
+bool column_block(ColumnBox c, bool some, out SurfaceBlock b) {
+    vec4 centre = subgroupShuffle(c.centre, BLOCK_SIZE / 2u);
+    b = surface_block(subgroupMin(c.p_lo), subgroupMax(c.p_hi), subgroupMin(c.n_lo), subgroupMax(c.n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(c.centre_normal, BLOCK_SIZE / 2u));
+    return subgroupAny(some) && b.spread <= BLOCK_SPREAD;
+}
+
+// The surface of the column's member rows (bit r of `members`: this invocation's
+// pixel in row r): the subgroup block pass's block_surface for a group.
+bool column_surface(uint members, out SurfaceBlock b) {
+    ColumnBox c = empty_column();
     for (uint r = 0u; r < BLOCK_SIZE; ++r) {
         bool inside;
-        ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
+        ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(gl_SubgroupInvocationID, r), inside);
         vec3 p, n, x, y, v;
         Material m;
         load_surface(px, inside, p, n, x, y, v, m);
-        bool member = ((members >> r) & 1u) != 0u;
-        p_lo = member ? min(p_lo, p) : p_lo;
-        p_hi = member ? max(p_hi, p) : p_hi;
-        n_lo = member ? min(n_lo, n) : n_lo;
-        n_hi = member ? max(n_hi, n) : n_hi;
-        bool middle = r == BLOCK_SIZE / 2u;
-        centre = middle ? vec4(p, member ? 1.0 : 0.0) : centre;
-        centre_normal = middle ? n : centre_normal;
+        add_row(c, r, ((members >> r) & 1u) != 0u, p, n);
     }
-    centre = subgroupShuffle(centre, BLOCK_SIZE / 2u);
-    b = surface_block(subgroupMin(p_lo), subgroupMax(p_hi), subgroupMin(n_lo), subgroupMax(n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(centre_normal, BLOCK_SIZE / 2u));
-    return subgroupAny(members != 0u) && b.spread <= BLOCK_SPREAD;
+    return column_block(c, members != 0u, b);
 }
 
 // Every tree's cut over the block `b`, its sums at the member rows (as
@@ -941,20 +957,13 @@ bool column_cuts(SurfaceBlock b, uint members, inout Cut rows[BLOCK_SIZE]) {
 // pixels of no group alone.
 void subgroup_block_pass() {
     uint lane = gl_SubgroupInvocationID;
-    const float BIG = 3.0e38;
-    vec3 p_lo = vec3(BIG);
-    vec3 p_hi = vec3(-BIG);
-    vec3 n_lo = vec3(BIG);
-    vec3 n_hi = vec3(-BIG);
+    ColumnBox column = empty_column();
     bool other = false;
     uint lambert_rows = 0u;
     uint shaded_rows = 0u;
     // Per row, 3 bits: the pixel's normal group (normal_group; read where it is
     // Lambert).
     uint keys = 0u;
-    // The centre pixel: BLOCK_CENTRE's, column and row BLOCK_SIZE / 2.
-    vec4 centre = vec4(0.0);
-    vec3 centre_normal = vec3(0.0);
     for (uint r = 0u; r < BLOCK_SIZE; ++r) {
         bool inside;
         ivec2 px = block_pixel(gl_WorkGroupID.xy, uvec2(lane, r), inside);
@@ -962,22 +971,16 @@ void subgroup_block_pass() {
         Material m;
         bool shaded = load_surface(px, inside, p, n, x, y, v, m);
         bool lambert = shaded && m.model == MODEL_LAMBERT;
-        p_lo = lambert ? min(p_lo, p) : p_lo;
-        p_hi = lambert ? max(p_hi, p) : p_hi;
-        n_lo = lambert ? min(n_lo, n) : n_lo;
-        n_hi = lambert ? max(n_hi, n) : n_hi;
+        add_row(column, r, lambert, p, n);
         other = other || (shaded && !lambert);
         lambert_rows |= lambert ? 1u << r : 0u;
         shaded_rows |= shaded ? 1u << r : 0u;
         keys |= normal_group(n) << (3u * r);
-        bool middle = r == BLOCK_SIZE / 2u;
-        centre = middle ? vec4(p, lambert ? 1.0 : 0.0) : centre;
-        centre_normal = middle ? n : centre_normal;
     }
-    centre = subgroupShuffle(centre, BLOCK_SIZE / 2u);
-    SurfaceBlock b = surface_block(subgroupMin(p_lo), subgroupMax(p_hi), subgroupMin(n_lo), subgroupMax(n_hi), centre.w > 0.0, centre.xyz, subgroupShuffle(centre_normal, BLOCK_SIZE / 2u));
+    SurfaceBlock b;
+    bool shares = column_block(column, lambert_rows != 0u, b);
     bool others = subgroupAny(other);
-    bool ok = !others && subgroupAny(lambert_rows != 0u) && b.spread <= BLOCK_SPREAD;
+    bool ok = !others && shares;
     Cut rows[BLOCK_SIZE];
     [[unroll]] for (uint r = 0u; r < BLOCK_SIZE; ++r) {
         rows[r] = Cut(vec3(0.0), vec3(0.0), vec3(0.0), 0u, false);

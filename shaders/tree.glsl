@@ -175,6 +175,14 @@ void fetch_summaries(utextureBuffer texels, uint i, inout TreeNode t) {
     t.spread_right = uintBitsToFloat(w[19].xyz);
 }
 
+// Node i's (i > 1) own summary, one light standing for all of its lights, as its
+// parent holds it (its left summary for an even i, its right for an odd one): the
+// kind's nodes start at node_base.
+Light fetch_summary(utextureBuffer texels, uint node_base, uint i) {
+    int at = int((node_base + (i >> 1u)) * NODE_TEXELS + NODE_HEAD_TEXELS + (i & 1u) * LIGHT_TEXELS);
+    return decode_light(texelFetch(texels, at), texelFetch(texels, at + 1), texelFetch(texels, at + 2), texelFetch(texels, at + 3), texelFetch(texels, at + 4));
+}
+
 // What a walk needs to decide whether to descend into node i before loading the rest:
 // the box, whether the children are lights, and the culling ranges (smallest,
 // largest; zero unless `ranges`).

@@ -45,10 +45,14 @@ pub const BLOCK_CUT_MIN_LANES: u32 = 8;
 /// over their frontiers, which hold at most twice [`BLOCK_CAP`] nodes in all
 /// (every node evaluated is kept or has two children evaluated), take them 8 at a
 /// time with one iteration more per round; the loops over a cut's nodes for the
-/// first frontier and for the curvature; and the pixels' two loops over the cut's
-/// listed nodes (the exact ones, and the others).
+/// first frontier and for the curvature; and one pixel's loops over the cut
+/// ([`BLOCK_SUM_LOOPS`]).
 pub const BLOCK_CUT_LOOPS: u32 =
-    2 * (33 + (2 * BLOCK_CAP / 8 + 33) + 2 * (BLOCK_CAP / 8 + 1)) + BLOCK_CAP / 8 + 2;
+    2 * (33 + (2 * BLOCK_CAP / 8 + 33) + 2 * (BLOCK_CAP / 8 + 1)) + BLOCK_SUM_LOOPS;
+
+/// Loop iterations a pixel's sum of a block cut takes at most: the two loops over
+/// its listed nodes (the exact ones, and the others), 8 at a time.
+const BLOCK_SUM_LOOPS: u32 = BLOCK_CAP / 8 + 2;
 
 /// Nodes a block cut holds at most (`farfield.comp`'s BLOCK_CAP).
 pub const BLOCK_CAP: u32 = 2048;
@@ -71,8 +75,7 @@ const _: () = assert!(3 * BLOCK_CUT_LOOPS <= WALK_BUDGET);
 // The subgroup block pass (one subgroup per block) sums each cut at its eight rows,
 // and may take the fallback's group cuts after the whole block's three trees failed.
 const _: () = assert!(
-    (3 + GROUP_TREE_CUTS) * (BLOCK_CUT_LOOPS + (BLOCK_SIZE - 1) * (BLOCK_CAP / 8 + 2))
-        + 4 * BLOCK_SIZE
+    (3 + GROUP_TREE_CUTS) * (BLOCK_CUT_LOOPS + (BLOCK_SIZE - 1) * BLOCK_SUM_LOOPS) + 4 * BLOCK_SIZE
         <= WALK_BUDGET
 );
 // With one tree every group present can share a cut.
