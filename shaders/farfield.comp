@@ -32,7 +32,6 @@
 #include "cull.glsl"
 #include "tree.glsl"
 #include "farfield.glsl"
-#include "tonemap.glsl"
 #include "shuffle.glsl"
 
 layout(local_size_x = BLOCK_SIZE, local_size_y_id = 11, local_size_z = 1) in;
@@ -85,6 +84,7 @@ layout(std430, set = 0, binding = 11) buffer Fallback {
 layout(push_constant) uniform Push { FarfieldPush pc; };
 
 #include "surface.glsl"
+#include "tonemap.glsl"
 
 // The estimate of a pixel's value that the criterion compares bounds with: a
 // Barnes-Hut pass over the same trees, which opens a node while its box's diagonal
@@ -849,7 +849,7 @@ void store(ivec2 px, bool inside, bool shaded, vec4 previous, Cut cut) {
         float nodes = float(cut.nodes);
         imageStore(bound, px, vec4(cut.bound, cut.capped ? -nodes : nodes));
         if (pc.tonemap.mode != TONEMAP_NONE) {
-            ldr[pixel] = packUnorm4x8(tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap));
+            ldr[pixel] = tonemap(previous.rgb + (shaded ? cut.sum : vec3(0.0)), pc.tonemap, srgb_encode_at());
         }
     }
 }

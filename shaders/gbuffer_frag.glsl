@@ -12,7 +12,7 @@
 #define LIGHTSUM_GBUFFER_FRAG_GLSL
 #include "types.glsl"
 #include "gbuffer_pack.glsl"
-#include "tonemap.glsl"
+#include "srgb_curve.glsl"
 
 #define VARYING in
 #include "gbuffer_varyings.glsl"

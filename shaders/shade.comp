@@ -34,7 +34,6 @@
 #include "types.glsl"
 #include "lighting.glsl"
 #include "cull.glsl"
-#include "tonemap.glsl"
 #include "shuffle.glsl"
 
 // One workgroup per block of BLOCK_SIZE^2 pixels.
@@ -93,6 +92,7 @@ layout(push_constant) uniform Push { ShadePush pc; };
 
 #define SURFACE_EMISSIVE
 #include "surface.glsl"
+#include "tonemap.glsl"
 
 uint offset_at(uint slot) {
     return texelFetch(offset_texels, int(slot)).x;
@@ -298,6 +298,6 @@ void main() {
     }
     // The frame's last dispatch tonemaps as it stores (tonemap.glsl).
     if (inside && pc.tonemap.mode != TONEMAP_NONE) {
-        ldr[pixel] = packUnorm4x8(tonemap(shaded ? sum : pc.background, pc.tonemap));
+        ldr[pixel] = tonemap(shaded ? sum : pc.background, pc.tonemap, srgb_encode_at());
     }
 }

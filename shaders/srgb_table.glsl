@@ -24,6 +24,12 @@ float srgb_entry(uint b) {
     return uintBitsToFloat(q == 0u ? t.x : (q == 1u ? t.y : (q == 2u ? t.z : t.w)));
 }
 
+// The first texel of the sRGB encode table, which follows this one
+// (renderer::srgb_encode; tonemap.glsl's srgb_byte).
+uint srgb_encode_at() {
+    return pc.material_count * MATERIAL_TEXELS + SRGB_TABLE_TEXELS;
+}
+
 vec3 srgb_decode_exact(vec3 unorm) {
     uvec3 b = uvec3(round(clamp(unorm, 0.0, 1.0) * 255.0));
     return vec3(srgb_entry(b.r), srgb_entry(b.g), srgb_entry(b.b));

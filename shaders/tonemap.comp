@@ -2,7 +2,6 @@
 // Linear HDR -> display-referred sRGB in 8-bit RGBA texels (tonemap.glsl), for the
 // frames whose last HDR pass does not tonemap as it stores.
 #include "types.glsl"
-#include "tonemap.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
@@ -10,7 +9,14 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(std430, set = 0, binding = 0) readonly buffer Hdr { vec4 hdr[]; };
 layout(std430, set = 0, binding = 1) writeonly buffer Ldr { uint ldr[]; };
 
-layout(push_constant) uniform Push { TonemapPush pc; };
+// The material buffer, for its sRGB encode table at texel table_at (tonemap.glsl).
+layout(set = 0, binding = 2) uniform utextureBuffer material_texels;
+
+layout(push_constant) uniform Push {
+    TonemapPush pc;
+    uint table_at;
+};
+#include "tonemap.glsl"
 
 void main() {
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
@@ -18,5 +24,5 @@ void main() {
         return;
     }
     uint pixel = uint(px.y) * pc.width + uint(px.x);
-    ldr[pixel] = packUnorm4x8(tonemap(hdr[pixel].rgb, pc));
+    ldr[pixel] = tonemap(hdr[pixel].rgb, pc, table_at);
 }

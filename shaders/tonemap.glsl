@@ -2,23 +2,37 @@
 // buffer of RGBA8 texels), for tonemap.comp and for the last pass of a frame that
 // writes the HDR output (shade.comp, farfield.comp), which tonemaps as it stores when
 // asked: one pass and one read of the HDR output fewer.
+//
+// The encode is a table in the material buffer (renderer::srgb_encode), which the
+// including shader declares as material_texels: each channel's byte is the exact
+// curve's (in f64, rounded) for its f32 value, whatever the device's pow.
 #ifndef LIGHTSUM_TONEMAP_GLSL
 #define LIGHTSUM_TONEMAP_GLSL
 #include "types.glsl"
 
-vec3 srgb_encode(vec3 c) {
-    vec3 lo = 12.92 * c;
-    vec3 hi = 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055;
-    return mix(hi, lo, lessThanEqual(c, vec3(0.0031308)));
+// renderer::srgb_encode's FIRST and ENTRIES.
+const uint SRGB_ENCODE_FIRST = (127u - 13u) << 7u;
+const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
+
+// The byte of linear c in [0, 1]: c's bucket holds the byte of its first value and
+// the smallest value with the next byte; the table starts at texel table_at, two
+// entries a texel.
+uint srgb_byte(float c, uint table_at) {
+    uint i = clamp(floatBitsToUint(c) >> 16u, SRGB_ENCODE_FIRST, SRGB_ENCODE_FIRST + SRGB_ENCODE_ENTRIES - 1u) - SRGB_ENCODE_FIRST;
+    uvec4 t = texelFetch(material_texels, int(table_at + (i >> 1u)));
+    uvec2 e = (i & 1u) == 0u ? t.xy : t.zw;
+    return e.x + (c >= uintBitsToFloat(e.y) ? 1u : 0u);
 }
 
-// The 8-bit image's texel of linear `c` (t.mode: TONEMAP_CLAMP or TONEMAP_REINHARD).
-vec4 tonemap(vec3 c, TonemapPush t) {
+// The 8-bit image's texel (RGBA8, alpha 255) of linear `c` (t.mode: TONEMAP_CLAMP or
+// TONEMAP_REINHARD).
+uint tonemap(vec3 c, TonemapPush t, uint table_at) {
     c = max(c * t.exposure, vec3(0.0));
     if (t.mode == TONEMAP_REINHARD) {
         c = c / (1.0 + c);
     }
-    return vec4(srgb_encode(clamp(c, 0.0, 1.0)), 1.0);
+    c = clamp(c, 0.0, 1.0);
+    return srgb_byte(c.r, table_at) | (srgb_byte(c.g, table_at) << 8u) | (srgb_byte(c.b, table_at) << 16u) | (255u << 24u);
 }
 
 #endif

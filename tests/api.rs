@@ -376,11 +376,15 @@ fn draw_reads_back_only_what_it_is_asked_for() {
             let both = r.draw(&all).unwrap();
             assert_eq!((both.hdr.len(), both.ldr.len()), (384, 384));
             assert_eq!(both.error_bound.is_some(), mode != CullMode::Naive);
+            // The same bytes as the host's tonemap of the HDR values (the shaders'
+            // f32 operations, then the exact curve from a table); on a GPU, whose
+            // quotient may differ in its last bit, within one code value.
+            let slack = if r.device_info().is_cpu() { 0 } else { 1 };
             for (i, (hdr, ldr)) in both.hdr.iter().zip(&both.ldr).enumerate() {
                 let expected = tonemap([hdr[0], hdr[1], hdr[2]], &all.tonemap);
                 for c in 0..3 {
                     assert!(
-                        expected[c].abs_diff(ldr[c]) <= 1,
+                        expected[c].abs_diff(ldr[c]) <= slack,
                         "{mode:?} pixel {i}: 8-bit {ldr:?}, tonemapped HDR {expected:?}"
                     );
                 }

@@ -504,6 +504,7 @@ mod tests {
         struct Tonemap {
             hdr: buffer,
             ldr: buffer,
+            material_texels: texels,
         }
     }
 
@@ -512,6 +513,7 @@ mod tests {
         struct Misspelt {
             hdr: buffer,
             ldrr: buffer,
+            material_texels: texels,
         }
     }
 
@@ -520,16 +522,21 @@ mod tests {
         struct WrongKind {
             hdr: image,
             ldr: buffer,
+            material_texels: texels,
         }
     }
 
     #[test]
     fn fields_match_the_reflected_bindings_by_name() {
         let slots = check("tonemap", &[&shaders::TONEMAP_COMP], Tonemap::FIELDS).unwrap();
-        assert_eq!(slots.len(), 2);
+        assert_eq!(slots.len(), 3);
         // The blocks' names (the instances are unnamed).
         assert_eq!((slots[0].binding.name, slots[0].field), ("Hdr", 0));
         assert_eq!((slots[1].binding.name, slots[1].field), ("Ldr", 1));
+        assert_eq!(
+            (slots[2].binding.name, slots[2].field),
+            ("material_texels", 2)
+        );
         assert!(!slots[0].binding.access.writes());
         assert!(!slots[1].binding.access.reads());
         // Block names match snake-case fields.
@@ -557,6 +564,7 @@ mod tests {
         let fields = [
             ("hdr", FieldKind::Buffer),
             ("ldr", FieldKind::Buffer),
+            ("material_texels", FieldKind::Texels),
             ("extra", FieldKind::Image),
         ];
         let text = check("tonemap", &[&shaders::TONEMAP_COMP], &fields)

@@ -5,7 +5,7 @@
 
 use super::compute::ComputePass;
 use crate::error::Result;
-use crate::gpu::bind::bindings;
+use crate::gpu::bind::{bindings, Texels};
 use crate::gpu::recorder::Recorder;
 use crate::gpu::{shaders, Buffer, Context};
 use crate::gpu_types::TonemapPush;
@@ -18,6 +18,8 @@ bindings! {
     pub struct TonemapBindings {
         hdr: buffer,
         ldr: buffer,
+        /// The material buffer, for its sRGB encode table.
+        material_texels: texels,
     }
 }
 
@@ -31,18 +33,25 @@ impl TonemapPass {
     }
 
     /// Records the pass over the `push.width`×`push.height` pixels of `hdr` into
-    /// `ldr`.
+    /// `ldr`, with the sRGB encode table of `materials` at texel `table_at`.
     pub fn record<'a>(
         &self,
         rec: &mut Recorder<'a>,
         hdr: &'a Buffer,
         ldr: &'a Buffer,
+        materials: Texels<'a>,
         push: &TonemapPush,
+        table_at: u32,
     ) -> Result<()> {
         let (w, h) = (push.width, push.height);
-        let bindings = TonemapBindings { hdr, ldr };
-        self.0
-            .dispatch_image(rec, &bindings, bytemuck::bytes_of(push), w, h)
+        let bindings = TonemapBindings {
+            hdr,
+            ldr,
+            material_texels: materials,
+        };
+        let mut bytes = bytemuck::bytes_of(push).to_vec();
+        bytes.extend_from_slice(&table_at.to_ne_bytes());
+        self.0.dispatch_image(rec, &bindings, &bytes, w, h)
     }
 
     /// Destroys the pipeline.

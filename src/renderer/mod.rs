@@ -16,6 +16,7 @@ mod lists;
 mod resident;
 mod roofline;
 mod settings;
+mod srgb_encode;
 mod targets;
 
 pub use frame::{Frame, GBuffer, PassTimings};

@@ -566,8 +566,10 @@ fn srgb_table() -> [f32; 256] {
     std::array::from_fn(|c| super::gbuffer_codec::srgb_to_linear(c as u8))
 }
 
-/// Bytes of [`srgb_table`].
-const SRGB_TABLE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64;
+/// Bytes of [`srgb_table`] and the sRGB encode table after it
+/// ([`super::srgb_encode`]).
+const SRGB_TABLE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64
+    + super::srgb_encode::TEXELS * crate::gpu::buffer::TEXEL_BYTES;
 
 /// Whether `count` `things` taking `bytes` fit a texel buffer of at most
 /// `max_texels` texels: past its end a fetch reads zeros, without an error.
@@ -610,7 +612,7 @@ pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()>
 }
 
 /// The material buffer's bytes: the materials (`GpuMaterial`, `MATERIAL_TEXELS` texels
-/// each), then [`srgb_table`]. A table in the shader itself, a constant array indexed
+/// each), then [`srgb_table`], then the sRGB encode table (`tonemap.glsl`). A table in the shader itself, a constant array indexed
 /// per pixel, cost llvmpipe ~4 s of LLVM per shader variant that reads the albedo
 /// (its coroutine frame builder) and halved the textured shade pass; a texel fetch
 /// costs neither.
@@ -618,7 +620,16 @@ fn material_bytes(scene: &Scene) -> Vec<u8> {
     let materials = scene.gpu_materials();
     let mut bytes = bytemuck::cast_slice::<_, u8>(&materials).to_vec();
     bytes.extend_from_slice(bytemuck::cast_slice(&srgb_table()));
+    bytes.extend_from_slice(bytemuck::cast_slice(&super::srgb_encode::table()));
     bytes
+}
+
+/// The first texel of the sRGB encode table in the material buffer of `materials`
+/// materials (`srgb_table.glsl`'s `srgb_encode_at`).
+pub(crate) fn srgb_encode_at(materials: usize) -> u32 {
+    let per_material = std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
+        / crate::gpu::buffer::TEXEL_BYTES;
+    (materials as u64 * per_material + 64) as u32
 }
 
 /// Bit i set where `counts[i]` is not zero.
@@ -647,20 +658,22 @@ mod tests {
         let per_material = (std::mem::size_of::<crate::gpu_types::GpuMaterial>() / 16) as u32;
         assert_eq!(per_material, 5);
         let max = 65_536;
-        let fits = ((max - 64) / per_material) as usize;
+        // The decode table's 64 texels and the encode table's 832.
+        let tables = 64 + 832;
+        let fits = ((max - tables) / per_material) as usize;
         check_material_texels(fits, max).unwrap();
         let e = check_material_texels(fits + 1, max)
             .unwrap_err()
             .to_string();
-        let need = (fits as u32 + 1) * per_material + 64;
+        let need = (fits as u32 + 1) * per_material + tables;
         assert!(need > max && need - per_material <= max);
         assert!(
             e.contains(&format!("{} materials need {need} texels", fits + 1)),
             "{e}"
         );
         assert!(e.contains("at most 65536"), "{e}");
-        check_material_texels(0, 64).unwrap();
-        check_material_texels(1, 68).unwrap_err();
+        check_material_texels(0, tables).unwrap();
+        check_material_texels(1, tables + 4).unwrap_err();
     }
 
     /// A culled light per invocation, 64 to a workgroup: 65,535 workgroups hold
@@ -679,11 +692,19 @@ mod tests {
         assert!(e.contains("at most 65535"), "{e}");
     }
 
-    /// The buffer holds the materials, then the table as the host decodes.
+    /// The buffer holds the materials, then the table as the host decodes, then the
+    /// encode table where `srgb_encode_at` says.
     #[test]
-    fn material_bytes_end_with_the_srgb_table() {
+    fn material_bytes_end_with_the_srgb_tables() {
         let scene = Scene::single_sphere();
         let bytes = material_bytes(&scene);
+        let encode = super::super::srgb_encode::TEXELS as usize * 16;
+        let at = srgb_encode_at(scene.materials.len()) as usize * 16;
+        assert_eq!(bytes.len() - encode, at);
+        let words: &[u32] = bytemuck::cast_slice(&bytes[at..]);
+        let expected = super::super::srgb_encode::table();
+        assert_eq!(words, bytemuck::cast_slice::<_, u32>(&expected));
+        let bytes = &bytes[..at];
         let table = &bytes[bytes.len() - 1024..];
         assert_eq!(bytes.len() - 1024, scene.materials.len() * 80);
         for c in [0u8, 1, 10, 11, 128, 254, 255] {
