@@ -795,13 +795,15 @@ fn write_output(
 fn report_frame(frame: &lightsum::Frame) {
     if let Some(stats) = lightsum::views::cut_statistics(frame) {
         eprintln!(
-            "lightsum: {}: cut {:.1} nodes mean, {} p99, {} pixels at the cap; certified bound {:.3} % mean, {:.3} % p99 of the pixel",
+            "lightsum: {}: cut {:.1} nodes mean, {} p99, {} pixels at the cap; certified bound {:.3} % mean, {:.3} % median, {:.3} % p99 of the pixel, {:.3} % of the image's light",
             frame.culling.name(),
             stats.mean_nodes,
             stats.p99_nodes,
             stats.capped,
             stats.mean_relative_bound * 100.0,
-            stats.p99_relative_bound * 100.0
+            stats.median_relative_bound * 100.0,
+            stats.p99_relative_bound * 100.0,
+            stats.image_relative_bound * 100.0
         );
     } else {
         eprintln!("lightsum: {}", frame.culling.name());
@@ -1178,12 +1180,14 @@ fn measure_rounds(
             ));
             if let Some(cut) = &r.cut {
                 bar.println(format!(
-                    "{text}: cut {:.1} nodes (p99 {}, {} pixels at the cap), certified bound {:.2} % of the pixel (p99 {:.2} %)",
+                    "{text}: cut {:.1} nodes (p99 {}, {} pixels at the cap), certified bound {:.2} % of the pixel (median {:.2} %, p99 {:.2} %; {:.2} % of the image's light)",
                     cut.mean_nodes,
                     cut.p99_nodes,
                     cut.capped,
                     100.0 * cut.mean_relative_bound,
-                    100.0 * cut.p99_relative_bound
+                    100.0 * cut.median_relative_bound,
+                    100.0 * cut.p99_relative_bound,
+                    100.0 * cut.image_relative_bound
                 ));
             }
             // Only the last round's images are compared with naive's.

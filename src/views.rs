@@ -104,45 +104,68 @@ pub struct CutStatistics {
     pub p99_nodes: u32,
     /// Pixels whose cut reached the cap.
     pub capped: usize,
-    /// Mean certified bound relative to the pixel's value.
+    /// Mean certified bound relative to the pixel's value (a few near-black pixels,
+    /// whose bound is mostly the far light they may or may not see, can make it
+    /// large: see `median_relative_bound` and `image_relative_bound`).
     pub mean_relative_bound: f64,
     /// 99th percentile of it.
     pub p99_relative_bound: f64,
+    /// Median of it.
+    pub median_relative_bound: f64,
+    /// The pixels' bounds summed, relative to their values summed (largest channels):
+    /// how much of the image's light the certificate leaves open.
+    pub image_relative_bound: f64,
 }
 
 /// The cut statistics of `frame`, where it has an error bound (a mode but naive).
 pub fn cut_statistics(frame: &Frame) -> Option<CutStatistics> {
     let bound = frame.error_bound.as_ref()?;
-    let rel = relative_bounds(frame);
+    Some(statistics_of(bound, &frame.hdr))
+}
+
+/// The cut statistics of an error-bound image (rgb: the bound, a: the cut's nodes,
+/// negative where capped) over the HDR image's pixels that have a value.
+fn statistics_of(bound: &[[f32; 4]], hdr: &[[f32; 4]]) -> CutStatistics {
     let mut nodes: Vec<u32> = Vec::new();
     let mut bounds: Vec<f64> = Vec::new();
     let mut capped = 0;
-    for (b, r) in bound.iter().zip(&rel) {
-        if let Some(r) = r {
-            nodes.push(b[3].abs() as u32);
-            bounds.push(f64::from(*r));
-            capped += usize::from(b[3] < 0.0);
+    let (mut bound_sum, mut value_sum) = (0.0f64, 0.0f64);
+    for (b, v) in bound.iter().zip(hdr) {
+        // As relative_bounds.
+        let value = v[0].max(v[1]).max(v[2]);
+        if !((v[3] > 0.0 || b[3] != 0.0) && value > 0.0) {
+            continue;
         }
+        let largest = b[0].max(b[1]).max(b[2]);
+        nodes.push(b[3].abs() as u32);
+        bounds.push(f64::from(largest / value));
+        capped += usize::from(b[3] < 0.0);
+        bound_sum += f64::from(largest);
+        value_sum += f64::from(value);
     }
     if nodes.is_empty() {
-        return Some(CutStatistics {
+        return CutStatistics {
             mean_nodes: 0.0,
             p99_nodes: 0,
             capped: 0,
             mean_relative_bound: 0.0,
             p99_relative_bound: 0.0,
-        });
+            median_relative_bound: 0.0,
+            image_relative_bound: 0.0,
+        };
     }
     nodes.sort_unstable();
     bounds.sort_by(f64::total_cmp);
-    let p99 = |n: usize| ((n as f64 * 0.99) as usize).min(n - 1);
-    Some(CutStatistics {
+    let at = |q: f64, n: usize| ((n as f64 * q) as usize).min(n - 1);
+    CutStatistics {
         mean_nodes: nodes.iter().map(|&n| f64::from(n)).sum::<f64>() / nodes.len() as f64,
-        p99_nodes: nodes[p99(nodes.len())],
+        p99_nodes: nodes[at(0.99, nodes.len())],
         capped,
         mean_relative_bound: bounds.iter().sum::<f64>() / bounds.len() as f64,
-        p99_relative_bound: bounds[p99(bounds.len())],
-    })
+        p99_relative_bound: bounds[at(0.99, bounds.len())],
+        median_relative_bound: bounds[at(0.5, bounds.len())],
+        image_relative_bound: bound_sum / value_sum,
+    }
 }
 
 /// The error bound relative to the pixel's value.
@@ -222,5 +245,38 @@ pub fn render_view(frame: &Frame, camera: &Camera, view: View) -> RgbImage {
             }
             img
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 99 pixels of value 1 with bounds 0, 0.1 %, … 9.8 %, one near-black pixel
+    /// (value 10⁻⁶) whose bound is 10⁻³, one background pixel: the mean relative
+    /// bound is ten times the pixel's value, the median 5 %, the image's bound 4.9 %.
+    #[test]
+    fn a_near_black_pixel_moves_the_mean_not_the_median_or_the_image() {
+        let mut bound: Vec<[f32; 4]> = (0..99)
+            .map(|i| [0.001 * i as f32, 0.0, 0.0, 12.0])
+            .collect();
+        let mut hdr = vec![[1.0, 0.5, 0.25, 40.0]; 99];
+        bound.push([1e-3, 0.0, 0.0, -300.0]);
+        hdr.push([1e-6, 0.0, 0.0, 10.0]);
+        bound.push([0.0; 4]);
+        hdr.push([0.02, 0.02, 0.03, 0.0]);
+        let s = statistics_of(&bound, &hdr);
+        assert_eq!(s.capped, 1);
+        assert_eq!(s.p99_nodes, 300);
+        assert!((s.mean_nodes - (99.0 * 12.0 + 300.0) / 100.0).abs() < 1e-9);
+        let sum: f64 = (0..99).map(|i| f64::from(0.001 * i as f32)).sum();
+        assert!(
+            (s.mean_relative_bound - (sum + 1000.0) / 100.0).abs() < 1e-3,
+            "{s:?}"
+        );
+        assert!((s.median_relative_bound - 0.05).abs() < 1e-6, "{s:?}");
+        assert!((s.p99_relative_bound - 1000.0).abs() < 1e-3, "{s:?}");
+        let image = (sum + 1e-3) / (99.0 + 1e-6);
+        assert!((s.image_relative_bound - image).abs() < 1e-9, "{s:?}");
     }
 }

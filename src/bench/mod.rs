@@ -371,6 +371,13 @@ pub struct CutRecord {
     pub bound_mean: f64,
     /// 99th percentile of the relative bound.
     pub bound_p99: f64,
+    /// Median of the relative bound (0 in reports written before it was recorded).
+    #[serde(default)]
+    pub bound_median: f64,
+    /// The pixels' bounds summed over their values summed (max over RGB): the share
+    /// of the image's light the certificate leaves open (0 in older reports).
+    #[serde(default)]
+    pub bound_image: f64,
 }
 
 impl From<CutStatistics> for CutRecord {
@@ -381,6 +388,8 @@ impl From<CutStatistics> for CutRecord {
             capped_pixels: c.capped,
             bound_mean: c.mean_relative_bound,
             bound_p99: c.p99_relative_bound,
+            bound_median: c.median_relative_bound,
+            bound_image: c.image_relative_bound,
         }
     }
 }
@@ -842,6 +851,8 @@ pub const CSV_COLUMNS: &[&str] = &[
     "error_mean",
     "error_p99",
     "error_max",
+    "bound_median",
+    "bound_image",
 ];
 
 /// The report as CSV, one line per record. The columns after
@@ -911,6 +922,8 @@ pub fn to_csv(report: &Report) -> String {
             opt6(err.map(|e| e.mean)),
             opt6(err.map(|e| e.p99)),
             opt6(err.map(|e| e.max)),
+            opt6(cut.map(|c| c.bound_median)),
+            opt6(cut.map(|c| c.bound_image)),
         ]);
         debug_assert_eq!(fields.len(), CSV_COLUMNS.len());
         out.push_str(&fields.join(","));
@@ -930,12 +943,14 @@ pub fn summary_table(report: &Report) -> String {
         ));
         if let Some(c) = &r.cut {
             out.push_str(&format!(
-                "  cut {:.1} (p99 {}, {} capped) bound {:.2} % (p99 {:.2} %)",
+                "  cut {:.1} (p99 {}, {} capped) bound {:.2} % (median {:.2} %, p99 {:.2} %, of the image {:.2} %)",
                 c.nodes_mean,
                 c.nodes_p99,
                 c.capped_pixels,
                 100.0 * c.bound_mean,
-                100.0 * c.bound_p99
+                100.0 * c.bound_median,
+                100.0 * c.bound_p99,
+                100.0 * c.bound_image
             ));
         }
         if let Some(e) = &r.error_vs_naive {
