@@ -479,6 +479,50 @@ fn unrolled_and_rolled_shade_loops_render_the_same_image() {
     }
 }
 
+/// The 8-bit image comes from the last HDR pass where it tonemaps as it stores, or
+/// from the tonemap pass (which the test hook forces); both read the same sRGB
+/// encode table: the same PNG, byte for byte, naive (the shade pass's fold) and
+/// lightcuts (the far field's), with Reinhard at exposure 1.5.
+#[test]
+fn the_tonemap_pass_and_the_folded_tonemap_write_the_same_bytes() {
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/scenes/far_field.toml"
+    );
+    for (name, culling) in [("default", "naive"), (scene, "lightcuts")] {
+        let render = |pass: bool| {
+            let out = tmp(&format!("tonemap-{culling}-{pass}.png"));
+            let args = [
+                "render",
+                name,
+                "--culling",
+                culling,
+                "--tonemap",
+                "reinhard",
+                "--exposure",
+                "1.5",
+                "--width",
+                "160",
+                "--height",
+                "90",
+                "-o",
+                out.to_str().unwrap(),
+            ];
+            let hook = [("LIGHTSUM_TEST_SLOW_PASS", "tonemap:1")];
+            let o = common::lightsum_with(&args, if pass { &hook[..] } else { &[] });
+            assert!(o.status.success(), "{}", stderr(&o));
+            image::open(&out).unwrap().to_rgba8()
+        };
+        let (folded, pass) = (render(false), render(true));
+        let lit = folded
+            .pixels()
+            .filter(|p| p.0[0] > 40 || p.0[1] > 40)
+            .count();
+        assert!(lit > 160 * 90 / 3, "{culling}: {lit} lit pixels");
+        assert!(folded == pass, "{culling}: the tonemap pass's bytes differ");
+    }
+}
+
 /// The far field's block pass runs one subgroup per block on CPU devices (each
 /// invocation a column of the block) and an 8×8 workgroup per block elsewhere; the
 /// test hook forces the workgroup form. Both cut the same block against the same box

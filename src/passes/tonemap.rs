@@ -1,7 +1,9 @@
 //! Tonemap pass: HDR → display-referred sRGB, 8 bits per channel.
 //!
-//! Reads: the HDR output. Writes: the 8-bit output (RGBA8 texels holding sRGB-encoded
-//! values, the encoding done in the shader). Both are storage buffers in row order.
+//! Reads: the HDR output, and the sRGB encode table at the end of the material
+//! buffer. Writes: the 8-bit output (RGBA8 texels holding sRGB-encoded values, each
+//! channel the exact curve's byte from the table: `tonemap.glsl`). The outputs are
+//! storage buffers in row order.
 
 use super::compute::ComputePass;
 use crate::error::Result;

@@ -566,10 +566,13 @@ fn srgb_table() -> [f32; 256] {
     std::array::from_fn(|c| super::gbuffer_codec::srgb_to_linear(c as u8))
 }
 
+/// Bytes of [`srgb_table`].
+const SRGB_DECODE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64;
+
 /// Bytes of [`srgb_table`] and the sRGB encode table after it
 /// ([`super::srgb_encode`]).
-const SRGB_TABLE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64
-    + super::srgb_encode::TEXELS * crate::gpu::buffer::TEXEL_BYTES;
+const SRGB_TABLE_BYTES: u64 =
+    SRGB_DECODE_BYTES + super::srgb_encode::TEXELS * crate::gpu::buffer::TEXEL_BYTES;
 
 /// Whether `count` `things` taking `bytes` fit a texel buffer of at most
 /// `max_texels` texels: past its end a fetch reads zeros, without an error.
@@ -627,9 +630,9 @@ fn material_bytes(scene: &Scene) -> Vec<u8> {
 /// The first texel of the sRGB encode table in the material buffer of `materials`
 /// materials (`srgb_table.glsl`'s `srgb_encode_at`).
 pub(crate) fn srgb_encode_at(materials: usize) -> u32 {
-    let per_material = std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
-        / crate::gpu::buffer::TEXEL_BYTES;
-    (materials as u64 * per_material + 64) as u32
+    let bytes = materials as u64 * std::mem::size_of::<crate::gpu_types::GpuMaterial>() as u64
+        + SRGB_DECODE_BYTES;
+    (bytes / crate::gpu::buffer::TEXEL_BYTES) as u32
 }
 
 /// Bit i set where `counts[i]` is not zero.
