@@ -32,7 +32,7 @@ void main() {
     uint tiles_x = pc.tiles_x;
     uint blocks_x = tiles_x * BLOCKS_PER_SIDE;
     uint blocks = blocks_x * pc.tiles_y * BLOCKS_PER_SIDE;
-    // Neighbouring invocations take neighbouring blocks of one kind: similar lists.
+    // Neighbouring invocations take the blocks of one kind, tile by tile.
     uint x = gl_GlobalInvocationID.x;
     if (x >= blocks * bitCount(push.kinds)) {
         return;
@@ -43,11 +43,13 @@ void main() {
     for (uint k = 0u; k < nth; ++k) {
         kind = findLSB(push.kinds & ~((2u << kind) - 1u));
     }
-    uint block = x % blocks;
+    // A tile's blocks are neighbouring invocations, which walk the same list.
+    uint tile = (x % blocks) / BLOCKS_PER_TILE;
+    uint within = (x % blocks) % BLOCKS_PER_TILE;
     uint chunk = gl_GlobalInvocationID.y;
-    uvec2 b = uvec2(block % blocks_x, block / blocks_x);
-    uint tile = (b.y / BLOCKS_PER_SIDE) * tiles_x + b.x / BLOCKS_PER_SIDE;
-    uint within = (b.y % BLOCKS_PER_SIDE) * BLOCKS_PER_SIDE + b.x % BLOCKS_PER_SIDE;
+    uvec2 b = uvec2(tile % tiles_x, tile / tiles_x) * BLOCKS_PER_SIDE
+        + uvec2(within % BLOCKS_PER_SIDE, within / BLOCKS_PER_SIDE);
+    uint block = b.y * blocks_x + b.x;
     uint slot = tile * CULLED_KINDS + kind;
     uint count = counts[slot];
     uint base = offsets[slot];
