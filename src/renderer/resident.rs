@@ -615,15 +615,15 @@ pub(crate) fn check_material_texels(count: usize, max_texels: u32) -> Result<()>
 }
 
 /// The material buffer's bytes: the materials (`GpuMaterial`, `MATERIAL_TEXELS` texels
-/// each), then [`srgb_table`], then the sRGB encode table (`tonemap.glsl`). A table in the shader itself, a constant array indexed
-/// per pixel, cost llvmpipe ~4 s of LLVM per shader variant that reads the albedo
-/// (its coroutine frame builder) and halved the textured shade pass; a texel fetch
-/// costs neither.
+/// each), then [`srgb_table`], then the sRGB encode table (`tonemap.glsl`). A table in
+/// the shader itself, a constant array indexed per pixel, cost llvmpipe ~4 s of LLVM
+/// per shader variant that reads the albedo (its coroutine frame builder) and halved
+/// the textured shade pass; a texel fetch costs neither.
 fn material_bytes(scene: &Scene) -> Vec<u8> {
     let materials = scene.gpu_materials();
     let mut bytes = bytemuck::cast_slice::<_, u8>(&materials).to_vec();
     bytes.extend_from_slice(bytemuck::cast_slice(&srgb_table()));
-    bytes.extend_from_slice(bytemuck::cast_slice(&super::srgb_encode::table()));
+    bytes.extend_from_slice(bytemuck::cast_slice(super::srgb_encode::table()));
     bytes
 }
 
@@ -706,7 +706,7 @@ mod tests {
         assert_eq!(bytes.len() - encode, at);
         let words: &[u32] = bytemuck::cast_slice(&bytes[at..]);
         let expected = super::super::srgb_encode::table();
-        assert_eq!(words, bytemuck::cast_slice::<_, u32>(&expected));
+        assert_eq!(words, bytemuck::cast_slice::<_, u32>(expected));
         let bytes = &bytes[..at];
         let table = &bytes[bytes.len() - 1024..];
         assert_eq!(bytes.len() - 1024, scene.materials.len() * 80);

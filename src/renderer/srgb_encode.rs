@@ -27,8 +27,13 @@ pub(crate) fn srgb_byte(c: f32) -> u8 {
 }
 
 /// Per bucket: its first value's byte and the bits of the smallest value in it with
-/// the next byte (+∞ where none).
-pub(crate) fn table() -> Vec<[u32; 2]> {
+/// the next byte (+∞ where none). Built once per process (about 30,000 `powf`s).
+pub(crate) fn table() -> &'static [[u32; 2]] {
+    static TABLE: std::sync::OnceLock<Vec<[u32; 2]>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(build)
+}
+
+fn build() -> Vec<[u32; 2]> {
     (0..ENTRIES as u32)
         .map(|i| {
             let lo = (FIRST + i) << 16;
@@ -78,7 +83,7 @@ mod tests {
         let t = table();
         let check = |c: f32| {
             assert_eq!(
-                byte_from(&t, c),
+                byte_from(t, c),
                 srgb_byte(c),
                 "c = {c:e} ({:#x})",
                 c.to_bits()
@@ -105,8 +110,8 @@ mod tests {
             x ^= x << 17;
             check((x >> 40) as f32 / (1u64 << 24) as f32);
         }
-        assert_eq!(byte_from(&t, 1.0), 255);
-        assert_eq!(byte_from(&t, 0.0), 0);
+        assert_eq!(byte_from(t, 1.0), 255);
+        assert_eq!(byte_from(t, 0.0), 0);
         // Some buckets hold a step of the curve and some do not.
         assert!(t.iter().any(|e| e[1] == f32::INFINITY.to_bits()));
         assert!(t.iter().filter(|e| e[1] != f32::INFINITY.to_bits()).count() > 200);
