@@ -16,12 +16,13 @@ const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
 
 // The byte of linear c in [0, 1]: c's bucket holds the byte of its first value and
 // the smallest value with the next byte; the table starts at texel table_at, two
-// entries a texel.
+// entries a texel. 0 where c is not above 0 (-0.0, whose bits would name the last
+// bucket, and NaN).
 uint srgb_byte(float c, uint table_at) {
     uint i = clamp(floatBitsToUint(c) >> 16u, SRGB_ENCODE_FIRST, SRGB_ENCODE_FIRST + SRGB_ENCODE_ENTRIES - 1u) - SRGB_ENCODE_FIRST;
     uvec4 t = texelFetch(material_texels, int(table_at + (i >> 1u)));
     uvec2 e = (i & 1u) == 0u ? t.xy : t.zw;
-    return e.x + (c >= uintBitsToFloat(e.y) ? 1u : 0u);
+    return c > 0.0 ? e.x + (c >= uintBitsToFloat(e.y) ? 1u : 0u) : 0u;
 }
 
 // The 8-bit image's texel (RGBA8, alpha 255) of linear `c` (t.mode: TONEMAP_CLAMP or

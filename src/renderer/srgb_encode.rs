@@ -9,7 +9,8 @@
 //! table is built), so a bucket holds its first value's byte and the smallest `f32`
 //! in it with the next byte (or +∞): `byte = lo + (c ≥ threshold)`. Values below 2⁻¹³
 //! (code value 0.40 and less) take bucket 0, whose byte is 0 and whose threshold lies
-//! above them; 1.0 takes the last bucket, whose byte or threshold gives 255.
+//! above them; 1.0 takes the last bucket, whose byte or threshold gives 255; -0.0
+//! and NaN give 0 (their bits would name the last bucket).
 
 use crate::reference::srgb_encode;
 
@@ -65,6 +66,9 @@ fn build() -> Vec<[u32; 2]> {
 /// `tonemap.glsl`'s `srgb_byte`).
 #[cfg(test)]
 fn byte_from(table: &[[u32; 2]], c: f32) -> u8 {
+    if c.is_nan() || c <= 0.0 {
+        return 0; // -0.0 (whose bits would name the last bucket) and NaN
+    }
     let i = (c.to_bits() >> 16).clamp(FIRST, FIRST + ENTRIES as u32 - 1) - FIRST;
     let [first, threshold] = table[i as usize];
     (first + u32::from(c >= f32::from_bits(threshold))) as u8
@@ -100,7 +104,17 @@ mod tests {
                 }
             }
         }
-        for c in [0.0, f32::MIN_POSITIVE, 1e-30, 1e-4, 0.0031308, 0.5, 1.0] {
+        for c in [
+            0.0,
+            -0.0,
+            f32::NAN,
+            f32::MIN_POSITIVE,
+            1e-30,
+            1e-4,
+            0.0031308,
+            0.5,
+            1.0,
+        ] {
             check(c);
         }
         let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
