@@ -52,6 +52,7 @@ void main() {
     put(MODEL_COOK_TORRANCE_BECKMANN); put(MODEL_WARD); put(MODEL_GLTF); put(TONEMAP_CLAMP); put(TONEMAP_REINHARD); put(TONEMAP_NONE);
     put(NO_MATERIAL); put(NO_TEXTURE);
     put(CULL_NONE); put(CULL_TILED); put(CULL_CLUSTERED); put(TILE_SIZE); put(BLOCK_SIZE);
+    put(SRGB_TABLE_TEXELS); put(SRGB_ENCODE_FIRST); put(SRGB_ENCODE_ENTRIES);
     for (int i = 0; i < 2; ++i) {
         SurfaceMaterial s = surface_materials[i];
         for (int k = 0; k < 5; ++k) put(s.maps[k]);

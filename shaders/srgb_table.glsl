@@ -15,8 +15,6 @@
 #define LIGHTSUM_SRGB_TABLE_GLSL
 #include "types.glsl"
 
-const uint SRGB_TABLE_TEXELS = 64u;
-
 // Entry b (a code value, 0-255) of the table.
 float srgb_entry(uint b) {
     uvec4 t = texelFetch(material_texels, int(pc.material_count * MATERIAL_TEXELS + (b >> 2u)));

@@ -10,10 +10,6 @@
 #define LIGHTSUM_TONEMAP_GLSL
 #include "types.glsl"
 
-// renderer::srgb_encode's FIRST and ENTRIES.
-const uint SRGB_ENCODE_FIRST = (127u - 13u) << 7u;
-const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
-
 // The byte of linear c in [0, 1]: c's bucket holds the byte of its first value and
 // the smallest value with the next byte; the table starts at texel table_at, two
 // entries a texel. 0 where c is not above 0 (-0.0, whose bits would name the last

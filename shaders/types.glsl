@@ -69,6 +69,13 @@ struct Material {
 // lane): LIGHT_TEXELS and MATERIAL_TEXELS texels each, the std430 layout above.
 const uint LIGHT_TEXELS = 5u;
 const uint MATERIAL_TEXELS = 5u;
+// The sRGB tables after the materials in the material buffer
+// (renderer::resident::material_bytes): the decode table's texels (srgb_table.glsl),
+// then the encode table's buckets (renderer::srgb_encode; tonemap.glsl), the first
+// named by its float bits >> 16.
+const uint SRGB_TABLE_TEXELS = 64u;
+const uint SRGB_ENCODE_FIRST = (127u - 13u) << 7u;
+const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
 
 // A light from its five texels.
 Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 u3, uvec4 u4) {

@@ -254,6 +254,14 @@ pub const CULL_NONE: u32 = 0;
 pub const CULL_TILED: u32 = 1;
 /// Tiles × exponential depth slices.
 pub const CULL_CLUSTERED: u32 = 2;
+/// `SRGB_TABLE_TEXELS` in `types.glsl`: the sRGB decode table's texels after the
+/// materials in the material buffer.
+pub const SRGB_TABLE_TEXELS: u32 = 64;
+/// `SRGB_ENCODE_FIRST` in `types.glsl`: the sRGB encode table's first bucket, the
+/// float bits of 2⁻¹³ shifted right by 16 (`renderer::srgb_encode`).
+pub const SRGB_ENCODE_FIRST: u32 = (127 - 13) << 7;
+/// `SRGB_ENCODE_ENTRIES` in `types.glsl`: its buckets, 13 octaves of 128.
+pub const SRGB_ENCODE_ENTRIES: u32 = 13 * 128;
 /// `TILE_SIZE` in `cull.glsl`.
 pub const TILE_SIZE: u32 = 16;
 /// `BLOCK_SIZE` in `cull.glsl`: tiled shading refines a tile's list per block of
@@ -573,7 +581,7 @@ mod layout_probe {
 
     /// The constants `types.glsl` shares with the host, in the order the probe writes
     /// them.
-    const SHARED_CONSTANTS: [u32; 21] = [
+    const SHARED_CONSTANTS: [u32; 24] = [
         LIGHT_POINT,
         LIGHT_DIRECTIONAL,
         LIGHT_SPOT,
@@ -595,6 +603,9 @@ mod layout_probe {
         CULL_CLUSTERED,
         TILE_SIZE,
         BLOCK_SIZE,
+        SRGB_TABLE_TEXELS,
+        SRGB_ENCODE_FIRST,
+        SRGB_ENCODE_ENTRIES,
     ];
 
     fn put_f(e: &mut Vec<u32>, x: &[f32]) {

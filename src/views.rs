@@ -87,12 +87,16 @@ pub fn relative_bounds(frame: &Frame) -> Vec<Option<f32>> {
     bound
         .iter()
         .zip(&frame.hdr)
-        .map(|(b, v)| {
-            let value = v[0].max(v[1]).max(v[2]);
-            let covered = v[3] > 0.0 || b[3] != 0.0;
-            (covered && value > 0.0).then(|| b[0].max(b[1]).max(b[2]) / value)
-        })
+        .map(|(b, v)| bound_and_value(b, v).map(|(b, v)| b / v))
         .collect()
+}
+
+/// A pixel's largest channel of the certified bound `b` and of its HDR value `v`,
+/// where it has a value (covered, or cut, and above zero).
+fn bound_and_value(b: &[f32; 4], v: &[f32; 4]) -> Option<(f32, f32)> {
+    let value = v[0].max(v[1]).max(v[2]);
+    let covered = v[3] > 0.0 || b[3] != 0.0;
+    (covered && value > 0.0).then(|| (b[0].max(b[1]).max(b[2]), value))
 }
 
 /// A frame's cuts of the far field, over its pixels that have a value.
@@ -131,12 +135,9 @@ fn statistics_of(bound: &[[f32; 4]], hdr: &[[f32; 4]]) -> CutStatistics {
     let mut capped = 0;
     let (mut bound_sum, mut value_sum) = (0.0f64, 0.0f64);
     for (b, v) in bound.iter().zip(hdr) {
-        // As relative_bounds.
-        let value = v[0].max(v[1]).max(v[2]);
-        if !((v[3] > 0.0 || b[3] != 0.0) && value > 0.0) {
+        let Some((largest, value)) = bound_and_value(b, v) else {
             continue;
-        }
-        let largest = b[0].max(b[1]).max(b[2]);
+        };
         nodes.push(b[3].abs() as u32);
         bounds.push(f64::from(largest / value));
         capped += usize::from(b[3] < 0.0);

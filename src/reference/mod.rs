@@ -430,11 +430,16 @@ pub fn srgb_encode(c: f64) -> f64 {
     }
 }
 
+/// The exact 8-bit code of linear `c` (clamped to [0, 1]; NaN and -0.0 give 0): sRGB's
+/// curve in `f64`, times 255, rounded.
+pub fn srgb_byte(c: f32) -> u8 {
+    (srgb_encode(f64::from(c.clamp(0.0, 1.0))) * 255.0).round() as u8
+}
+
 /// The tonemap pass on the CPU: 8-bit sRGB of a linear HDR value, with the shaders'
-/// `f32` operations in their order (`tonemap.glsl`), then the exact curve's byte of
-/// the result (sRGB's curve in `f64`, times 255, rounded), which the shaders read
-/// from a table: on a device whose `f32` product and quotient round as IEEE 754 asks,
-/// the same bytes.
+/// `f32` operations in their order (`tonemap.glsl`), then [`srgb_byte`] of the
+/// result, which the shaders read from a table: on a device whose `f32` product and
+/// quotient round as IEEE 754 asks, the same bytes.
 pub fn tonemap(rgb: [f32; 3], t: &Tonemap) -> [u8; 3] {
     rgb.map(|c| {
         let y = (c * t.exposure).max(0.0);
@@ -442,6 +447,6 @@ pub fn tonemap(rgb: [f32; 3], t: &Tonemap) -> [u8; 3] {
             ToneOperator::Clamp => y,
             ToneOperator::Reinhard => y / (1.0 + y),
         };
-        (srgb_encode(f64::from(y.clamp(0.0, 1.0))) * 255.0).round() as u8
+        srgb_byte(y)
     })
 }

@@ -272,8 +272,8 @@ pub(super) fn draw(
         if outputs.ldr && !fold {
             // Test-only (crate::test_hooks, LIGHTSUM_TEST_SLOW_PASS=tonemap:N): the same
             // idempotent pass N times in all, so the bench tests see a slower pass.
+            let table_at = super::resident::srgb_encode_at(r.scene.materials.len());
             for _ in 0..crate::test_hooks::slow_pass_repeats("tonemap") {
-                let table_at = super::resident::srgb_encode_at(r.scene.materials.len());
                 p.tonemap
                     .record(rec, &t.hdr, &t.ldr, r.material_texels(), &tonemap, table_at)?;
             }

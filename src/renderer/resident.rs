@@ -566,8 +566,12 @@ fn srgb_table() -> [f32; 256] {
     std::array::from_fn(|c| super::gbuffer_codec::srgb_to_linear(c as u8))
 }
 
-/// Bytes of [`srgb_table`].
+/// Bytes of [`srgb_table`] (`SRGB_TABLE_TEXELS` texels).
 const SRGB_DECODE_BYTES: u64 = std::mem::size_of::<[f32; 256]>() as u64;
+const _: () = assert!(
+    SRGB_DECODE_BYTES
+        == crate::gpu_types::SRGB_TABLE_TEXELS as u64 * crate::gpu::buffer::TEXEL_BYTES
+);
 
 /// Bytes of [`srgb_table`] and the sRGB encode table after it
 /// ([`super::srgb_encode`]).

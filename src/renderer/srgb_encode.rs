@@ -12,20 +12,13 @@
 //! above them; 1.0 takes the last bucket, whose byte or threshold gives 255; -0.0
 //! and NaN give 0 (their bits would name the last bucket).
 
-use crate::reference::srgb_encode;
+use crate::gpu_types::{SRGB_ENCODE_ENTRIES, SRGB_ENCODE_FIRST as FIRST};
+use crate::reference::srgb_byte;
 
-/// The first bucket's `bits >> 16`: 2⁻¹³.
-pub(crate) const FIRST: u32 = (127 - 13) << 7;
-/// Buckets: 13 octaves of 128.
-pub(crate) const ENTRIES: usize = 13 * 128;
+/// Buckets.
+const ENTRIES: usize = SRGB_ENCODE_ENTRIES as usize;
 /// Texels of the table (two entries of two words each per texel).
 pub(crate) const TEXELS: u64 = ENTRIES as u64 / 2;
-
-/// The exact byte of linear `c` (clamped to [0, 1]): sRGB's curve in `f64`, times
-/// 255, rounded, as `reference::tonemap` ends.
-pub(crate) fn srgb_byte(c: f32) -> u8 {
-    (srgb_encode(f64::from(c.clamp(0.0, 1.0))) * 255.0).round() as u8
-}
 
 /// Per bucket: its first value's byte and the bits of the smallest value in it with
 /// the next byte (+∞ where none). Built once per process (about 30,000 `powf`s).

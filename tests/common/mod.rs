@@ -74,12 +74,7 @@ fn to_png(
     scale: f32,
 ) -> image::RgbImage {
     let data: Vec<u8> = rgb
-        .flat_map(|c| {
-            c.map(|x| {
-                (lightsum::reference::srgb_encode((x * scale).clamp(0.0, 1.0) as f64) * 255.0)
-                    .round() as u8
-            })
-        })
+        .flat_map(|c| c.map(|x| lightsum::reference::srgb_byte(x * scale)))
         .collect();
     image::RgbImage::from_raw(width, height, data).unwrap()
 }
