@@ -85,7 +85,11 @@ layout(set = 0, binding = 10) uniform utextureBuffer count_texels;
 layout(std430, set = 0, binding = 11) readonly buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 12) readonly buffer Frame { CullFrame frame; };
 layout(set = 0, binding = 13) uniform utextureBuffer refined_texels;
-layout(std430, set = 0, binding = 14) readonly buffer RefinedCounts { uint refined_counts[]; };
+// Tiled: per (chunk, kind, block), the refined lists' lengths (refine.comp), as index
+// texels: llvmpipe loads a storage-buffer value whose index is not made of constants
+// and push constants lane by lane, passing each lane's value through memory, which
+// cost about a tenth of the one-light shade pass; a texel fetch is one gather.
+layout(set = 0, binding = 14) uniform utextureBuffer refined_count_texels;
 layout(std430, set = 0, binding = 15) writeonly buffer Ldr { uint ldr[]; }; // pc.tonemap; RGBA8
 
 layout(push_constant) uniform Push { ShadePush pc; };
@@ -174,7 +178,7 @@ vec3 sum_range(uint kind, uint model, uint begin, uint end, Material m, vec3 p, 
 uint refined_count(uint k) {
     uint blocks = f.tiles.x * f.tiles.y * BLOCKS_PER_TILE;
     uint block = gl_WorkGroupID.y * f.tiles.x * BLOCKS_PER_SIDE + gl_WorkGroupID.x;
-    return refined_counts[refined_count_index(pc.chunk, k, blocks, block)];
+    return texelFetch(refined_count_texels, int(refined_count_index(pc.chunk, k, blocks, block))).x;
 }
 
 // One segment of a cell's light list: tiled, the workgroup's refined list; clustered,

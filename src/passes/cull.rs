@@ -441,6 +441,9 @@ pub struct CullBuffers {
     pub index_views: IndexViews,
     /// Tiled: per (chunk, kind, block), the length of a refined list chunk.
     pub refined_counts: Buffer,
+    /// `refined_counts` as index texels, which the shade pass reads (llvmpipe loads a
+    /// storage-buffer value lane by lane where its index is not a push constant).
+    pub refined_counts_view: vk::BufferView,
     /// Blocks across the tiles (`BLOCKS_PER_TILE` × tiles).
     pub blocks: u64,
     /// Count's survivor list (`uvec4` per light; see `bin.comp`), which fill reads.
@@ -522,6 +525,7 @@ impl CullBuffers {
                 refined: vk::BufferView::null(),
             },
             refined_counts,
+            refined_counts_view: vk::BufferView::null(),
             blocks,
             survivors,
             survivors_view: vk::BufferView::null(),
@@ -546,6 +550,8 @@ impl CullBuffers {
         self.survivors_view = ctx.create_texel_view(&self.survivors, "cull.survivors.view")?;
         self.occupied_view = ctx.create_index_view(&self.occupied, "cull.occupied.view")?;
         self.counts_view = ctx.create_index_view(&self.counts, "cull.counts.view")?;
+        self.refined_counts_view =
+            ctx.create_index_view(&self.refined_counts, "cull.refined_counts.view")?;
         self.candidates_view = ctx.create_texel_view(&self.candidates, "cull.candidates.view")?;
         self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
         Ok(())
@@ -580,6 +586,14 @@ impl CullBuffers {
         Texels {
             buffer: &self.refined,
             view: self.index_views.refined,
+        }
+    }
+
+    /// The refined lists' lengths as index texels.
+    pub fn refined_count_texels(&self) -> Texels<'_> {
+        Texels {
+            buffer: &self.refined_counts,
+            view: self.refined_counts_view,
         }
     }
 
@@ -662,6 +676,18 @@ impl CullBuffers {
         }
         let desc = BufferDesc::gpu_only(bytes, self.refined_counts.desc.usage);
         let counts = ctx.create_buffer(desc, "cull.refined_counts")?;
+        let view = match ctx.create_index_view(&counts, "cull.refined_counts.view") {
+            Ok(v) => v,
+            Err(e) => {
+                ctx.destroy_buffer(counts);
+                return Err(e);
+            }
+        };
+        unsafe {
+            ctx.device
+                .destroy_buffer_view(self.refined_counts_view, None)
+        };
+        self.refined_counts_view = view;
         ctx.destroy_buffer(std::mem::replace(&mut self.refined_counts, counts));
         Ok(())
     }
@@ -689,6 +715,8 @@ impl CullBuffers {
             ctx.device.destroy_buffer_view(self.candidates_view, None);
             ctx.device.destroy_buffer_view(self.occupied_view, None);
             ctx.device.destroy_buffer_view(self.counts_view, None);
+            ctx.device
+                .destroy_buffer_view(self.refined_counts_view, None);
         }
         self.index_views.destroy(ctx);
         for b in [

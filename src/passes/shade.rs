@@ -43,7 +43,7 @@ bindings! {
         stats: buffer,
         frame: buffer,
         refined_texels: texels,
-        refined_counts: buffer,
+        refined_count_texels: texels,
         ldr: buffer,
     }
 }

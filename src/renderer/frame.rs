@@ -515,7 +515,7 @@ fn shade_bindings<'a>(t: &'a Targets, r: &'a Resident, layout: GbufferLayout) ->
         stats: &cb.stats,
         frame: &cb.frame,
         refined_texels: cb.refined_texels(),
-        refined_counts: &cb.refined_counts,
+        refined_count_texels: cb.refined_count_texels(),
         ldr: &t.ldr,
     }
 }
