@@ -250,10 +250,11 @@ void main() {
         // Every invocation goes on to the subgroup's one append: no early return.
         uint i = f.culled_begin + gl_GlobalInvocationID.x;
         bool light_of_mine = i < f.culled_end.z;
-        // The position and the range only (light texels 0 and 4: decode_light).
+        // The position and the range only (light texel 0: decode_light).
         int at_light = int(min(i, f.culled_end.z - 1u) * LIGHT_TEXELS);
-        vec3 c = uintBitsToFloat(texelFetch(light_texels, at_light).xyz);
-        float r = uintBitsToFloat(texelFetch(light_texels, at_light + 4).z);
+        vec4 sphere = uintBitsToFloat(texelFetch(light_texels, at_light));
+        vec3 c = sphere.xyz;
+        float r = sphere.w;
         CellRange cr;
         bool candidate = cell_range(c, r, cr) && light_of_mine;
         // The subgroup appends its candidates with one atomic, and counts the

@@ -28,7 +28,9 @@ struct Child {
 };
 
 Light dark_light() {
-    return Light(vec3(0.0), 0u, vec3(0.0, 0.0, 1.0), 0.0, vec3(0.0), 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    // position, range, intensity, inv_range, a1..a3, r_min, direction, kind, spot_exponent,
+    // cos_cutoff, cos_inner, pad.
+    return Light(vec3(0.0), 0.0, vec3(0.0), 0.0, 1.0, 0.0, 0.0, 0.0, vec3(0.0, 0.0, 1.0), 0u, 0.0, 0.0, 0.0, 0.0);
 }
 
 // Light j of the kind (of its lights) as a child: its own bounds and itself.

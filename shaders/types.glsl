@@ -31,21 +31,24 @@ const uint NO_MATERIAL = 0xffffffffu;
 const uint NO_TEXTURE = 0xffffffffu;
 
 struct Light {
+    // Texels 0-2 hold all a point light's term and culling read, so that a pass over
+    // point lights fetches three of the five (the compiler drops the fetches of fields
+    // nothing reads); texels 3-4 the direction and cone of spot and directional lights.
     vec3 position;       // point, spot
-    uint kind;
-    vec3 direction;      // directional: direction light travels; spot: cone axis (unit)
+    float range;         // culling bound: beyond it, I spot att < epsilon (inf: never culled)
+    vec3 intensity;      // RGB
+    float inv_range;     // att *= clamp(1 - (d inv_range)^4, 0, 1); 0 where unbounded
     // att(d) = 1 / (a1 + a2 d + a3 max(d, r_min)^2): every form of DESIGN.md without a
     // branch. None: (1, 0, 0, 0); 1/max(d, r_min)^2: (0, 0, 1, r_min); polynomial: (a1, a2, a3, 0).
-    float r_min;
-    vec3 intensity;      // RGB
-    float spot_exponent; // k of cos^k(theta)
-    float cos_cutoff;    // cos(theta_L); smooth spot: cos(outer angle)
     float a1;
     float a2;
     float a3;
+    float r_min;
+    vec3 direction;      // directional: direction light travels; spot: cone axis (unit)
+    uint kind;
+    float spot_exponent; // k of cos^k(theta)
+    float cos_cutoff;    // cos(theta_L); smooth spot: cos(outer angle)
     float cos_inner;     // smooth spot: cos(inner angle)
-    float inv_range;     // att *= clamp(1 - (d inv_range)^4, 0, 1); 0 where unbounded
-    float range;         // culling bound: beyond it, I spot att < epsilon (inf: never culled)
     float _pad2;
 };
 
@@ -78,23 +81,25 @@ const uint SRGB_ENCODE_FIRST = (127u - 13u) << 7u;
 const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
 
 // A light from its five texels.
-Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 u3, uvec4 u4) {
-    vec4 t3 = uintBitsToFloat(u3);
+Light decode_light(uvec4 u0, uvec4 u1, uvec4 u2, uvec4 t3, uvec4 u4) {
+    vec4 t0 = uintBitsToFloat(u0);
+    vec4 t1 = uintBitsToFloat(u1);
+    vec4 t2 = uintBitsToFloat(u2);
     vec4 t4 = uintBitsToFloat(u4);
     Light l;
-    l.position = uintBitsToFloat(t0.xyz);
-    l.kind = t0.w;
-    l.direction = uintBitsToFloat(t1.xyz);
-    l.r_min = uintBitsToFloat(t1.w);
-    l.intensity = uintBitsToFloat(t2.xyz);
-    l.spot_exponent = uintBitsToFloat(t2.w);
-    l.cos_cutoff = t3.x;
-    l.a1 = t3.y;
-    l.a2 = t3.z;
-    l.a3 = t3.w;
-    l.cos_inner = t4.x;
-    l.inv_range = t4.y;
-    l.range = t4.z;
+    l.position = t0.xyz;
+    l.range = t0.w;
+    l.intensity = t1.xyz;
+    l.inv_range = t1.w;
+    l.a1 = t2.x;
+    l.a2 = t2.y;
+    l.a3 = t2.z;
+    l.r_min = t2.w;
+    l.direction = uintBitsToFloat(t3.xyz);
+    l.kind = t3.w;
+    l.spot_exponent = t4.x;
+    l.cos_cutoff = t4.y;
+    l.cos_inner = t4.z;
     l._pad2 = t4.w;
     return l;
 }
@@ -102,11 +107,11 @@ Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 u3, uvec4 u4) {
 // A light as its texels (decode_light's inverse).
 uvec4[LIGHT_TEXELS] encode_light(Light l) {
     uvec4 w[LIGHT_TEXELS];
-    w[0] = uvec4(floatBitsToUint(l.position), l.kind);
-    w[1] = uvec4(floatBitsToUint(l.direction), floatBitsToUint(l.r_min));
-    w[2] = uvec4(floatBitsToUint(l.intensity), floatBitsToUint(l.spot_exponent));
-    w[3] = floatBitsToUint(vec4(l.cos_cutoff, l.a1, l.a2, l.a3));
-    w[4] = floatBitsToUint(vec4(l.cos_inner, l.inv_range, l.range, l._pad2));
+    w[0] = floatBitsToUint(vec4(l.position, l.range));
+    w[1] = floatBitsToUint(vec4(l.intensity, l.inv_range));
+    w[2] = floatBitsToUint(vec4(l.a1, l.a2, l.a3, l.r_min));
+    w[3] = uvec4(floatBitsToUint(l.direction), l.kind);
+    w[4] = floatBitsToUint(vec4(l.spot_exponent, l.cos_cutoff, l.cos_inner, l._pad2));
     return w;
 }
 

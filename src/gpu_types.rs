@@ -46,21 +46,21 @@ pub const NO_TEXTURE: u32 = u32::MAX;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuLight {
     pub position: [f32; 3],
-    pub kind: u32,
-    pub direction: [f32; 3],
-    /// att(d) = 1 / (a1 + a2·d + a3·max(d, r_min)²), which holds every form.
-    pub r_min: f32,
+    /// Culling bound: beyond it I·spot·att < ε (infinite: never culled).
+    pub range: f32,
     pub intensity: [f32; 3],
-    pub spot_exponent: f32,
-    pub cos_cutoff: f32,
+    /// att *= clamp(1 − (d·inv_range)⁴, 0, 1); 0 where the light is unbounded.
+    pub inv_range: f32,
+    /// att(d) = 1 / (a1 + a2·d + a3·max(d, r_min)²), which holds every form.
     pub a1: f32,
     pub a2: f32,
     pub a3: f32,
+    pub r_min: f32,
+    pub direction: [f32; 3],
+    pub kind: u32,
+    pub spot_exponent: f32,
+    pub cos_cutoff: f32,
     pub cos_inner: f32,
-    /// att *= clamp(1 − (d·inv_range)⁴, 0, 1); 0 where the light is unbounded.
-    pub inv_range: f32,
-    /// Culling bound: beyond it I·spot·att < ε (infinite: never culled).
-    pub range: f32,
     pub _pad: f32,
 }
 
@@ -300,16 +300,15 @@ pub struct GpuVertex {
 
 const _: () = {
     assert!(size_of::<GpuLight>() == 80);
-    assert!(offset_of!(GpuLight, cos_inner) == 64);
-    assert!(offset_of!(GpuLight, kind) == 12);
-    assert!(offset_of!(GpuLight, direction) == 16);
-    assert!(offset_of!(GpuLight, r_min) == 28);
-    assert!(offset_of!(GpuLight, intensity) == 32);
-    assert!(offset_of!(GpuLight, spot_exponent) == 44);
-    assert!(offset_of!(GpuLight, cos_cutoff) == 48);
-    assert!(offset_of!(GpuLight, a1) == 52);
-    assert!(offset_of!(GpuLight, a2) == 56);
-    assert!(offset_of!(GpuLight, a3) == 60);
+    assert!(offset_of!(GpuLight, range) == 12);
+    assert!(offset_of!(GpuLight, intensity) == 16);
+    assert!(offset_of!(GpuLight, inv_range) == 28);
+    assert!(offset_of!(GpuLight, a1) == 32);
+    assert!(offset_of!(GpuLight, r_min) == 44);
+    assert!(offset_of!(GpuLight, direction) == 48);
+    assert!(offset_of!(GpuLight, kind) == 60);
+    assert!(offset_of!(GpuLight, spot_exponent) == 64);
+    assert!(offset_of!(GpuLight, cos_inner) == 72);
 
     assert!(size_of::<GpuMaterial>() == 80);
     assert!(offset_of!(GpuMaterial, roughness) == 44);
@@ -358,7 +357,6 @@ const _: () = {
     assert!(offset_of!(FarfieldPush, error) == 40);
     assert!(size_of::<GpuTreeInfo>() == 48);
     assert!(offset_of!(GpuCullStats, survivors) == 16);
-    assert!(offset_of!(GpuLight, range) == 72);
     assert!(size_of::<GpuMapRef>() == 32);
     assert!(offset_of!(GpuMapRef, slot) == 12);
     assert!(offset_of!(GpuMapRef, row1) == 16);
