@@ -80,27 +80,27 @@ const uint SRGB_TABLE_TEXELS = 64u;
 const uint SRGB_ENCODE_FIRST = (127u - 13u) << 7u;
 const uint SRGB_ENCODE_ENTRIES = 13u * 128u;
 
-// A light from its five texels.
-Light decode_light(uvec4 u0, uvec4 u1, uvec4 u2, uvec4 t3, uvec4 u4) {
-    vec4 t0 = uintBitsToFloat(u0);
-    vec4 t1 = uintBitsToFloat(u1);
-    vec4 t2 = uintBitsToFloat(u2);
-    vec4 t4 = uintBitsToFloat(u4);
+// A light from its five texels: 0-2 and 4 hold floats, 3 the direction and the kind.
+Light decode_light(uvec4 t0, uvec4 t1, uvec4 t2, uvec4 t3, uvec4 t4) {
+    vec4 f0 = uintBitsToFloat(t0);
+    vec4 f1 = uintBitsToFloat(t1);
+    vec4 f2 = uintBitsToFloat(t2);
+    vec4 f4 = uintBitsToFloat(t4);
     Light l;
-    l.position = t0.xyz;
-    l.range = t0.w;
-    l.intensity = t1.xyz;
-    l.inv_range = t1.w;
-    l.a1 = t2.x;
-    l.a2 = t2.y;
-    l.a3 = t2.z;
-    l.r_min = t2.w;
+    l.position = f0.xyz;
+    l.range = f0.w;
+    l.intensity = f1.xyz;
+    l.inv_range = f1.w;
+    l.a1 = f2.x;
+    l.a2 = f2.y;
+    l.a3 = f2.z;
+    l.r_min = f2.w;
     l.direction = uintBitsToFloat(t3.xyz);
     l.kind = t3.w;
-    l.spot_exponent = t4.x;
-    l.cos_cutoff = t4.y;
-    l.cos_inner = t4.z;
-    l._pad2 = t4.w;
+    l.spot_exponent = f4.x;
+    l.cos_cutoff = f4.y;
+    l.cos_inner = f4.z;
+    l._pad2 = f4.w;
     return l;
 }
 

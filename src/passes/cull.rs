@@ -442,7 +442,8 @@ pub struct CullBuffers {
     /// Tiled: per (chunk, kind, block), the length of a refined list chunk.
     pub refined_counts: Buffer,
     /// `refined_counts` as index texels, which the shade pass reads (llvmpipe loads a
-    /// storage-buffer value lane by lane where its index is not a push constant).
+    /// storage-buffer value lane by lane where its index is not made of constants and
+    /// push constants).
     pub refined_counts_view: vk::BufferView,
     /// Blocks across the tiles (`BLOCKS_PER_TILE` × tiles).
     pub blocks: u64,
