@@ -20,11 +20,16 @@ if [ "$#" -eq 0 ]; then
     # The soak (tests/soak.rs: one renderer, 10,000 small frames, a minute or more of
     # mostly one core's work) runs in a process of its own beside the rest: the unit
     # tests, the integration suite (tests/suite.rs, one binary), the doc tests and the
-    # examples; its output comes at the end.
+    # examples; its output comes at the end. The suite runs one test at a time:
+    # Debian 12's validation layer (1.3.239) looks a handle's layer data up in a map
+    # that creating an instance or device writes without a lock (fixed in later
+    # layers: KhronosGroup/Vulkan-ValidationLayers#4391), so a test creating its
+    # renderer beside another's Vulkan calls can crash the process (seen once, a
+    # SIGSEGV inside the layer). One at a time: 157-172 s for the suite here, against 76 s two at a time.
     cargo test --release "${features[@]}" --all-targets --no-run
     cargo test --release "${features[@]}" --test soak >"$out/soak.log" 2>&1 &
     soak=$!
-    cargo test --release "${features[@]}" --lib --bins --examples --test suite
+    RUST_TEST_THREADS=1 cargo test --release "${features[@]}" --lib --bins --examples --test suite
 else
     cargo test --release "${features[@]}" --all-targets "$@"
 fi

@@ -345,12 +345,24 @@ fn interrupt_render(args: &[&str], out: &Path, signals: usize) -> (Option<i32>, 
 
 /// Ctrl-C stops a render between frames: exit code 130, a message, no output file
 /// (not even the temporary one), and validation silent (the device was idle when
-/// the renderer was destroyed).
+/// the renderer was destroyed). 1,000 naive frames of 100 lights at 320×320: far
+/// more than fit in the 1.5 s before the signal (1,000 frames of one light at 64×64
+/// did fit, once, on an idle machine).
 #[test]
 fn ctrl_c_stops_a_render_with_130_and_no_file() {
     let out = tmp("interrupted.png");
     let args = [
-        "sphere", "--width", "64", "--height", "64", "--frames", "1000",
+        "sphere",
+        "--width",
+        "320",
+        "--height",
+        "320",
+        "--lights",
+        "100",
+        "--culling",
+        "naive",
+        "--frames",
+        "1000",
     ];
     let (code, stderr, _) = interrupt_render(&args, &out, 1);
     assert_eq!(code, Some(130), "{stderr}");
