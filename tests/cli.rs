@@ -302,15 +302,21 @@ fn files_like(out: &Path) -> Vec<std::path::PathBuf> {
         .collect()
 }
 
-/// Starts `lightsum render ARGS -o out`, waits until it says it is rendering, and
+/// Starts `lightsum render` of `frames` naive frames of the sphere scene with
+/// `lights` lights at 320×320 into `out`, waits until it says it is rendering, and
 /// sends it SIGINT `signals` times; its exit status, its stderr and the seconds from
 /// the last signal to its exit.
-fn interrupt_render(args: &[&str], out: &Path, signals: usize) -> (Option<i32>, String, f64) {
+fn interrupt_render(
+    lights: u32,
+    frames: u32,
+    out: &Path,
+    signals: usize,
+) -> (Option<i32>, String, f64) {
     use std::io::{BufRead, BufReader, Read};
     let mut child = Command::new(env!("CARGO_BIN_EXE_lightsum"))
-        .arg("render")
-        .args(args)
-        .arg("-o")
+        .args(["render", "sphere", "--width", "320", "--height", "320"])
+        .args(["--culling", "naive", "--lights", &lights.to_string()])
+        .args(["--frames", &frames.to_string(), "-o"])
         .arg(out)
         .env("LIGHTSUM_VALIDATION", "sync")
         .stdout(std::process::Stdio::null())
@@ -351,20 +357,7 @@ fn interrupt_render(args: &[&str], out: &Path, signals: usize) -> (Option<i32>, 
 #[test]
 fn ctrl_c_stops_a_render_with_130_and_no_file() {
     let out = tmp("interrupted.png");
-    let args = [
-        "sphere",
-        "--width",
-        "320",
-        "--height",
-        "320",
-        "--lights",
-        "100",
-        "--culling",
-        "naive",
-        "--frames",
-        "1000",
-    ];
-    let (code, stderr, _) = interrupt_render(&args, &out, 1);
+    let (code, stderr, _) = interrupt_render(100, 1000, &out, 1);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     assert!(!stderr.contains("validation:"), "{stderr}");
@@ -378,20 +371,7 @@ fn ctrl_c_stops_a_render_with_130_and_no_file() {
 #[test]
 fn a_second_ctrl_c_quits_at_once() {
     let out = tmp("interrupted-twice.png");
-    let args = [
-        "sphere",
-        "--width",
-        "320",
-        "--height",
-        "320",
-        "--lights",
-        "200000",
-        "--culling",
-        "naive",
-        "--frames",
-        "3",
-    ];
-    let (code, stderr, seconds) = interrupt_render(&args, &out, 2);
+    let (code, stderr, seconds) = interrupt_render(200_000, 3, &out, 2);
     assert_eq!(code, Some(130), "{stderr}");
     assert!(
         seconds < 15.0,
