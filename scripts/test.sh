@@ -22,10 +22,11 @@ if [ "$#" -eq 0 ]; then
     # tests, the integration suite (tests/suite.rs, one binary), the doc tests and the
     # examples; its output comes at the end. The suite runs one test at a time:
     # Debian 12's validation layer (1.3.239) looks a handle's layer data up in a map
-    # that creating an instance or device writes without a lock (fixed in later
-    # layers: KhronosGroup/Vulkan-ValidationLayers#4391), so a test creating its
-    # renderer beside another's Vulkan calls can crash the process (seen once, a
-    # SIGSEGV inside the layer). One at a time: 157-172 s for the suite here, against 76 s two at a time.
+    # that creating an instance or device writes without a lock
+    # (KhronosGroup/Vulkan-ValidationLayers#4391), so a test creating its renderer
+    # beside another's Vulkan calls can crash the process (seen once, a SIGSEGV inside
+    # the layer). One at a time: 157-172 s for the suite here, against 76 s two at a
+    # time (docs/testing.md).
     cargo test --release "${features[@]}" --all-targets --no-run
     cargo test --release "${features[@]}" --test soak >"$out/soak.log" 2>&1 &
     soak=$!
