@@ -44,8 +44,9 @@ void main() {
         kind = findLSB(push.kinds & ~((2u << kind) - 1u));
     }
     // A tile's blocks are neighbouring invocations, which walk the same list.
-    uint tile = (x % blocks) / BLOCKS_PER_TILE;
-    uint within = (x % blocks) % BLOCKS_PER_TILE;
+    uint n = x % blocks;
+    uint tile = n / BLOCKS_PER_TILE;
+    uint within = n % BLOCKS_PER_TILE;
     uint chunk = gl_GlobalInvocationID.y;
     uvec2 b = uvec2(tile % tiles_x, tile / tiles_x) * BLOCKS_PER_SIDE
         + uvec2(within % BLOCKS_PER_SIDE, within / BLOCKS_PER_SIDE);

@@ -92,6 +92,37 @@ bindings! {
     }
 }
 
+/// `buffers` (replacements being made) and a view of each, made by `make` with
+/// `names`; where a view cannot be made, the buffers and the views already made are
+/// destroyed and the error returned, so the buffers being replaced stay as they were.
+fn views_or_destroy<const N: usize>(
+    ctx: &Context,
+    buffers: [Buffer; N],
+    names: [&str; N],
+    make: impl Fn(&Buffer, &str) -> Result<vk::BufferView>,
+) -> Result<([Buffer; N], [vk::BufferView; N])> {
+    let views = crate::gpu::buffer::make_all(
+        std::array::from_fn(|i| (&buffers[i], names[i])),
+        |(b, name)| make(b, name),
+        |v| unsafe { ctx.device.destroy_buffer_view(v, None) },
+    );
+    match views {
+        Ok(views) => Ok((buffers, views)),
+        Err(e) => {
+            buffers.into_iter().for_each(|b| ctx.destroy_buffer(b));
+            Err(e)
+        }
+    }
+}
+
+/// Destroys the view in `slot` and puts `view` there.
+fn replace_view(ctx: &Context, slot: &mut vk::BufferView, view: vk::BufferView) {
+    unsafe {
+        ctx.device
+            .destroy_buffer_view(std::mem::replace(slot, view), None)
+    };
+}
+
 /// The culling pipelines.
 pub struct CullPasses {
     tile_bounds: ComputePass,
@@ -610,28 +641,14 @@ impl CullBuffers {
             ("cull.survivors", BufferDesc::gpu_only(bytes, usage)),
             ("cull.candidates", BufferDesc::gpu_only(bytes, usage)),
         ])?;
-        let views = crate::gpu::buffer::make_all(
-            [
-                (&survivors, "cull.survivors.view"),
-                (&candidates, "cull.candidates.view"),
-            ],
-            |(b, name)| ctx.create_texel_view(b, name),
-            |v| unsafe { ctx.device.destroy_buffer_view(v, None) },
-        );
-        let [survivors_view, candidates_view] = match views {
-            Ok(v) => v,
-            Err(e) => {
-                ctx.destroy_buffer(survivors);
-                ctx.destroy_buffer(candidates);
-                return Err(e);
-            }
-        };
-        unsafe {
-            ctx.device.destroy_buffer_view(self.survivors_view, None);
-            ctx.device.destroy_buffer_view(self.candidates_view, None);
-        }
-        self.survivors_view = survivors_view;
-        self.candidates_view = candidates_view;
+        let ([survivors, candidates], [survivors_view, candidates_view]) = views_or_destroy(
+            ctx,
+            [survivors, candidates],
+            ["cull.survivors.view", "cull.candidates.view"],
+            |b, name| ctx.create_texel_view(b, name),
+        )?;
+        replace_view(ctx, &mut self.survivors_view, survivors_view);
+        replace_view(ctx, &mut self.candidates_view, candidates_view);
         ctx.destroy_buffer(std::mem::replace(&mut self.survivors, survivors));
         ctx.destroy_buffer(std::mem::replace(&mut self.candidates, candidates));
         Ok(())
@@ -677,18 +694,11 @@ impl CullBuffers {
         }
         let desc = BufferDesc::gpu_only(bytes, self.refined_counts.desc.usage);
         let counts = ctx.create_buffer(desc, "cull.refined_counts")?;
-        let view = match ctx.create_index_view(&counts, "cull.refined_counts.view") {
-            Ok(v) => v,
-            Err(e) => {
-                ctx.destroy_buffer(counts);
-                return Err(e);
-            }
-        };
-        unsafe {
-            ctx.device
-                .destroy_buffer_view(self.refined_counts_view, None)
-        };
-        self.refined_counts_view = view;
+        let ([counts], [view]) =
+            views_or_destroy(ctx, [counts], ["cull.refined_counts.view"], |b, name| {
+                ctx.create_index_view(b, name)
+            })?;
+        replace_view(ctx, &mut self.refined_counts_view, view);
         ctx.destroy_buffer(std::mem::replace(&mut self.refined_counts, counts));
         Ok(())
     }
