@@ -33,11 +33,17 @@ vec2 oct_encode(vec3 v) {
     return v.z >= 0.0 ? p : (1.0 - abs(p.yx)) * sign_not_zero(p);
 }
 
-// The unit vector of a point of [-1, 1]^2 (oct_encode's inverse).
-vec3 oct_decode(vec2 p) {
+// The point of the octahedron |x| + |y| + |z| = 1 that a point of [-1, 1]^2 unfolds
+// from: oct_decode's direction before it is normalised.
+vec3 oct_direction(vec2 p) {
     vec3 v = vec3(p, 1.0 - abs(p.x) - abs(p.y));
     v.xy = v.z >= 0.0 ? v.xy : (1.0 - abs(v.yx)) * sign_not_zero(v.xy);
-    return normalize(v);
+    return v;
+}
+
+// The unit vector of a point of [-1, 1]^2 (oct_encode's inverse).
+vec3 oct_decode(vec2 p) {
+    return normalize(oct_direction(p));
 }
 
 uint pack_normal(vec3 n) {
@@ -46,6 +52,12 @@ uint pack_normal(vec3 n) {
 
 vec3 unpack_normal(uint bits) {
     return oct_decode(unpackSnorm2x16(bits));
+}
+
+// unpack_normal's direction unnormalised (a positive multiple of it, |v|_1 = 1): where
+// only the sign of <n, t> matters, as for culling lights behind a surface.
+vec3 unpack_normal_direction(uint bits) {
+    return oct_direction(unpackSnorm2x16(bits));
 }
 
 const float SNORM15 = 16383.0;

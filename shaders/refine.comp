@@ -1,8 +1,9 @@
 #version 460
 // Tiled culling's last step: each block's share of its tile's list (a block is
 // BLOCK_SIZE^2 pixels, one workgroup of the shade pass): the lights whose sphere
-// meets the bounding box of the block's surface points (from tile_bounds.comp), in
-// list order. One invocation per (kind with culled lights, block, chunk of
+// meets the bounding box of the block's surface points (from tile_bounds.comp) and,
+// in the FACING variant, that may face one of them (may_face in cull.glsl: a light
+// behind every point's tangent plane adds a term of zero at each), in list order. One invocation per (kind with culled lights, block, chunk of
 // push.chunk list positions),
 // so that the shade pass's dispatch k reads what chunk k kept, and no invocation
 // loops more than push.chunk times (llvmpipe ends a shader's loops after 65535
@@ -15,7 +16,7 @@
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 layout(set = 0, binding = 0) uniform utextureBuffer light_texels; // fetch_light
-layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockBox boxes[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Boxes { BlockSurface boxes[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Counts { uint counts[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Offsets { uint offsets[]; };
 layout(set = 0, binding = 4) uniform utextureBuffer list_texels;
@@ -25,6 +26,10 @@ layout(std430, set = 0, binding = 6) writeonly buffer RefinedCounts { uint refin
 layout(std430, set = 0, binding = 7) readonly buffer Frame { CullFrame pc; };
 // kinds: bit k set where culled kind k has lights.
 layout(push_constant) uniform Push { uint chunk; uint kinds; } push;
+// FACING: lights are also tested with may_face, against the normal bounds of
+// tile_bounds.comp's STAGE_FACING, which the host dispatches first (where the
+// lists are long enough for it to pay: frame.rs, `facing`).
+layout(constant_id = 0) const bool FACING = true;
 
 void main() {
     // The Frame values before any branch: llvmpipe loads a storage buffer's value lane
@@ -57,13 +62,14 @@ void main() {
     uint first = chunk * push.chunk;
     uint last = min(count, first + push.chunk);
     uint at = refined_begin(base, count, within, first);
-    vec3 lo = boxes[block].lo.xyz;
-    vec3 hi = boxes[block].hi.xyz;
+    BlockSurface surface = boxes[block];
+    vec3 lo = surface.box.lo.xyz;
+    vec3 hi = surface.box.hi.xyz;
     uint kept = 0u;
     for (uint j = first; j < last; ++j) {
         uint i = texelFetch(list_texels, int(base + j)).x;
         Light light = fetch_light(light_texels, i);
-        if (sphere_meets_box(light.position, light.range, lo, hi)) {
+        if (sphere_meets_box(light.position, light.range, lo, hi) && (!FACING || may_face(light.position, light.range, surface))) {
             refined[at + kept] = i;
             kept += 1u;
         }

@@ -1,17 +1,23 @@
 #version 460
 // Per block (BLOCK_SIZE^2 pixels, the shade pass's workgroup) and per tile: the
 // world-space bounding box of the covered pixels' surface points; per frame: the
-// view-depth range of those points. Two dispatches of this shader (STAGE):
+// view-depth range of those points; and, for tiled frames with long lists, the
+// bounds of each block's normals. Dispatches of this shader (STAGE):
 //
 // STAGE_BLOCKS: a workgroup of BLOCK_SIZE invocations per block, one per column,
 // each walking its column's BLOCK_SIZE pixels, then the workgroup's minimum and
 // maximum. Where a subgroup holds the whole workgroup (SUBGROUP_HOLDS_BLOCK: a
 // subgroup of at least BLOCK_SIZE invocations), subgroup operations reduce it;
-// smaller subgroups go through shared memory. Writes the block's box, with its view
-// depth range in lo.w and hi.w.
+// smaller subgroups go through shared memory. Writes the box of the block's surface
+// (cull.glsl's BlockSurface.box), with its view depth range in lo.w and hi.w.
 //
 // STAGE_TILES: one invocation per tile: the union of its blocks' boxes, and the
 // frame's depth range.
+//
+// STAGE_FACING: as STAGE_BLOCKS, the bounds of the block's normals and of <n, p>
+// (BlockSurface.n_lo, n_hi) that refine.comp's may_face tests lights against. The
+// host dispatches it, after the count pass, only where the lists are long enough
+// for the lights it drops to pay for it (frame.rs, `facing`).
 //
 // On llvmpipe one invocation per tile walking all its pixels in a loop cost 15 ms
 // at 960×540, this 2 ms: a short loop unrolls into straight code, and the lanes
@@ -20,6 +26,7 @@
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #include "types.glsl"
 #include "cull.glsl"
+#include "gbuffer_pack.glsl"
 
 layout(local_size_x = BLOCK_SIZE, local_size_y = 1, local_size_z = 1) in;
 
@@ -27,16 +34,21 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(std430, set = 0, binding = 1) writeonly buffer Tiles { BlockBox tile_boxes[]; };
 layout(std430, set = 0, binding = 2) buffer Stats { CullStats stats; };
 layout(std430, set = 0, binding = 3) readonly buffer Frame { CullFrame pc; };
-layout(std430, set = 0, binding = 4) buffer Boxes { BlockBox boxes[]; };
+layout(std430, set = 0, binding = 4) buffer Boxes { BlockSurface boxes[]; };
+layout(set = 0, binding = 5, r32ui) uniform readonly uimage2D g_normal;
 
 const uint STAGE_BLOCKS = 0u;
 const uint STAGE_TILES = 1u;
+const uint STAGE_FACING = 2u;
 layout(constant_id = 0) const uint STAGE = STAGE_BLOCKS;
 layout(constant_id = 1) const bool SUBGROUP_HOLDS_BLOCK = true;
+const bool FACING = STAGE == STAGE_FACING;
 
 // Shared-memory reduction for subgroups smaller than a block's row.
 shared vec4 shared_lo[BLOCK_SIZE];
 shared vec4 shared_hi[BLOCK_SIZE];
+shared vec4 shared_n_lo[BLOCK_SIZE];
+shared vec3 shared_n_hi[BLOCK_SIZE];
 
 void block_bounds() {
     uvec2 block = gl_WorkGroupID.xy;
@@ -49,6 +61,9 @@ void block_bounds() {
     // lo.w, hi.w: the view depth range.
     vec4 lo = vec4(vec3(FLOAT_MAX), uintBitsToFloat(EMPTY_MIN));
     vec4 hi = vec4(vec3(-FLOAT_MAX), 0.0);
+    // n_lo.w: the smallest <n, p>.
+    vec4 n_lo = vec4(FLOAT_MAX);
+    vec3 n_hi = vec3(-FLOAT_MAX);
     for (uint row = 0u; row < BLOCK_SIZE; ++row) {
         // Loaded at a pixel clamped into the image, and selected out beyond its
         // edge or where nothing covers it, without a branch: llvmpipe runs both
@@ -58,23 +73,46 @@ void block_bounds() {
         bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
         float z = max(dot(p.xyz - eye, forward), 1e-6);
         vec4 q = vec4(p.xyz, z);
-        lo = covered ? min(lo, q) : lo;
-        hi = covered ? max(hi, q) : hi;
+        if (!FACING) {
+            lo = covered ? min(lo, q) : lo;
+            hi = covered ? max(hi, q) : hi;
+        } else {
+            // The direction of the normal the shade pass decodes (surface.glsl), not
+            // normalised: a positive multiple of it faces the same lights.
+            vec3 n = unpack_normal_direction(imageLoad(g_normal, min(px, last)).r);
+            vec4 m = vec4(n, dot(n, p.xyz));
+            n_lo = covered ? min(n_lo, m) : n_lo;
+            n_hi = covered ? max(n_hi, n) : n_hi;
+        }
     }
     if (SUBGROUP_HOLDS_BLOCK) {
-        lo = subgroupMin(lo);
-        hi = subgroupMax(hi);
+        if (!FACING) {
+            lo = subgroupMin(lo);
+            hi = subgroupMax(hi);
+        } else {
+            n_lo = subgroupMin(n_lo);
+            n_hi = subgroupMax(n_hi);
+        }
     } else {
         shared_lo[column] = lo;
         shared_hi[column] = hi;
+        shared_n_lo[column] = n_lo;
+        shared_n_hi[column] = n_hi;
         barrier();
         for (uint c = 0u; c < BLOCK_SIZE; ++c) {
             lo = min(lo, shared_lo[c]);
             hi = max(hi, shared_hi[c]);
+            n_lo = min(n_lo, shared_n_lo[c]);
+            n_hi = max(n_hi, shared_n_hi[c]);
         }
     }
-    if (column == 0u) {
-        boxes[block.y * gl_NumWorkGroups.x + block.x] = BlockBox(lo, hi);
+    uint at = block.y * gl_NumWorkGroups.x + block.x;
+    if (column == 0u && !FACING) {
+        boxes[at].box = BlockBox(lo, hi);
+    }
+    if (column == 0u && FACING) {
+        boxes[at].n_lo = n_lo;
+        boxes[at].n_hi = vec4(n_hi, 0.0);
     }
 }
 
@@ -92,7 +130,7 @@ void tile_bounds() {
     vec4 hi = vec4(-FLOAT_MAX);
     for (uint b = 0u; b < BLOCKS_PER_TILE; ++b) {
         uvec2 block = t * BLOCKS_PER_SIDE + uvec2(b % BLOCKS_PER_SIDE, b / BLOCKS_PER_SIDE);
-        BlockBox box = boxes[block.y * blocks_x + block.x];
+        BlockBox box = boxes[block.y * blocks_x + block.x].box;
         lo = min(lo, box.lo);
         hi = max(hi, box.hi);
     }
@@ -105,7 +143,7 @@ void tile_bounds() {
 }
 
 void main() {
-    if (STAGE == STAGE_BLOCKS) {
+    if (STAGE != STAGE_TILES) {
         block_bounds();
     } else {
         tile_bounds();

@@ -19,6 +19,10 @@
 //! `LIGHTSUM_TEST_WORKGROUP_BLOCKS=1` makes the far field's block pass run a
 //! workgroup of 8×8 invocations per block, as on GPUs, instead of one subgroup per
 //! block on CPU devices (`tests/cli.rs` compares the two).
+//!
+//! `LIGHTSUM_TEST_FACING=on|off` makes every tiled frame's refinement test (or not
+//! test) whether each light faces the block, whatever the frame's light count
+//! (`tests/cli.rs` renders the same frames both ways).
 
 use std::sync::OnceLock;
 
@@ -65,6 +69,22 @@ pub(crate) fn forced_shade_loops() -> Option<bool> {
             None
         }
     })
+}
+
+/// Whether tiled refinement tests facing, forced by `LIGHTSUM_TEST_FACING=on|off`;
+/// `None` as the frame's culled lights ask.
+pub(crate) fn forced_facing() -> Option<bool> {
+    static FORCED: OnceLock<Option<bool>> = OnceLock::new();
+    *FORCED.get_or_init(
+        || match std::env::var("LIGHTSUM_TEST_FACING").ok()?.as_str() {
+            "on" => Some(true),
+            "off" => Some(false),
+            other => {
+                eprintln!("lightsum: ignoring LIGHTSUM_TEST_FACING={other} (expected on or off)");
+                None
+            }
+        },
+    )
 }
 
 fn slow_pass(pass: &str) -> Option<u32> {

@@ -451,24 +451,52 @@ fn unrolled_and_rolled_shade_loops_render_the_same_image() {
             render_160x90(&args, &out, ("LIGHTSUM_TEST_SHADE_LOOPS", loops))
         };
         let (rolled, unrolled) = (render("rolled"), render("unrolled"));
-        let lit = rolled
-            .pixels()
-            .filter(|p| p.0[0] + p.0[1] + p.0[2] > 0.1)
-            .count();
-        assert!(lit > 160 * 90 / 3, "{culling}: {lit} lit pixels");
         // Naive bit for bit; tiled lists are filled with atomics, so their order, and
         // the sum's rounding, changes from frame to frame.
         let tolerance = if culling == "naive" { 0.0 } else { 1e-5 };
-        for (i, (a, b)) in rolled.pixels().zip(unrolled.pixels()).enumerate() {
-            for c in 0..4 {
-                let d = (a.0[c] - b.0[c]).abs();
-                assert!(
-                    d <= tolerance * a.0[c].abs(),
-                    "{culling}: pixel {i}: {a:?} against {b:?}"
-                );
-            }
+        assert_lit_and_alike(culling, &rolled, &unrolled, tolerance);
+    }
+}
+
+/// `a` has a third of its pixels lit, and `b` is the same image to `tolerance` of
+/// each channel.
+fn assert_lit_and_alike(
+    name: &str,
+    a: &image::Rgba32FImage,
+    b: &image::Rgba32FImage,
+    tolerance: f32,
+) {
+    let lit = a
+        .pixels()
+        .filter(|p| p.0[0] + p.0[1] + p.0[2] > 0.1)
+        .count();
+    assert!(lit > 160 * 90 / 3, "{name}: {lit} lit pixels");
+    for (i, (a, b)) in a.pixels().zip(b.pixels()).enumerate() {
+        for c in 0..4 {
+            let d = (a.0[c] - b.0[c]).abs();
+            assert!(
+                d <= tolerance * a.0[c].abs(),
+                "{name}: pixel {i}: {a:?} against {b:?}"
+            );
         }
     }
+}
+
+/// Tiled refinement may also drop the lights that face away from every surface point
+/// of a block (`may_face` in `cull.glsl`), whose terms are zero, after a pass that
+/// bounds the blocks' normals; the test hook forces it on or off. The default scene
+/// is the same image both ways (to the rounding of tiled lists' order). That the
+/// lists then leave such lights out, and only such lights, `tests/culling.rs` checks
+/// light by light (`every_light_that_reaches_a_pixel_is_in_its_list`).
+#[test]
+fn refinement_by_facing_renders_the_same_image() {
+    let render = |facing: &str| {
+        let out = tmp(&format!("facing-{facing}.exr"));
+        let args = ["render", "default", "--culling", "tiled"];
+        render_160x90(&args, &out, ("LIGHTSUM_TEST_FACING", facing))
+    };
+    let (off, on) = (render("off"), render("on"));
+    assert_lit_and_alike("facing", &off, &on, 1e-5);
 }
 
 /// The 8-bit image comes from the last HDR pass where it tonemaps as it stores, or

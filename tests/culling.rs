@@ -284,18 +284,39 @@ fn no_light_is_dropped_when_every_light_covers_every_pixel() {
         let naive = render(r, &scene, CullMode::Naive, 1e-12);
         let gb = naive.gbuffer.as_ref().unwrap();
         let reference = reference::shade_gbuffer(&scene, gb, W, H);
+        // Per pixel, the lights that face its surface point: a tiled frame's lists
+        // with lists this long leave out the lights facing away from a whole block
+        // (their terms are zero), and hold at least these.
+        let facing: Vec<usize> = (0..gb.position.len())
+            .map(|i| {
+                let p = Vec3::from_slice(&gb.position[i][..3]).as_dvec3();
+                let n = Vec3::from_slice(&gb.normal[i][..3]).as_dvec3();
+                scene
+                    .lights
+                    .iter()
+                    .filter(|l| {
+                        let at = light_position(l).unwrap().as_dvec3();
+                        n.dot((at - p).normalize_or_zero()) > -FACING_MARGIN
+                    })
+                    .count()
+            })
+            .collect();
         for mode in [CullMode::Tiled, CullMode::Clustered] {
             let culled = render(r, &scene, mode, 1e-12);
             for (i, (a, b)) in naive.hdr.iter().zip(&culled.hdr).enumerate() {
                 if gb.position[i][3] == 0.0 {
                     continue;
                 }
-                assert_eq!(
-                    b[3] as usize,
-                    scene.lights.len(),
-                    "{}: pixel {i} sums {} lights",
+                let least = if mode == CullMode::Tiled {
+                    facing[i]
+                } else {
+                    scene.lights.len()
+                };
+                let summed = b[3] as usize;
+                assert!(
+                    (least..=scene.lights.len()).contains(&summed),
+                    "{}: pixel {i} sums {summed} lights, fewer than the {least} that face it",
                     mode.name(),
-                    b[3]
                 );
                 for c in 0..3 {
                     // Same lights, summed in another order.
@@ -322,15 +343,31 @@ fn no_light_is_dropped_when_every_light_covers_every_pixel() {
 /// times over, and is 300 times finer than a test that shrank the range by 3 %.
 const REACH_MARGIN: f64 = 1e-4;
 
+/// Where the lists leave out the lights facing away from a block (`LightLists::facing`),
+/// a light that reaches a surface point must be listed only where it faces it: where
+/// <n, l> > -FACING_MARGIN, n the G-buffer's normal and l the unit vector to the
+/// light. The device keeps every light within 1e-4 of its range (and more) of facing
+/// a block's points, so a light this test asks for is never one it may drop, and the
+/// terms of the lights it may drop are zero.
+const FACING_MARGIN: f64 = 1e-6;
+
 /// What [`assert_lists_hold_every_light_in_range`] checked.
 #[derive(Default)]
 struct ListCheck {
-    /// (pixel, light) pairs within reach.
+    /// (pixel, light) pairs within reach (and facing, where the lists leave out the
+    /// lights facing away): the pairs whose light the lists must hold.
     pairs: u64,
-    /// Of those, the pairs at more than 97 % of the light's range.
+    /// Pairs within reach (facing or not) at more than 97 % of the light's range.
     edge_pairs: u64,
     /// And at more than 99.9 %.
     rim_pairs: u64,
+    /// Of the pairs the lists must hold, those at more than 99.9 %.
+    rim_checked: u64,
+    /// Pairs within reach whose light faces away from the point, which the lists
+    /// did not have to hold (`LightLists::facing`).
+    behind_pairs: u64,
+    /// Of those, the pairs whose light the pixel's list left out.
+    left_out: u64,
 }
 
 /// The light's position, for the kinds that have one.
@@ -346,7 +383,9 @@ fn light_position(l: &Light) -> Option<Vec3> {
 /// The no-drop guarantee as a set: at every covered pixel, every culled light whose
 /// culling range reaches the pixel's surface point (the G-buffer position, within
 /// [`REACH_MARGIN`]) is in the list the pixel's shade pass summed (tiled: its block's,
-/// which must also be in its tile's list; clustered: its cluster's). Also: no list
+/// which must also be in its tile's list; clustered: its cluster's); where the lists
+/// leave out lights facing away, every such light that faces the point (within
+/// [`FACING_MARGIN`]). Also: no list
 /// names a light twice, every light the lists name is one of the scene's culled
 /// lights, and the pixel's count of summed terms (the HDR image's alpha) is the global
 /// lights plus that list plus the far field's nodes, so that the lists read back are
@@ -415,19 +454,35 @@ fn assert_lists_hold_every_light_in_range(
         }
         let (x, y) = (i as u32 % frame.width, i as u32 / frame.width);
         let p = Vec3::from_slice(&position[..3]);
-        let reaching: Vec<(u32, f64)> = culled
+        let n = Vec3::from_slice(&gb.normal[i][..3]).as_dvec3();
+        let faces = |at: Vec3| {
+            let l = (at.as_dvec3() - p.as_dvec3()).normalize_or_zero();
+            !lists.facing || n.dot(l) > -FACING_MARGIN
+        };
+        let in_reach: Vec<(u32, f64, bool)> = culled
             .iter()
             .filter_map(|&(j, at, range)| {
                 let ratio = at.as_dvec3().distance(p.as_dvec3()) / f64::from(range);
-                (ratio <= 1.0 - REACH_MARGIN).then_some((j, ratio))
+                (ratio <= 1.0 - REACH_MARGIN).then(|| (j, ratio, faces(at)))
             })
             .collect();
+        check.edge_pairs += in_reach.iter().filter(|r| r.1 > 0.97).count() as u64;
+        check.rim_pairs += in_reach.iter().filter(|r| r.1 > 0.999).count() as u64;
+        let behind: Vec<u32> = in_reach.iter().filter(|r| !r.2).map(|r| r.0).collect();
+        check.behind_pairs += behind.len() as u64;
+        let reaching: Vec<(u32, f64)> = in_reach
+            .into_iter()
+            .filter_map(|(j, ratio, faces)| faces.then_some((j, ratio)))
+            .collect();
         check.pairs += reaching.len() as u64;
-        check.edge_pairs += reaching.iter().filter(|r| r.1 > 0.97).count() as u64;
-        check.rim_pairs += reaching.iter().filter(|r| r.1 > 0.999).count() as u64;
+        check.rim_checked += reaching.iter().filter(|r| r.1 > 0.999).count() as u64;
         let summed = hdr[3] as u64;
         let nodes = bound[3].abs() as u64;
         let candidates = sorted.lists_at(x, y, p);
+        check.left_out += behind
+            .iter()
+            .filter(|j| candidates.iter().all(|l| l.binary_search(j).is_err()))
+            .count() as u64;
         let holds = |l: &[u32]| reaching.iter().all(|(j, _)| l.binary_search(j).is_ok());
         let counted = |l: &[u32]| summed == lists.global.len() as u64 + l.len() as u64 + nodes;
         // (Tiled: the tile's list then holds them too, since it holds its blocks'.)
@@ -453,8 +508,8 @@ fn assert_lists_hold_every_light_in_range(
         );
     }
     eprintln!(
-        "{name}: {} (pixel, light) pairs within reach, {} of them beyond 97 % of the range, {} beyond 99.9 %",
-        check.pairs, check.edge_pairs, check.rim_pairs
+        "{name}: {} (pixel, light) pairs within reach and facing ({} beyond 99.9 % of the range); within reach, {} beyond 97 %, {} beyond 99.9 %; {} facing away, {} of them left out (facing test: {})",
+        check.pairs, check.rim_checked, check.edge_pairs, check.rim_pairs, check.behind_pairs, check.left_out, lists.facing
     );
     check
 }
@@ -571,6 +626,17 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
                     epsilon,
                 );
                 assert!(check.pairs > 10_000, "{name}: only {} pairs", check.pairs);
+                // The uniform lights' tile lists are long enough for the facing test,
+                // and lights below the floor face none of its points.
+                if name == "uniform" && modes.0 == CullMode::Tiled {
+                    assert!(lists.facing, "{name}: the lists were not refined by facing");
+                    assert!(
+                        check.left_out > check.behind_pairs / 2,
+                        "{name}: {} of {} pairs facing away left out",
+                        check.left_out,
+                        check.behind_pairs
+                    );
+                }
             }
         }
     });
@@ -712,12 +778,18 @@ fn lights_that_barely_reach_a_block_are_listed() {
             let name = format!("grazing/{}/{:?}", modes.0.name(), modes.1);
             let check =
                 assert_lists_hold_every_light_in_range(&name, &scene, &frame, &lists, epsilon);
-            // Every placed light reaches its pixel at 0.9997 of its range.
+            // Every placed light reaches its pixel at 0.9997 of its range, and most
+            // of them face it (the lists must hold those).
+            let placed = scene.lights.len() - 1;
             assert!(
-                check.rim_pairs as usize >= scene.lights.len() - 1,
-                "{name}: only {} pairs at the rim of a range for {} placed lights",
+                check.rim_pairs as usize >= placed,
+                "{name}: only {} pairs at the rim of a range for {placed} placed lights",
                 check.rim_pairs,
-                scene.lights.len() - 1
+            );
+            assert!(
+                check.rim_checked as usize * 10 >= placed * 9,
+                "{name}: only {} pairs at the rim checked for {placed} placed lights",
+                check.rim_checked,
             );
         }
     });

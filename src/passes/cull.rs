@@ -36,6 +36,7 @@ bindings! {
         stats: buffer,
         frame: buffer,
         boxes: buffer,
+        g_normal: image,
     }
 }
 
@@ -126,8 +127,9 @@ fn replace_view(ctx: &Context, slot: &mut vk::BufferView, view: vk::BufferView) 
 /// The culling pipelines.
 pub struct CullPasses {
     tile_bounds: ComputePass,
-    /// `tile_bounds` specialised per stage: the blocks' boxes, then the tiles'.
-    bounds_stages: [vk::Pipeline; 2],
+    /// `tile_bounds` specialised per stage: the blocks' boxes, the tiles', the
+    /// blocks' normal bounds.
+    bounds_stages: [vk::Pipeline; 3],
     occupancy: ComputePass,
     bin: ComputePass,
     /// `bin` specialised per mode (tiled, clustered) and pass (count, fill,
@@ -135,6 +137,8 @@ pub struct CullPasses {
     bin_variants: [[vk::Pipeline; 3]; 2],
     scan: ComputePass,
     refine: ComputePass,
+    /// `refine` without and with the facing test.
+    refine_variants: [vk::Pipeline; 2],
 }
 
 /// What one frame's culling works on.
@@ -143,6 +147,8 @@ pub struct CullFrame<'a> {
     pub buffers: &'a CullBuffers,
     /// The G-buffer's positions.
     pub position: &'a Image,
+    /// The G-buffer's normals (the blocks' normal bounds, which refinement uses).
+    pub normal: &'a Image,
     /// The lights, as texels.
     pub lights: Texels<'a>,
     /// Clustered rather than tiled.
@@ -151,6 +157,10 @@ pub struct CullFrame<'a> {
     pub culled: u32,
     /// Bit k set where culled kind k (point, spot, smooth spot) has lights.
     pub kinds: u32,
+    /// Tiled: [`CullPasses::fill`] makes the blocks' normal bounds, and refinement
+    /// also drops the lights that face away from every point of a block (`may_face`
+    /// in `cull.glsl`).
+    pub facing: bool,
 }
 
 impl CullPasses {
@@ -206,7 +216,9 @@ impl CullPasses {
         let bounds_stages = [
             made[0].variant(ctx, &[0, holds_block])?,
             made[0].variant(ctx, &[1, holds_block])?,
+            made[0].variant(ctx, &[2, holds_block])?,
         ];
+        let refine_variants = [made[4].variant(ctx, &[0])?, made[4].variant(ctx, &[1])?];
         let [tile_bounds, occupancy, bin, scan, refine] = std::mem::take(made)
             .try_into()
             .unwrap_or_else(|_| unreachable!("five passes"));
@@ -218,6 +230,7 @@ impl CullPasses {
             bin_variants,
             scan,
             refine,
+            refine_variants,
         })
     }
 
@@ -238,19 +251,10 @@ impl CullPasses {
         rec.update_buffer(&cb.stats, bytemuck::bytes_of(&reset));
         rec.fill_buffer(&cb.counts, u64::from(slots) * 4, 0);
         rec.fill_buffer(&cb.occupied, u64::from(tiles * slices) * 4, 0);
-        let bounds = TileBoundsBindings {
-            g_position: f.position,
-            tiles: &cb.tile_boxes,
-            stats: &cb.stats,
-            frame: &cb.frame,
-            boxes: &cb.boxes,
-        };
         // A workgroup per block, then an invocation per tile.
         let tb = &self.tile_bounds;
-        let [tiles_x, tiles_y] = cb.tiles;
-        let side = TILE_SIZE / BLOCK_SIZE;
-        let blocks = [tiles_x * side, tiles_y * side, 1];
-        tb.dispatch(rec, self.bounds_stages[0], &bounds, &[], blocks)?;
+        let bounds = f.bounds_bindings();
+        tb.dispatch(rec, self.bounds_stages[0], &bounds, &[], cb.block_groups())?;
         let groups = [tiles.div_ceil(BLOCK_SIZE), 1, 1];
         tb.dispatch(rec, self.bounds_stages[1], &bounds, &[], groups)?;
         if f.clustered {
@@ -309,6 +313,10 @@ impl CullPasses {
         self.bin
             .dispatch(rec, pipeline, &f.bin_bindings(), &[], groups)?;
         if !f.clustered {
+            if f.facing {
+                let (tb, bounds) = (&self.tile_bounds, f.bounds_bindings());
+                tb.dispatch(rec, self.bounds_stages[2], &bounds, &[], cb.block_groups())?;
+            }
             let refine = RefineBindings {
                 light_texels: f.lights,
                 boxes: &cb.boxes,
@@ -326,7 +334,7 @@ impl CullPasses {
             let r = &self.refine;
             r.dispatch(
                 rec,
-                r.pipeline(),
+                self.refine_variants[usize::from(f.facing)],
                 &refine,
                 bytemuck::bytes_of(&push),
                 [x, chunks, 1],
@@ -350,6 +358,18 @@ impl CullPasses {
 }
 
 impl<'a> CullFrame<'a> {
+    fn bounds_bindings(&self) -> TileBoundsBindings<'a> {
+        let cb = self.buffers;
+        TileBoundsBindings {
+            g_position: self.position,
+            tiles: &cb.tile_boxes,
+            stats: &cb.stats,
+            frame: &cb.frame,
+            boxes: &cb.boxes,
+            g_normal: self.normal,
+        }
+    }
+
     fn slices(&self) -> u32 {
         if self.clustered {
             CLUSTER_SLICES
@@ -463,7 +483,8 @@ pub struct CullBuffers {
     pub offsets: Buffer,
     /// Light indices; grown when a frame needs more.
     pub list: Buffer,
-    /// Per block: the bounding box of its surface points (`struct BlockBox`).
+    /// Per block: the bounding box of its surface points and the bounds of its
+    /// normals (`struct BlockSurface` of `cull.glsl`).
     pub boxes: Buffer,
     /// Tiled: each block's refined lists, [`BLOCKS_PER_TILE`] × the list's size.
     pub refined: Buffer,
@@ -517,7 +538,7 @@ impl CullBuffers {
                 ("cull.counts", gpu(slots * 4)),
                 ("cull.offsets", gpu(slots * 4)),
                 ("cull.list", gpu(4096)),
-                ("cull.boxes", gpu(blocks * 32)),
+                ("cull.boxes", gpu(blocks * 64)),
                 ("cull.refined", gpu(4096 * u64::from(BLOCKS_PER_TILE))),
                 (
                     "cull.refined_counts",
@@ -587,6 +608,12 @@ impl CullBuffers {
         self.candidates_view = ctx.create_texel_view(&self.candidates, "cull.candidates.view")?;
         self.index_views = IndexViews::new(ctx, &self.offsets, &self.list, &self.refined)?;
         Ok(())
+    }
+
+    /// The tile bounds' block stages: a workgroup per block.
+    fn block_groups(&self) -> [u32; 3] {
+        let side = TILE_SIZE / BLOCK_SIZE;
+        [self.tiles[0] * side, self.tiles[1] * side, 1]
     }
 
     /// The list as texels.

@@ -221,7 +221,10 @@ pub(super) fn draw(
         rec.continue_timing(p.timestamps);
         rec.stamp(TOP, 4);
         if lists {
-            let inputs = cull_inputs(t, r, plan.mode, culled);
+            let inputs = CullFrame {
+                facing: facing(plan.mode, &stats, t),
+                ..cull_inputs(t, r, plan.mode, culled)
+            };
             p.cull.fill(rec, &inputs, stats.survivors, dispatches)?;
         }
         rec.stamp(BOTTOM, 5);
@@ -407,11 +410,32 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
     CullFrame {
         buffers: &t.cull,
         position: &t.gbuffer[POSITION],
+        normal: &t.gbuffer[NORMAL],
         lights: r.light_texels(),
         clustered: mode == CullMode::Clustered,
         culled,
         kinds: r.culled_kinds(),
+        facing: false,
     }
+}
+
+/// The mean tile list length from which tiled refinement also tests whether each
+/// light faces the block (`may_face` in `cull.glsl`), after the pass that bounds the
+/// blocks' normals. That pass costs about as much as one listed light per pixel; the
+/// test drops about a third of the listed lights in the bench's scenes, but a block's
+/// list is summed in unrolled batches of 8, so only long lists gain. Measured on
+/// llvmpipe with the facing pass after the count pass of every frame: at 4,096
+/// lights at 960×540 (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the
+/// test) the frame was no faster, at a million at 1920×1080 (45.6 a tile; 33.2 and
+/// 22.1 a pixel) the shade pass 15–27 % faster and the frame 5–20 %.
+const FACING_MIN_ENTRIES: u32 = 24;
+
+/// Whether a tiled frame's refinement tests facing, once the count pass has sized
+/// its lists (`LIGHTSUM_TEST_FACING` forces it).
+pub(super) fn facing(mode: CullMode, stats: &GpuCullStats, t: &Targets) -> bool {
+    let tiles = t.cull.tiles[0] * t.cull.tiles[1];
+    let long = u64::from(stats.total) >= u64::from(FACING_MIN_ENTRIES) * u64::from(tiles);
+    mode == CullMode::Tiled && crate::test_hooks::forced_facing().unwrap_or(long)
 }
 
 /// The most lanes a subgroup may have for the shade pass's unrolled variant: each

@@ -25,7 +25,8 @@ pub const SLICE_MARGIN: f64 = 1e-3;
 /// its 16×16 tile's); clustered: the global lights and its cluster's list. Each list
 /// holds its kinds' segments (point, spot, smooth spot) in the order the shade pass
 /// reads them; within range or not, the shade pass sums the listed lights that pass
-/// `within_range` (`lighting.glsl`).
+/// `within_range` (`lighting.glsl`). Where [`LightLists::facing`], a block's list
+/// leaves out the lights that face none of its surface points.
 #[doc(hidden)]
 #[derive(Clone, Debug)]
 pub struct LightLists {
@@ -52,6 +53,9 @@ pub struct LightLists {
     /// Tiled: per block (row-major, `2 × tiles[0]` across), its refined list, all
     /// shade dispatches' chunks in order; empty when clustered.
     pub blocks: Vec<Vec<u32>>,
+    /// Tiled: the refinement also dropped the lights that face away from every
+    /// surface point of a block (`may_face` in `cull.glsl`), whose terms are zero.
+    pub facing: bool,
 }
 
 impl LightLists {
@@ -181,6 +185,7 @@ pub(super) fn read(
         global: order[..r.kind_end[3] as usize].to_vec(),
         cells,
         blocks: block_lists,
+        facing: frame::facing(mode, &stats, t),
     })
 }
 
