@@ -421,14 +421,16 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
 
 /// The mean tile list length from which tiled refinement also tests whether each
 /// light faces the block (`may_face` in `cull.glsl`), after the pass that bounds the
-/// blocks' normals. That pass costs about as much as one listed light per pixel; the
-/// test drops about a third of the listed lights in the bench's scenes, but a block's
-/// list is summed in unrolled batches of 8, so only long lists gain. Measured on
-/// llvmpipe with the facing pass after the count pass of every frame: at 4,096
-/// lights at 960×540 (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the
-/// test) the frame was no faster, at a million at 1920×1080 (45.6 a tile; 33.2 and
-/// 22.1 a pixel) the shade pass 15–27 % faster and the frame 5–20 %.
-const FACING_MIN_ENTRIES: u32 = 24;
+/// blocks' normals. That pass costs about as much as one listed light per pixel
+/// (2–3 ms at 960×540 on llvmpipe); the test drops about a third of the listed
+/// lights in the bench's scenes, but a block's list of up to 8 lights is one unrolled
+/// batch (or a short rolled loop) either way, so shorter lists gain little. Measured
+/// on llvmpipe, facing test forced off and on, alternating: 4,096 lights at 960×540
+/// (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the test) shade
+/// 38.3–38.8 → 33.3–34.0 ms, frame 56.4 → 50.5–52.3; 4,096 at 1920×1080 (13.0 a
+/// tile; 14.0 and 9.0 a pixel) frame 193.6–204.9 → 187.9–193.8; a million at
+/// 1920×1080 (45.6 a tile; 33.2 and 22.1 a pixel) shade 8–19 % faster.
+const FACING_MIN_ENTRIES: u32 = UNROLL_MIN_LIGHTS;
 
 /// Whether a tiled frame's refinement tests facing, once the count pass has sized
 /// its lists (`LIGHTSUM_TEST_FACING` forces it).
