@@ -427,7 +427,7 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
 /// batch (or a short rolled loop) either way, so shorter lists gain little. Measured
 /// on llvmpipe, facing test forced off and on, alternating: 4,096 lights at 960×540
 /// (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the test) shade
-/// 38.3–38.8 → 33.3–34.0 ms, frame 56.4 → 50.5–52.3; 4,096 at 1920×1080 (13.0 a
+/// 38.3–49.0 → 33.3–34.0 ms, frame 56.4–69.7 → 50.5–54.7; 4,096 at 1920×1080 (13.0 a
 /// tile; 14.0 and 9.0 a pixel) frame 193.6–204.9 → 187.9–193.8; a million at
 /// 1920×1080 (45.6 a tile; 33.2 and 22.1 a pixel) shade 8–19 % faster.
 const FACING_MIN_ENTRIES: u32 = UNROLL_MIN_LIGHTS;
