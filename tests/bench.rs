@@ -411,8 +411,8 @@ fn views_and_culling_from_the_command_line() {
 /// The tile-bounds pass reduces each block with subgroup operations where a subgroup
 /// holds a block's row (llvmpipe's 8 lanes, every desktop GPU) and through shared
 /// memory elsewhere; the test hook makes this device take the second path. Both
-/// must give the same boxes, so the same lists, and the lists must hold every light
-/// that reaches a pixel (the tiled frame equals naive's).
+/// must give the same boxes and normal bounds, so the same lists, and the lists must
+/// hold every light that reaches a pixel (the tiled frame equals naive's).
 #[test]
 fn tile_bounds_give_the_same_lists_through_shared_memory() {
     let run = |name: &str, env: &[(&str, &str)]| {
@@ -442,15 +442,25 @@ fn tile_bounds_give_the_same_lists_through_shared_memory() {
         assert_eq!(r["culling"], "tiled", "{r}");
         r
     };
-    let subgroup = run("bounds-subgroup.json", &[]);
+    // With the facing test forced on, so that the blocks' normal bounds are reduced
+    // both ways too; and once off, which must list more.
+    let facing = ("LIGHTSUM_TEST_FACING", "on");
+    let subgroup = run("bounds-subgroup.json", &[facing]);
     let shared = run(
         "bounds-shared.json",
-        &[("LIGHTSUM_TEST_SHARED_BOUNDS", "1")],
+        &[("LIGHTSUM_TEST_SHARED_BOUNDS", "1"), facing],
     );
+    let unfaced = run("bounds-unfaced.json", &[("LIGHTSUM_TEST_FACING", "off")]);
     let entries = subgroup["list_entries"].as_u64().unwrap();
     assert!(entries > 512, "{subgroup}");
     assert_eq!(shared["list_entries"].as_u64(), Some(entries), "{shared}");
-    for r in [&subgroup, &shared] {
+    let listed = |r: &serde_json::Value| r["mean_lights_per_pixel"].as_f64().unwrap();
+    assert_eq!(listed(&shared), listed(&subgroup), "{shared}");
+    assert!(
+        listed(&subgroup) < 0.9 * listed(&unfaced),
+        "{subgroup} against {unfaced}"
+    );
+    for r in [&subgroup, &shared, &unfaced] {
         assert!(r["error_vs_naive"]["max"].as_f64().unwrap() < 1e-3, "{r}");
     }
 }
