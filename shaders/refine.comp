@@ -3,13 +3,13 @@
 // BLOCK_SIZE^2 pixels, one workgroup of the shade pass): the lights whose sphere
 // meets the bounding box of the block's surface points (from tile_bounds.comp) and,
 // in the FACING variant, that may face one of them (may_face in cull.glsl: a light
-// behind every point's tangent plane adds a term of zero at each), in list order. One invocation per (kind with culled lights, block, chunk of
-// push.chunk list positions),
-// so that the shade pass's dispatch k reads what chunk k kept, and no invocation
-// loops more than push.chunk times (llvmpipe ends a shader's loops after 65535
-// iterations). Where each chunk goes: refined_begin in cull.glsl. The refined counts
-// of a kind without culled lights are not written (the shade pass reads only those
-// of its LIST_KINDS).
+// behind every point's tangent plane adds a term of zero at each), in list order.
+// One invocation per (kind with culled lights, block, chunk of push.chunk list
+// positions), so that the shade pass's dispatch k reads what chunk k kept, and no
+// invocation loops more than push.chunk times (llvmpipe ends a shader's loops after
+// 65535 iterations). Where each chunk goes: refined_begin in cull.glsl. The refined
+// counts of a kind without culled lights are not written (the shade pass reads only
+// those of its LIST_KINDS).
 #include "types.glsl"
 #include "cull.glsl"
 
