@@ -71,9 +71,8 @@ void block_bounds() {
         ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(column, row));
         vec4 p = imageLoad(g_position, min(px, last));
         bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
-        float z = max(dot(p.xyz - eye, forward), 1e-6);
-        vec4 q = vec4(p.xyz, z);
         if (!FACING) {
+            vec4 q = vec4(p.xyz, max(dot(p.xyz - eye, forward), 1e-6));
             lo = covered ? min(lo, q) : lo;
             hi = covered ? max(hi, q) : hi;
         } else {

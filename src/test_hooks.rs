@@ -21,7 +21,7 @@
 //! block on CPU devices (`tests/cli.rs` compares the two).
 //!
 //! `LIGHTSUM_TEST_FACING=on|off` makes every tiled frame's refinement test (or not
-//! test) whether each light faces the block, whatever the frame's light count
+//! test) whether each light faces the block, whatever the length of its lists
 //! (`tests/cli.rs` renders the same frames both ways).
 
 use std::sync::OnceLock;
@@ -57,34 +57,31 @@ pub(crate) fn workgroup_blocks() -> bool {
     })
 }
 
+/// `Some(true)` where the variable `var` is `yes`, `Some(false)` where it is `no`,
+/// `None` where it is unset (or anything else, which is reported once).
+fn forced_choice(var: &str, yes: &str, no: &str) -> Option<bool> {
+    match std::env::var(var).ok()? {
+        v if v == yes => Some(true),
+        v if v == no => Some(false),
+        other => {
+            eprintln!("lightsum: ignoring {var}={other} (expected {no} or {yes})");
+            None
+        }
+    }
+}
+
 /// The shade loops' variant forced by `LIGHTSUM_TEST_SHADE_LOOPS`: `Some(true)`
 /// unrolled, `Some(false)` rolled, `None` as the frame's loops ask.
 pub(crate) fn forced_shade_loops() -> Option<bool> {
     static FORCED: OnceLock<Option<bool>> = OnceLock::new();
-    *FORCED.get_or_init(|| match std::env::var("LIGHTSUM_TEST_SHADE_LOOPS").ok()?.as_str() {
-        "unrolled" => Some(true),
-        "rolled" => Some(false),
-        other => {
-            eprintln!("lightsum: ignoring LIGHTSUM_TEST_SHADE_LOOPS={other} (expected rolled or unrolled)");
-            None
-        }
-    })
+    *FORCED.get_or_init(|| forced_choice("LIGHTSUM_TEST_SHADE_LOOPS", "unrolled", "rolled"))
 }
 
 /// Whether tiled refinement tests facing, forced by `LIGHTSUM_TEST_FACING=on|off`;
-/// `None` as the frame's culled lights ask.
+/// `None` as the frame's lists ask.
 pub(crate) fn forced_facing() -> Option<bool> {
     static FORCED: OnceLock<Option<bool>> = OnceLock::new();
-    *FORCED.get_or_init(
-        || match std::env::var("LIGHTSUM_TEST_FACING").ok()?.as_str() {
-            "on" => Some(true),
-            "off" => Some(false),
-            other => {
-                eprintln!("lightsum: ignoring LIGHTSUM_TEST_FACING={other} (expected on or off)");
-                None
-            }
-        },
-    )
+    *FORCED.get_or_init(|| forced_choice("LIGHTSUM_TEST_FACING", "on", "off"))
 }
 
 fn slow_pass(pass: &str) -> Option<u32> {

@@ -294,10 +294,7 @@ fn no_light_is_dropped_when_every_light_covers_every_pixel() {
                 scene
                     .lights
                     .iter()
-                    .filter(|l| {
-                        let at = light_position(l).unwrap().as_dvec3();
-                        n.dot((at - p).normalize_or_zero()) > -FACING_MARGIN
-                    })
+                    .filter(|l| faces(n, p, light_position(l).unwrap()))
                     .count()
             })
             .collect();
@@ -350,6 +347,12 @@ const REACH_MARGIN: f64 = 1e-4;
 /// a block's points, so a light this test asks for is never one it may drop, and the
 /// terms of the lights it may drop are zero.
 const FACING_MARGIN: f64 = 1e-6;
+
+/// Whether a light at `at` faces the surface point `p` of normal `n`, within
+/// [`FACING_MARGIN`].
+fn faces(n: DVec3, p: DVec3, at: Vec3) -> bool {
+    n.dot((at.as_dvec3() - p).normalize_or_zero()) > -FACING_MARGIN
+}
 
 /// What [`assert_lists_hold_every_light_in_range`] checked.
 #[derive(Default)]
@@ -455,15 +458,12 @@ fn assert_lists_hold_every_light_in_range(
         let (x, y) = (i as u32 % frame.width, i as u32 / frame.width);
         let p = Vec3::from_slice(&position[..3]);
         let n = Vec3::from_slice(&gb.normal[i][..3]).as_dvec3();
-        let faces = |at: Vec3| {
-            let l = (at.as_dvec3() - p.as_dvec3()).normalize_or_zero();
-            !lists.facing || n.dot(l) > -FACING_MARGIN
-        };
+        let must_list = |at: Vec3| !lists.facing || faces(n, p.as_dvec3(), at);
         let in_reach: Vec<(u32, f64, bool)> = culled
             .iter()
             .filter_map(|&(j, at, range)| {
                 let ratio = at.as_dvec3().distance(p.as_dvec3()) / f64::from(range);
-                (ratio <= 1.0 - REACH_MARGIN).then(|| (j, ratio, faces(at)))
+                (ratio <= 1.0 - REACH_MARGIN).then(|| (j, ratio, must_list(at)))
             })
             .collect();
         check.edge_pairs += in_reach.iter().filter(|r| r.1 > 0.97).count() as u64;

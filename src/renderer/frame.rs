@@ -435,9 +435,15 @@ const FACING_MIN_ENTRIES: u32 = UNROLL_MIN_LIGHTS;
 /// Whether a tiled frame's refinement tests facing, once the count pass has sized
 /// its lists (`LIGHTSUM_TEST_FACING` forces it).
 pub(super) fn facing(mode: CullMode, stats: &GpuCullStats, t: &Targets) -> bool {
+    mode == CullMode::Tiled
+        && crate::test_hooks::forced_facing()
+            .unwrap_or_else(|| lists_average(stats, t, FACING_MIN_ENTRIES))
+}
+
+/// Whether the count pass found at least `entries` list entries a tile on average.
+fn lists_average(stats: &GpuCullStats, t: &Targets, entries: u32) -> bool {
     let tiles = t.cull.tiles[0] * t.cull.tiles[1];
-    let long = u64::from(stats.total) >= u64::from(FACING_MIN_ENTRIES) * u64::from(tiles);
-    mode == CullMode::Tiled && crate::test_hooks::forced_facing().unwrap_or(long)
+    u64::from(stats.total) >= u64::from(entries) * u64::from(tiles)
 }
 
 /// The most lanes a subgroup may have for the shade pass's unrolled variant: each
@@ -483,9 +489,8 @@ pub(super) fn shade_loops(r: &Resident, mode: CullMode) -> ShadeLoops {
 
 /// The shade variant for this frame, once the count pass has sized the lists.
 fn shade_pipeline(plan: &FramePlan, stats: &GpuCullStats, t: &Targets) -> vk::Pipeline {
-    let tiles = t.cull.tiles[0] * t.cull.tiles[1];
     match plan.shade_unrolled {
-        Some(p) if u64::from(stats.total) >= u64::from(UNROLL_MIN_LIGHTS) * u64::from(tiles) => p,
+        Some(p) if lists_average(stats, t, UNROLL_MIN_LIGHTS) => p,
         _ => plan.shade,
     }
 }
