@@ -57,12 +57,13 @@ layout(constant_id = 3) const uint CULLING = CULL_CLUSTERED;
 layout(constant_id = 5) const bool LEAN = false;
 layout(constant_id = 6) const bool PBR = false;
 layout(constant_id = 7) const bool EMISSIVE = false;
-// UNROLL_LANES: 0, or the subgroup's size, at most 8: then each batch of a shared
-// loop is unrolled into that many light terms, so that every shuffle's lane is a
-// constant (llvmpipe builds a shuffle by a variable lane as a loop over the lanes,
-// by a constant one as a single broadcast). The host asks for it on CPU devices where
-// the loops are long: an unrolled batch costs all its terms even where it holds one
-// light (frame.rs, `shade_loops`).
+// UNROLL_LANES: 0, or a batch's width, a power of two no larger than the subgroup's
+// size: then a shared loop takes that many lights a batch, unrolled into that many
+// light terms, so that every shuffle's lane is a constant (llvmpipe builds a shuffle
+// by a variable lane as a loop over the lanes, by a constant one as a single
+// broadcast). The host asks for it on CPU devices where the loops are long, with
+// batches of 4 (frame.rs, `UNROLL_BATCH`): an unrolled batch costs all its terms even
+// where it holds one light (`shade_loops`).
 layout(constant_id = 8) const uint UNROLL_LANES = 0u;
 // DIRECT_ROLLED: where the batches are not unrolled, each invocation loads every
 // light itself, its index the same in all of them, instead of one light per lane
@@ -153,9 +154,12 @@ vec3 sum_shared(uint from, uint kind, uint model, uint begin, uint end, Material
         }
         return s;
     }
-    for (uint j = begin; j < end; j += gl_SubgroupSize) {
-        Light own = fetch_light(light_texels, light_at(from, min(j + gl_SubgroupInvocationID, end - 1u)));
-        uint batch = min(gl_SubgroupSize, end - j);
+    // A batch: the next `width` lights, light k loaded by the invocations whose lane
+    // is k modulo width (subgroup sizes are powers of two).
+    uint width = UNROLL_LANES > 0u ? UNROLL_LANES : gl_SubgroupSize;
+    for (uint j = begin; j < end; j += width) {
+        Light own = fetch_light(light_texels, light_at(from, min(j + (gl_SubgroupInvocationID & (width - 1u)), end - 1u)));
+        uint batch = min(width, end - j);
         // Unrolled, every batch takes UNROLL_LANES terms, zeros past its end: the same
         // terms in the same order.
         uint terms = UNROLL_LANES > 0u ? UNROLL_LANES : batch;

@@ -423,8 +423,8 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
 /// light faces the block (`may_face` in `cull.glsl`), after the pass that bounds the
 /// blocks' normals. That pass costs about as much as one listed light per pixel
 /// (2–3 ms at 960×540 on llvmpipe); the test drops about a third of the listed
-/// lights in the bench's scenes, but a block's list of up to 8 lights is one unrolled
-/// batch (or a short rolled loop) either way, so shorter lists gain little. Measured
+/// lights in the bench's scenes, but shorter lists (a short rolled loop, or one or
+/// two unrolled batches) gain little. Measured
 /// on llvmpipe, facing test forced off and on, alternating: 4,096 lights at 960×540
 /// (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the test) shade
 /// 38.3–49.0 → 33.3–34.0 ms, frame 56.4–69.7 → 50.5–54.7; 4,096 at 1920×1080 (13.0 a
@@ -446,14 +446,27 @@ fn lists_average(stats: &GpuCullStats, t: &Targets, entries: u32) -> bool {
     u64::from(stats.total) >= u64::from(entries) * u64::from(tiles)
 }
 
-/// The most lanes a subgroup may have for the shade pass's unrolled variant: each
-/// batch becomes that many light terms.
+/// The most lanes a subgroup may have for the unrolled variants of the shade pass
+/// and the far field's block pass.
 pub(super) const MAX_UNROLL_LANES: u32 = 8;
 
+/// The shade pass's unrolled batch, in lights (at most the subgroup's size): each
+/// batch is that many light terms, zeros past a list's end. Batches of 4 pay less
+/// padding than batches of 8 at the same cost a term (a list's last batch pads 1.5
+/// terms on average instead of 3.5). On llvmpipe, alternating against batches of 8
+/// (`lightsum bench --culling tiled`, shade pass medians): 4,096 lights at 960×540
+/// 39.9 / 36.0 / 39.3 → 31.4 / 34.0 / 30.3 ms; a million at 1920×1080 213.5 / 216.7
+/// → 198.2 / 180.5 ms; naive at 512 lights 650.7 / 616.4 → 636.0 / 633.4 ms (the same).
+/// Batches of 2 were no faster than 4.
+pub(super) const UNROLL_BATCH: u32 = 4;
+
 /// The mean length of the shade pass's shared loops from which their batches are
-/// unrolled: an unrolled batch of 8 costs about as much as 5 or 6 lights in the
-/// loop (on llvmpipe, naive shading with 256 lights at 960×540: 573 and 543 ms
-/// unrolled against 876 and 845 ms, alternating), and all of it whatever the batch holds.
+/// unrolled: unrolled batches cost all their terms whatever they hold, but each term
+/// less than a light of the rolled loop (on llvmpipe, naive shading with 256 lights at
+/// 960×540, batches of 8: 573 and 543 ms unrolled against 876 and 845 ms,
+/// alternating). With batches of 4, naive at 960×540, shade pass medians rolled
+/// against unrolled: 4 lights 31.3 / 19.9 / 29.7 / 30.6 against 20.9 / 19.1 / 36.1 /
+/// 31.6 ms (the same), 8 lights 24.7 / 28.1 against 24.6 / 25.2.
 const UNROLL_MIN_LIGHTS: u32 = 8;
 
 /// Which variant of the shade pass's shared loops (the global lights' and, tiled, the

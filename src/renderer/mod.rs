@@ -341,9 +341,11 @@ impl Renderer {
         let with_lanes = |lanes: u32| [&constants[..], &[lanes, direct]].concat();
         // On a CPU device whose subgroups have at most 8 lanes, the variant with the
         // shared loops' batches unrolled where the loops are long (shade.comp,
-        // UNROLL_LANES); both where the count pass decides.
+        // UNROLL_LANES), in batches of frame::UNROLL_BATCH lights; both where the
+        // count pass decides.
         let lanes = self.ctx.info().subgroup_size;
         let can_unroll = self.ctx.info().is_cpu() && lanes <= frame::MAX_UNROLL_LANES;
+        let batch = lanes.min(frame::UNROLL_BATCH);
         let loops = if can_unroll {
             frame::shade_loops(r, mode)
         } else {
@@ -351,9 +353,9 @@ impl Renderer {
         };
         let (shade, shade_unrolled) = match loops {
             frame::ShadeLoops::Rolled => (pass.variant(&self.ctx, &with_lanes(0))?, None),
-            frame::ShadeLoops::Unrolled => (pass.variant(&self.ctx, &with_lanes(lanes))?, None),
+            frame::ShadeLoops::Unrolled => (pass.variant(&self.ctx, &with_lanes(batch))?, None),
             frame::ShadeLoops::ByLists => {
-                let (rolled, unrolled) = (with_lanes(0), with_lanes(lanes));
+                let (rolled, unrolled) = (with_lanes(0), with_lanes(batch));
                 let [a, b] = pass.variants(&self.ctx, [&rolled, &unrolled])?;
                 (a, Some(b))
             }
