@@ -39,8 +39,10 @@ struct BlockBox {
 // writes it, refine.comp reads it): the box of its points (box.lo.w, box.hi.w: their
 // view depth range), the component-wise range of its G-buffer normals' directions
 // (n_lo.xyz, n_hi.xyz: unpack_normal_direction, positive multiples of the normals),
-// and the smallest <n, p> over its points of those directions (n_lo.w; n_hi.w is
-// unused). Empty: FLOAT_MAX..-FLOAT_MAX.
+// and in n_lo.w the reach of those directions over the box about its centre o:
+// sum_i max(|n_lo_i|, |n_hi_i|) (hi_i - lo_i) / 2, at least <n, o - p> for every
+// point p of the box and direction n of the range (n_hi.w is unused). Empty:
+// FLOAT_MAX..-FLOAT_MAX.
 struct BlockSurface {
     BlockBox box;
     vec4 n_lo;
@@ -50,16 +52,18 @@ struct BlockSurface {
 // Whether a light at c within `range` of the block may face one of its points:
 // false only where <n, c - p> < -margin at every point p of normal direction n, so
 // that light_term's <n,l> is at most 0 there for every light kind and its term is
-// zero (the shade pass's sum without the light is the same sum). The bound: max_p
-// <n_p, c - p> <= sum_i max(n_lo_i c_i, n_hi_i c_i) - min_p <n_p, p>, exact where
-// the block is flat. The margin, 1e-4 of the range plus 2e-5 of the largest
-// |c_i| + |p_i| summed over the axes (p over the block's box), is
-// many times the float rounding of both sides (light_term's <n,l> at a distance of
-// at most the range, and this bound's own sums); and where |n| < 1 the true value
-// lies further below it.
+// zero (the shade pass's sum without the light is the same sum). The bound, from the
+// box and the normals' range alone (o the box's centre): <n, c - p> = <n, c - o> +
+// <n, o - p> <= sum_i max(n_lo_i d_i, n_hi_i d_i) + n_lo.w with d = c - o, exact
+// where the block is flat and square to an axis (a floor, a wall). The margin, 1e-4
+// of the range plus 2e-5 of the largest |c_i| + |p_i| summed over the axes (p over
+// the block's box), is many times the float rounding of both sides (light_term's
+// <n,l> at a distance of at most the range, this bound's own sums, and the centre's
+// rounding); and where |n| < 1 the true value lies further below it.
 bool may_face(vec3 c, float range, BlockSurface s) {
-    vec3 most = max(s.n_lo.xyz * c, s.n_hi.xyz * c);
-    float bound = most.x + most.y + most.z - s.n_lo.w;
+    vec3 d = c - 0.5 * (s.box.lo.xyz + s.box.hi.xyz);
+    vec3 most = max(s.n_lo.xyz * d, s.n_hi.xyz * d);
+    float bound = most.x + most.y + most.z + s.n_lo.w;
     vec3 far = max(abs(c), max(abs(s.box.lo.xyz), abs(s.box.hi.xyz)));
     float margin = 1e-4 * range + 2e-5 * (far.x + far.y + far.z);
     return bound >= -margin;

@@ -14,10 +14,11 @@
 // STAGE_TILES: one invocation per tile: the union of its blocks' boxes, and the
 // frame's depth range.
 //
-// STAGE_FACING: as STAGE_BLOCKS, the bounds of the block's normals and of <n, p>
-// (BlockSurface.n_lo, n_hi) that refine.comp's may_face tests lights against. The
-// host dispatches it, after the count pass, only where the lists are long enough
-// for the lights it drops to pay for it (frame.rs, `facing`).
+// STAGE_FACING: as STAGE_BLOCKS, the bounds of the block's normals, from the normal
+// image alone, and their reach over the block's box (BlockSurface.n_lo, n_hi) that
+// refine.comp's may_face tests lights against. The host dispatches it, after the
+// count pass, only where the lists are long enough for the lights it drops to pay
+// for it (frame.rs, `facing`).
 //
 // On llvmpipe one invocation per tile walking all its pixels in a loop cost 15 ms
 // at 960×540, this 2 ms: a short loop unrolls into straight code, and the lanes
@@ -47,7 +48,7 @@ const bool FACING = STAGE == STAGE_FACING;
 // Shared-memory reduction for subgroups smaller than a block's row.
 shared vec4 shared_lo[BLOCK_SIZE];
 shared vec4 shared_hi[BLOCK_SIZE];
-shared vec4 shared_n_lo[BLOCK_SIZE];
+shared vec3 shared_n_lo[BLOCK_SIZE];
 shared vec3 shared_n_hi[BLOCK_SIZE];
 
 void block_bounds() {
@@ -61,27 +62,27 @@ void block_bounds() {
     // lo.w, hi.w: the view depth range.
     vec4 lo = vec4(vec3(FLOAT_MAX), uintBitsToFloat(EMPTY_MIN));
     vec4 hi = vec4(vec3(-FLOAT_MAX), 0.0);
-    // n_lo.w: the smallest <n, p>.
-    vec4 n_lo = vec4(FLOAT_MAX);
+    vec3 n_lo = vec3(FLOAT_MAX);
     vec3 n_hi = vec3(-FLOAT_MAX);
     for (uint row = 0u; row < BLOCK_SIZE; ++row) {
         // Loaded at a pixel clamped into the image, and selected out beyond its
         // edge or where nothing covers it, without a branch: llvmpipe runs both
         // sides of one, blending every value they assign.
         ivec2 px = ivec2(block * BLOCK_SIZE + uvec2(column, row));
-        vec4 p = imageLoad(g_position, min(px, last));
-        bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
         if (!FACING) {
+            vec4 p = imageLoad(g_position, min(px, last));
+            bool covered = p.w != 0.0 && all(lessThanEqual(px, last));
             vec4 q = vec4(p.xyz, max(dot(p.xyz - eye, forward), 1e-6));
             lo = covered ? min(lo, q) : lo;
             hi = covered ? max(hi, q) : hi;
         } else {
             // The direction of the normal the shade pass decodes (surface.glsl), not
-            // normalised: a positive multiple of it faces the same lights.
+            // normalised: a positive multiple of it faces the same lights. Pixels that
+            // nothing covers (or clamped into the image) only widen the range: the
+            // position is not loaded, so that this stage reads 4 bytes a pixel.
             vec3 n = unpack_normal_direction(imageLoad(g_normal, min(px, last)).r);
-            vec4 m = vec4(n, dot(n, p.xyz));
-            n_lo = covered ? min(n_lo, m) : n_lo;
-            n_hi = covered ? max(n_hi, n) : n_hi;
+            n_lo = min(n_lo, n);
+            n_hi = max(n_hi, n);
         }
     }
     if (SUBGROUP_HOLDS_BLOCK) {
@@ -110,7 +111,10 @@ void block_bounds() {
         boxes[at].box = BlockBox(lo, hi);
     }
     if (column == 0u && FACING) {
-        boxes[at].n_lo = n_lo;
+        // The box STAGE_BLOCKS wrote: its half extent, weighted by the normals' reach.
+        BlockBox box = boxes[at].box;
+        vec3 reach = max(abs(n_lo), abs(n_hi)) * max(0.5 * (box.hi.xyz - box.lo.xyz), 0.0);
+        boxes[at].n_lo = vec4(n_lo, reach.x + reach.y + reach.z);
         boxes[at].n_hi = vec4(n_hi, 0.0);
     }
 }

@@ -608,12 +608,20 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
             Vec3::splat(0.1),
             Attenuation::None,
         ));
+        // The uniform lights again around a bowl: the ball turned inside out, so that
+        // its blocks are concave (their box's centre lies in front of their points,
+        // where the facing bound's reach over the box matters).
+        let bowl = uniform.clone();
         for (name, lights) in [
             ("uniform", uniform),
             ("hot_spots", hot_spots),
             ("mixed", mixed),
+            ("bowl", bowl),
         ] {
             let mut scene = matte_stage();
+            if name == "bowl" {
+                turn_ball_inside_out(&mut scene);
+            }
             scene.lights = lights;
             r.set_scene(&scene).unwrap();
             for modes in LISTING_MODES {
@@ -628,7 +636,7 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
                 assert!(check.pairs > 10_000, "{name}: only {} pairs", check.pairs);
                 // The uniform lights' tile lists are long enough for the facing test,
                 // and lights below the floor face none of its points.
-                if name == "uniform" && modes.0 == CullMode::Tiled {
+                if (name == "uniform" || name == "bowl") && modes.0 == CullMode::Tiled {
                     assert!(lists.facing, "{name}: the lists were not refined by facing");
                     assert!(
                         check.left_out > check.behind_pairs / 2,
@@ -640,6 +648,20 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
             }
         }
     });
+}
+
+/// `matte_stage`'s ball (mesh 1) with its normals and winding reversed and its
+/// material single-sided: its near half is culled, and the camera sees the inside of
+/// its far half, a concave bowl lit from the inside.
+fn turn_ball_inside_out(scene: &mut Scene) {
+    let ball = &mut scene.meshes[1];
+    for v in &mut ball.vertices {
+        v.normal = -v.normal;
+    }
+    for t in ball.indices.chunks_exact_mut(3) {
+        t.swap(1, 2);
+    }
+    scene.materials[1].double_sided = false;
 }
 
 /// A light placed so that its range ends just past one surface point, 3 × 10⁻⁴ of the
