@@ -4,11 +4,11 @@
 // view-depth range of those points; and, for tiled frames with long lists, the
 // bounds of each block's normals. Dispatches of this shader (STAGE):
 //
-// STAGE_BLOCKS: a workgroup of BLOCK_SIZE invocations per block, one per column,
-// each walking its column's BLOCK_SIZE pixels, then the workgroup's minimum and
-// maximum. Where a subgroup holds the whole workgroup (SUBGROUP_HOLDS_BLOCK: a
-// subgroup of at least BLOCK_SIZE invocations), subgroup operations reduce it;
-// smaller subgroups go through shared memory. Writes the box of the block's surface
+// STAGE_BLOCKS: BLOCK_SIZE invocations per block, one per column, each walking its
+// column's BLOCK_SIZE pixels, then the block's minimum and maximum; a workgroup is
+// one block, or GROUP_BLOCKS blocks of one subgroup each. Where a subgroup holds a
+// block (SUBGROUP_HOLDS_BLOCK: a subgroup of at least BLOCK_SIZE invocations),
+// subgroup operations reduce it; smaller subgroups go through shared memory. Writes the box of the block's surface
 // (cull.glsl's BlockSurface.box), with its view depth range in lo.w and hi.w.
 //
 // STAGE_TILES: one invocation per tile: the union of its blocks' boxes, and the
@@ -29,7 +29,7 @@
 #include "cull.glsl"
 #include "gbuffer_pack.glsl"
 
-layout(local_size_x = BLOCK_SIZE, local_size_y = 1, local_size_z = 1) in;
+layout(local_size_x = BLOCK_SIZE, local_size_y_id = 2, local_size_z = 1) in;
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(std430, set = 0, binding = 1) writeonly buffer Tiles { BlockBox tile_boxes[]; };
@@ -43,6 +43,13 @@ const uint STAGE_TILES = 1u;
 const uint STAGE_FACING = 2u;
 layout(constant_id = 0) const uint STAGE = STAGE_BLOCKS;
 layout(constant_id = 1) const bool SUBGROUP_HOLDS_BLOCK = true;
+// GROUP_BLOCKS: blocks per workgroup in STAGE_BLOCKS and STAGE_FACING, side by side
+// along x, one subgroup each (gl_SubgroupID picks the block, gl_SubgroupInvocationID
+// the column). The host asks for more than 1 only where a subgroup is exactly a
+// block's width and llvmpipe runs the workgroup (CPU devices: there a workgroup of
+// one block cost about as much in its start as in its pixels); else 1, the workgroup
+// being the block. STAGE_TILES takes 1.
+layout(constant_id = 2) const uint GROUP_BLOCKS = 1u;
 const bool FACING = STAGE == STAGE_FACING;
 
 // Shared-memory reduction for subgroups smaller than a block's row.
@@ -52,10 +59,12 @@ shared vec3 shared_n_lo[BLOCK_SIZE];
 shared vec3 shared_n_hi[BLOCK_SIZE];
 
 void block_bounds() {
-    uvec2 block = gl_WorkGroupID.xy;
-    uint column = gl_LocalInvocationID.x;
+    bool grouped = GROUP_BLOCKS > 1u;
+    uvec2 block = grouped ? uvec2(gl_WorkGroupID.x * GROUP_BLOCKS + gl_SubgroupID, gl_WorkGroupID.y) : gl_WorkGroupID.xy;
+    uint column = grouped ? gl_SubgroupInvocationID : gl_LocalInvocationID.x;
     // The Frame values before the loop: llvmpipe loads a storage buffer's value lane
     // by lane inside control flow.
+    uint blocks_x = pc.tiles_x * BLOCKS_PER_SIDE;
     ivec2 last = ivec2(int(pc.width) - 1, int(pc.height) - 1);
     vec3 eye = pc.eye;
     vec3 forward = pc.forward;
@@ -106,11 +115,14 @@ void block_bounds() {
             n_hi = max(n_hi, shared_n_hi[c]);
         }
     }
-    uint at = block.y * gl_NumWorkGroups.x + block.x;
-    if (column == 0u && !FACING) {
+    // A grouped workgroup's last blocks may lie beyond the grid's (all their pixels
+    // clamped and uncovered): they write nothing.
+    uint at = block.y * blocks_x + block.x;
+    bool writes = column == 0u && block.x < blocks_x;
+    if (writes && !FACING) {
         boxes[at].box = BlockBox(lo, hi);
     }
-    if (column == 0u && FACING) {
+    if (writes && FACING) {
         // The box STAGE_BLOCKS wrote: its half extent, weighted by the normals' reach.
         BlockBox box = boxes[at].box;
         vec3 reach = max(abs(n_lo), abs(n_hi)) * max(0.5 * (box.hi.xyz - box.lo.xyz), 0.0);

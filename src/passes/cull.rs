@@ -130,6 +130,8 @@ pub struct CullPasses {
     /// `tile_bounds` specialised per stage: the blocks' boxes, the tiles', the
     /// blocks' normal bounds.
     bounds_stages: [vk::Pipeline; 3],
+    /// Blocks per workgroup of the block stages (`tile_bounds.comp`'s GROUP_BLOCKS).
+    group_blocks: u32,
     occupancy: ComputePass,
     bin: ComputePass,
     /// `bin` specialised per mode (tiled, clustered) and pass (count, fill,
@@ -212,11 +214,19 @@ impl CullPasses {
         // Whether a subgroup holds a block's row of invocations (tile_bounds.comp).
         let holds_block =
             ctx.info().subgroup_size >= BLOCK_SIZE && !crate::test_hooks::shared_tile_bounds();
+        // On CPU devices whose subgroups are a block's width, the block stages take
+        // GROUP_BLOCKS blocks a workgroup, one subgroup each.
+        let group_blocks =
+            if holds_block && ctx.info().is_cpu() && ctx.info().subgroup_size == BLOCK_SIZE {
+                GROUP_BLOCKS
+            } else {
+                1
+            };
         let holds_block = u32::from(holds_block);
         let bounds_stages = [
-            made[0].variant(ctx, &[0, holds_block])?,
-            made[0].variant(ctx, &[1, holds_block])?,
-            made[0].variant(ctx, &[2, holds_block])?,
+            made[0].variant(ctx, &[0, holds_block, group_blocks])?,
+            made[0].variant(ctx, &[1, holds_block, 1])?,
+            made[0].variant(ctx, &[2, holds_block, group_blocks])?,
         ];
         let refine_variants = [made[4].variant(ctx, &[0])?, made[4].variant(ctx, &[1])?];
         let [tile_bounds, occupancy, bin, scan, refine] = std::mem::take(made)
@@ -225,6 +235,7 @@ impl CullPasses {
         Ok(Self {
             tile_bounds,
             bounds_stages,
+            group_blocks,
             occupancy,
             bin,
             bin_variants,
@@ -254,7 +265,8 @@ impl CullPasses {
         // A workgroup per block, then an invocation per tile.
         let tb = &self.tile_bounds;
         let bounds = f.bounds_bindings();
-        tb.dispatch(rec, self.bounds_stages[0], &bounds, &[], cb.block_groups())?;
+        let block_groups = cb.block_groups(self.group_blocks);
+        tb.dispatch(rec, self.bounds_stages[0], &bounds, &[], block_groups)?;
         let groups = [tiles.div_ceil(BLOCK_SIZE), 1, 1];
         tb.dispatch(rec, self.bounds_stages[1], &bounds, &[], groups)?;
         if f.clustered {
@@ -315,7 +327,8 @@ impl CullPasses {
         if !f.clustered {
             if f.facing {
                 let (tb, bounds) = (&self.tile_bounds, f.bounds_bindings());
-                tb.dispatch(rec, self.bounds_stages[2], &bounds, &[], cb.block_groups())?;
+                let groups = cb.block_groups(self.group_blocks);
+                tb.dispatch(rec, self.bounds_stages[2], &bounds, &[], groups)?;
             }
             let refine = RefineBindings {
                 light_texels: f.lights,
@@ -411,6 +424,11 @@ impl<'a> CullFrame<'a> {
 }
 
 /// `bin.comp`'s PASS: one invocation per (candidate, chunk of cells) counts.
+/// Blocks per workgroup of the tile bounds' block stages on CPU devices
+/// (`tile_bounds.comp`'s GROUP_BLOCKS): llvmpipe starts each workgroup at a cost
+/// about that of a block's pixels, so one-block workgroups cost twice.
+const GROUP_BLOCKS: u32 = 8;
+
 const BIN_COUNT: u32 = 0;
 /// One invocation per (survivor, chunk of cells) lists.
 const BIN_FILL: u32 = 1;
@@ -610,10 +628,14 @@ impl CullBuffers {
         Ok(())
     }
 
-    /// The tile bounds' block stages: a workgroup per block.
-    fn block_groups(&self) -> [u32; 3] {
+    /// The tile bounds' block stages: a workgroup per `group` blocks side by side.
+    fn block_groups(&self, group: u32) -> [u32; 3] {
         let side = TILE_SIZE / BLOCK_SIZE;
-        [self.tiles[0] * side, self.tiles[1] * side, 1]
+        [
+            (self.tiles[0] * side).div_ceil(group),
+            self.tiles[1] * side,
+            1,
+        ]
     }
 
     /// The list as texels.
