@@ -8,8 +8,9 @@
 // column's BLOCK_SIZE pixels, then the block's minimum and maximum; a workgroup is
 // one block, or GROUP_BLOCKS blocks of one subgroup each. Where a subgroup holds a
 // block (SUBGROUP_HOLDS_BLOCK: a subgroup of at least BLOCK_SIZE invocations),
-// subgroup operations reduce it; smaller subgroups go through shared memory. Writes the box of the block's surface
-// (cull.glsl's BlockSurface.box), with its view depth range in lo.w and hi.w.
+// subgroup operations reduce it; smaller subgroups go through shared memory. Writes
+// the box of the block's surface (cull.glsl's BlockSurface.box), with its view depth
+// range in lo.w and hi.w.
 //
 // STAGE_TILES: one invocation per tile: the union of its blocks' boxes, and the
 // frame's depth range.

@@ -423,12 +423,14 @@ impl<'a> CullFrame<'a> {
     }
 }
 
-/// `bin.comp`'s PASS: one invocation per (candidate, chunk of cells) counts.
 /// Blocks per workgroup of the tile bounds' block stages on CPU devices
 /// (`tile_bounds.comp`'s GROUP_BLOCKS): llvmpipe starts each workgroup at a cost
-/// about that of a block's pixels, so one-block workgroups cost twice.
+/// about that of a block's pixels, so one-block workgroups cost twice. On llvmpipe,
+/// 4,096 lights tiled at 960×540, alternating: cull 7.2 / 7.2 / 7.3 → 6.5 / 6.3 /
+/// 6.3 ms.
 const GROUP_BLOCKS: u32 = 8;
 
+/// `bin.comp`'s PASS: one invocation per (candidate, chunk of cells) counts.
 const BIN_COUNT: u32 = 0;
 /// One invocation per (survivor, chunk of cells) lists.
 const BIN_FILL: u32 = 1;

@@ -422,14 +422,17 @@ fn cull_inputs<'a>(t: &'a Targets, r: &'a Resident, mode: CullMode, culled: u32)
 /// The mean tile list length from which tiled refinement also tests whether each
 /// light faces the block (`may_face` in `cull.glsl`), after the pass that bounds the
 /// blocks' normals. That pass costs about as much as one listed light per pixel
-/// (2–3 ms at 960×540 on llvmpipe); the test drops about a third of the listed
-/// lights in the bench's scenes, but shorter lists (a short rolled loop, or one or
-/// two unrolled batches) gain little. Measured
-/// on llvmpipe, facing test forced off and on, alternating: 4,096 lights at 960×540
-/// (16.4 entries a tile; 15.6 listed lights a pixel, 10.8 with the test) shade
-/// 38.3–49.0 → 33.3–34.0 ms, frame 56.4–69.7 → 50.5–54.7; 4,096 at 1920×1080 (13.0 a
-/// tile; 14.0 and 9.0 a pixel) frame 193.6–204.9 → 187.9–193.8; a million at
-/// 1920×1080 (45.6 a tile; 33.2 and 22.1 a pixel) shade 8–19 % faster.
+/// (1–1.5 ms at 960×540 on llvmpipe, reading only the normal image; 2–3 ms when it
+/// read the positions too, in one-block workgroups); the test drops about a third of
+/// the listed lights in the bench's scenes, but shorter lists (a short rolled loop,
+/// or one or two unrolled batches) gain little. Measured on llvmpipe, facing test
+/// forced off and on, alternating, before batches of 4 and the bound from the box:
+/// 4,096 lights at 960×540 (16.4 entries a tile; 15.6 listed lights a pixel, 10.8
+/// with the test) shade 38.3–49.0 → 33.3–34.0 ms, frame 56.4–69.7 → 50.5–54.7; 4,096
+/// at 1920×1080 (13.0 a tile; 14.0 and 9.0 a pixel) frame 193.6–204.9 → 187.9–193.8;
+/// a million at 1920×1080 (45.6 a tile; 33.2 and 22.1 a pixel) shade 8–19 % faster.
+/// With both (10.4 a pixel at 4,096 lights): frame 57.7 / 53.3 / 55.8 → 48.2 / 50.7 /
+/// 48.4 ms.
 const FACING_MIN_ENTRIES: u32 = UNROLL_MIN_LIGHTS;
 
 /// Whether a tiled frame's refinement tests facing, once the count pass has sized
