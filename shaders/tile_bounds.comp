@@ -103,15 +103,20 @@ void block_bounds() {
             n_lo = subgroupMin(n_lo);
             n_hi = subgroupMax(n_hi);
         }
-    } else {
+    } else if (!FACING) {
+        // (A branch on a constant: the barrier stays in uniform control flow.)
         shared_lo[column] = lo;
         shared_hi[column] = hi;
-        shared_n_lo[column] = n_lo;
-        shared_n_hi[column] = n_hi;
         barrier();
         for (uint c = 0u; c < BLOCK_SIZE; ++c) {
             lo = min(lo, shared_lo[c]);
             hi = max(hi, shared_hi[c]);
+        }
+    } else {
+        shared_n_lo[column] = n_lo;
+        shared_n_hi[column] = n_hi;
+        barrier();
+        for (uint c = 0u; c < BLOCK_SIZE; ++c) {
             n_lo = min(n_lo, shared_n_lo[c]);
             n_hi = max(n_hi, shared_n_hi[c]);
         }

@@ -612,14 +612,14 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
         // its blocks are concave (their box's centre lies in front of their points,
         // where the facing bound's reach over the box matters).
         let bowl = uniform.clone();
-        for (name, lights) in [
-            ("uniform", uniform),
-            ("hot_spots", hot_spots),
-            ("mixed", mixed),
-            ("bowl", bowl),
+        for (name, lights, inside_out) in [
+            ("uniform", uniform, false),
+            ("hot_spots", hot_spots, false),
+            ("mixed", mixed, false),
+            ("bowl", bowl, true),
         ] {
             let mut scene = matte_stage();
-            if name == "bowl" {
+            if inside_out {
                 turn_ball_inside_out(&mut scene);
             }
             scene.lights = lights;
@@ -636,7 +636,7 @@ fn every_light_that_reaches_a_pixel_is_in_its_list() {
                 assert!(check.pairs > 10_000, "{name}: only {} pairs", check.pairs);
                 // The uniform lights' tile lists are long enough for the facing test,
                 // and lights below the floor face none of its points.
-                if (name == "uniform" || name == "bowl") && modes.0 == CullMode::Tiled {
+                if (name == "uniform" || inside_out) && modes.0 == CullMode::Tiled {
                     assert!(lists.facing, "{name}: the lists were not refined by facing");
                     assert!(
                         check.left_out > check.behind_pairs / 2,
